@@ -1,0 +1,1 @@
+"""Committed generated code for the paper's cases (see manifest.json)."""

@@ -1,0 +1,1 @@
+"""Runtime stage of lieavg: build, integrate, analyse, CLI. Never imports SymPy on a hot path."""

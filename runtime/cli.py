@@ -1,0 +1,59 @@
+"""The ``lieavg`` command line: one subcommand per module in ``lieavg.runtime.commands``.
+
+Each command module defines ``NAME``, ``HELP``, ``ORDER`` (position in the help text),
+``add_arguments(parser)`` and ``run(args) -> int``. Errors that the user can fix are raised as
+``UsageError`` (or ``ParameterError``) and reported on one line of stderr with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from lieavg.runtime import commands as _commands
+from lieavg.runtime.errors import UsageError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _command_modules() -> list:
+    mods = [
+        importlib.import_module(f"{_commands.__name__}.{info.name}")
+        for info in pkgutil.iter_modules(_commands.__path__)
+        if not info.name.startswith("_")
+    ]
+    return sorted((m for m in mods if hasattr(m, "NAME")), key=lambda m: (m.ORDER, m.NAME))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="lieavg", description="Lie-series averaging toolkit for a solar sail")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for mod in _command_modules():
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from lieavg.symbolic.parameters import ParameterError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args._run(args) or 0)
+    except (UsageError, ParameterError) as exc:
+        print(f"lieavg: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lieavg: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

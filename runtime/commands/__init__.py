@@ -1,0 +1,1 @@
+"""Subcommands of the lieavg CLI, one module each."""

@@ -1,0 +1,275 @@
+"""Model objects: the adimensional fast-slow equations assembled from the derivation.
+
+Every stage downstream (series, emitters, runtime) consumes these objects; none retypes an
+equation. Time is the fast time t (one unit = T eps seconds). States and parameters are named
+and ordered explicitly:
+
+    full models:  states (phi, Phi, x, y, vx, vy, lam)
+    full_g:       params (alpha, eta, eps, c2, c3, c4, nsun)
+    full_piecewise adds the single-panel torque ratios (k20_k11, k02_k11).
+
+Attitude (Eq. 10 in fast time, ERRATA 4-5):
+    phi' = Phi,  Phi' = M1(phi) + eps^2 c2 / r^3 sin(2 atan2(y, x) - 2 (phi + lam))
+Orbit: x' = eps vx, vx' = eps (-x/r^3 - c3 x/r^5 + c4 a_x), likewise y; lam' = eps nsun,
+with the SRP factor a = a_u u + a_perp u_perp, u = (cos lam, sin lam), u_perp = (-sin lam, cos lam).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cache
+
+import sympy as sp
+
+from .derivation import srp_factor, torque_coefficients
+from .symbols import (
+    FULL_G_PARAMS,
+    FULL_STATES,
+    PIECEWISE_PARAMS,
+    Phi,
+    alpha,
+    c2,
+    c3,
+    c4,
+    delta,
+    eps,
+    lam,
+    nsun,
+    phi,
+    t,
+    theta,
+    vx,
+    vy,
+    x,
+    y,
+)
+
+# Which panels are lit in each region of the piecewise model, by region index.
+REGION_PANELS: dict[str, tuple[int, ...]] = {
+    "both": (1, -1),
+    "plus_only": (1,),
+    "minus_only": (-1,),
+    "none": (),
+}
+REGION_INDEX = {name: i for i, name in enumerate(REGION_PANELS)}
+
+
+@dataclass(frozen=True)
+class Region:
+    """One smooth piece of the piecewise model.
+
+    ``lit`` gives, for each switching function s_k (see OdeModel.switching), whether the region
+    has s_k > 0 (True) or s_k <= 0 (False).
+    """
+
+    name: str
+    index: int
+    lit: tuple[bool, ...]
+    rhs: tuple[sp.Expr, ...]
+    M1: sp.Expr
+    srp: tuple[sp.Expr, sp.Expr]  # (a_u, a_perp)
+
+
+@dataclass(frozen=True)
+class OdeModel:
+    """x' = rhs(t, x, p) with named, ordered states and parameters."""
+
+    name: str
+    description: str
+    time: sp.Symbol
+    states: tuple[sp.Symbol, ...]
+    params: tuple[sp.Symbol, ...]
+    rhs: tuple[sp.Expr, ...]
+    regions: tuple[Region, ...] = ()
+    switching: tuple[sp.Expr, ...] = ()  # n+.u and n-.u: a panel is lit where positive
+    guards: tuple[sp.Expr, ...] = ()  # functions whose zero ends the model's validity
+    observables: dict[str, sp.Expr] = field(default_factory=dict)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.states)
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.params)
+
+    def region(self, name: str) -> Region:
+        for r in self.regions:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+
+def radius() -> sp.Expr:
+    return sp.sqrt(x**2 + y**2)
+
+
+def slow_substitution() -> dict[sp.Symbol, sp.Expr]:
+    """delta and theta of the frozen attitude problem as functions of the state."""
+    return {delta: eps**2 * c2 / radius() ** 3, theta: sp.atan2(y, x) - lam}
+
+
+def srp_acceleration_xy(a_u: sp.Expr, a_perp: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """Inertial components of a = a_u u + a_perp u_perp."""
+    return (
+        a_u * sp.cos(lam) - a_perp * sp.sin(lam),
+        a_u * sp.sin(lam) + a_perp * sp.cos(lam),
+    )
+
+
+@cache
+def srp_factors_g() -> tuple[sp.Expr, sp.Expr]:
+    """(a_u, a_perp) with both panels lit, derived from Eq. 3 (ERRATA item 1)."""
+    return srp_factor(REGION_PANELS["both"])
+
+
+def gravity_gradient_torque() -> sp.Expr:
+    """Adimensional gravity-gradient term of Phi' (Eq. 4 scaled, ERRATA item 5)."""
+    return eps**2 * c2 / radius() ** 3 * sp.sin(2 * sp.atan2(y, x) - 2 * (phi + lam))
+
+
+def _rhs(M1: sp.Expr, a_u: sp.Expr, a_perp: sp.Expr) -> tuple[sp.Expr, ...]:
+    r = radius()
+    ax, ay = srp_acceleration_xy(a_u, a_perp)
+    return (
+        Phi,
+        M1 + gravity_gradient_torque(),
+        eps * vx,
+        eps * vy,
+        eps * (-x / r**3 - c3 * x / r**5 + c4 * ax),
+        eps * (-y / r**3 - c3 * y / r**5 + c4 * ay),
+        eps * nsun,
+    )
+
+
+def observables() -> dict[str, sp.Expr]:
+    """Observables shared by the full models (Poincare action of Eq. 26, beta = sqrt 2)."""
+    return {"Phibar": (2 * phi**2 + Phi**2) / (2 * sp.sqrt(2))}
+
+
+def switching_functions() -> tuple[sp.Expr, sp.Expr]:
+    """n+.u = sin(alpha - phi) and n-.u = sin(alpha + phi), from the derivation."""
+    from .derivation import panel
+
+    return panel(1).cos_incidence, panel(-1).cos_incidence
+
+
+@cache
+def full_g() -> OdeModel:
+    """Region G (|phi| < alpha, both panels lit): Eq. 35 with the corrected SRP factor."""
+    tc = torque_coefficients()
+    a_u, a_perp = srp_factors_g()
+    rhs = _rhs(tc.M1_both, a_u, a_perp)
+    return OdeModel(
+        name="full_g",
+        description="full coupled attitude-orbit model in region G (both panels lit), fast time",
+        time=t,
+        states=FULL_STATES,
+        params=FULL_G_PARAMS,
+        rhs=rhs,
+        guards=(alpha - phi, alpha + phi),
+        observables=observables(),
+    )
+
+
+@cache
+def full_piecewise() -> OdeModel:
+    """Eq. 10 over all attitudes: regions by which panels face the Sun."""
+    tc = torque_coefficients()
+    M1 = {
+        "both": tc.M1_both,
+        "plus_only": tc.M1_plus_only,
+        "minus_only": tc.M1_minus_only,
+        "none": sp.S.Zero,
+    }
+    regions = []
+    for name, lit in REGION_PANELS.items():
+        a_u, a_perp = srp_factor(lit)
+        regions.append(
+            Region(
+                name=name,
+                index=REGION_INDEX[name],
+                lit=(1 in lit, -1 in lit),
+                rhs=_rhs(M1[name], a_u, a_perp),
+                M1=M1[name],
+                srp=(a_u, a_perp),
+            )
+        )
+    s_plus, s_minus = switching_functions()
+    conds = {
+        "both": sp.And(s_plus > 0, s_minus > 0),
+        "plus_only": sp.And(s_plus > 0, s_minus <= 0),
+        "minus_only": sp.And(s_plus <= 0, s_minus > 0),
+        "none": True,
+    }
+    rhs = tuple(
+        sp.Piecewise(*[(r.rhs[i], conds[r.name]) for r in regions]) for i in range(7)
+    )
+    return OdeModel(
+        name="full_piecewise",
+        description="full coupled model over all attitudes (Eq. 10), regions by lit panels",
+        time=t,
+        states=FULL_STATES,
+        params=PIECEWISE_PARAMS,
+        rhs=rhs,
+        regions=tuple(regions),
+        switching=(s_plus, s_minus),
+        observables=observables(),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The fast-subsystem Hamiltonian K_eps (Eq. 24 corrected, ERRATA item 4)
+
+
+def gravity_gradient_potential() -> sp.Expr:
+    """-(delta/2) cos(2 theta - 2 phi): its -d/dphi is the gravity-gradient torque."""
+    return -delta / 2 * sp.cos(2 * theta - 2 * phi)
+
+
+@cache
+def attitude_potential_g() -> sp.Expr:
+    """V(phi) with -dV/dphi = M1 in G, normalised so that V(0) = -1/2 (the pendulum)."""
+    V = -sp.integrate(torque_coefficients().M1_both, phi)
+    return sp.simplify(V - V.subs(phi, 0) - sp.Rational(1, 2))
+
+
+@cache
+def fast_hamiltonian_g() -> sp.Expr:
+    """K_eps in region G as a function of (phi, Phi; delta, theta)."""
+    return Phi**2 / 2 + attitude_potential_g() + gravity_gradient_potential()
+
+
+@cache
+def attitude_potential_piecewise() -> sp.Expr:
+    """C^1 primitive of -M1 over phi in [-pi, pi] (Eq. 23 generalised), V(0) = -1/2."""
+    tc = torque_coefficients()
+    s = sp.Symbol("s", real=True)
+    V_g = attitude_potential_g()
+    at_a = V_g.subs(phi, alpha)
+    V_minus = at_a - sp.integrate(tc.M1_minus_only.subs(phi, s), (s, alpha, phi))
+    V_flat = V_minus.subs(phi, sp.pi - alpha)
+    # Symmetric: V(-phi) = V(phi), since M1 is odd.
+    return sp.Piecewise(
+        (V_g, sp.Abs(phi) <= alpha),
+        (V_minus.subs(phi, sp.Abs(phi)), sp.Abs(phi) <= sp.pi - alpha),
+        (V_flat, True),
+    )
+
+
+@cache
+def fast_hamiltonian_piecewise() -> sp.Expr:
+    """K_eps over all attitudes, phi taken in [-pi, pi]."""
+    return Phi**2 / 2 + attitude_potential_piecewise() + gravity_gradient_potential()
+
+
+def fast_subsystem_rhs(hamiltonian: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """(dK/dPhi, -dK/dphi) with delta, theta replaced by their state expressions."""
+    sub = slow_substitution()
+    return (
+        sp.diff(hamiltonian, Phi).subs(sub),
+        (-sp.diff(hamiltonian, phi)).subs(sub),
+    )
+
+
+MODELS = {"full_g": full_g, "full_piecewise": full_piecewise}

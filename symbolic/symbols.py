@@ -1,0 +1,38 @@
+"""The named SymPy symbols shared by every symbolic stage.
+
+One module owns them so that the model, the series engine and the emitters all speak of the
+same objects (SymPy compares symbols by name and assumptions).
+"""
+
+import sympy as sp
+
+# Attitude: phi = varphi - lam (angle between the body axis xi and the Sun direction), Phi = phi'.
+phi, Phi = sp.symbols("phi Phi", real=True)
+varphi = sp.Symbol("varphi", real=True)
+# Orbit (adimensional, Earth-centred inertial) and the Sun's longitude.
+x, y, vx, vy, lam = sp.symbols("x y vx vy lam", real=True)
+t = sp.Symbol("t", real=True)
+
+# Adimensional parameters of the fast-slow form.
+alpha = sp.Symbol("alpha", positive=True)
+eta = sp.Symbol("eta", positive=True)
+eps = sp.Symbol("eps", positive=True)
+c2, c3, c4 = sp.symbols("c2 c3 c4", nonnegative=True)
+nsun = sp.Symbol("nsun", real=True)
+# Single-panel torque ratios k20/k11 and k02/k11 (piecewise model only).
+k20_k11, k02_k11 = sp.symbols("k20_k11 k02_k11", real=True)
+
+# Slow parameters of the frozen attitude problem: delta = eps^2 c2 / r^3, theta = atan2(y,x) - lam.
+delta = sp.Symbol("delta", nonnegative=True)
+theta = sp.Symbol("theta", real=True)
+
+# Physical (SI) symbols used by the first-principles derivation.
+d, w, h = sp.symbols("d w h", real=True)
+m_b, m_s = sp.symbols("m_b m_s", positive=True)
+p_SR, mu, R_E, J2, L = sp.symbols("p_SR mu R_E J2 L", positive=True)
+I_zb = sp.Symbol("I_zeta_b", positive=True)
+
+FULL_STATES = (phi, Phi, x, y, vx, vy, lam)
+AVERAGED_STATES = (x, y, vx, vy, lam)
+FULL_G_PARAMS = (alpha, eta, eps, c2, c3, c4, nsun)
+PIECEWISE_PARAMS = FULL_G_PARAMS + (k20_k11, k02_k11)

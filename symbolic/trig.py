@@ -1,0 +1,62 @@
+"""Small, exact trigonometric utilities used by the derivation and the series conversions."""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.simplify.fu import TR8
+
+
+def product_to_sum(expr: sp.Expr) -> sp.Expr:
+    """Linearise products and powers of sines and cosines into sums of harmonics.
+
+    One pass of TR8 can leave powers of sines behind, so it is repeated to a fixed point.
+    """
+    current = sp.expand(expr)
+    for _ in range(50):
+        nxt = sp.expand(TR8(current))
+        if nxt == current:
+            return current
+        current = nxt
+    raise RuntimeError("product_to_sum did not reach a fixed point")
+
+
+def fourier_coefficients(expr: sp.Expr, angle: sp.Symbol) -> dict[tuple[str, int], sp.Expr]:
+    """Exact coefficients of a trigonometric polynomial in ``angle``.
+
+    Returns {("c", k): a_k, ("s", k): b_k} with expr = sum_k a_k cos(k angle) + b_k sin(k angle).
+    Raises ValueError if ``expr`` is not such a polynomial (e.g. contains ``angle`` otherwise).
+    """
+    z = sp.Symbol("_z_fourier")
+    s, c = sp.sin(angle), sp.cos(angle)
+    # expand_trig leaves only powers of sin(angle), cos(angle); read them off as a polynomial.
+    poly = sp.Poly(sp.expand(sp.expand_trig(sp.expand(expr))), s, c)
+    poly_terms: dict[int, sp.Expr] = {}
+    for (i, j), coeff in poly.terms():
+        if coeff.has(angle):
+            raise ValueError(f"{expr} is not a trigonometric polynomial in {angle}")
+        monomial = sp.expand(((z - 1 / z) / (2 * sp.I)) ** i * ((z + 1 / z) / 2) ** j)
+        for term in sp.Add.make_args(monomial):
+            num, power = term.as_coeff_exponent(z)
+            poly_terms[int(power)] = poly_terms.get(int(power), 0) + coeff * num
+    out: dict[tuple[str, int], sp.Expr] = {}
+    for k in sorted({abs(p) for p in poly_terms}):
+        plus, minus = poly_terms.get(k, 0), poly_terms.get(-k, 0)
+        if k == 0:
+            a = sp.simplify(sp.expand_complex(plus))
+            if a != 0:
+                out[("c", 0)] = a
+            continue
+        a = sp.simplify(sp.expand_complex(plus + minus))
+        b = sp.simplify(sp.expand_complex(sp.I * (plus - minus)))
+        if a != 0:
+            out[("c", k)] = a
+        if b != 0:
+            out[("s", k)] = b
+    return out
+
+
+def is_zero(expr: sp.Expr) -> bool:
+    """Exact test that a trigonometric expression vanishes identically."""
+    if expr == 0:
+        return True
+    return sp.simplify(product_to_sum(sp.expand_trig(expr))) == 0
