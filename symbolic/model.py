@@ -202,9 +202,7 @@ def full_piecewise() -> OdeModel:
         "minus_only": sp.And(s_plus <= 0, s_minus > 0),
         "none": True,
     }
-    rhs = tuple(
-        sp.Piecewise(*[(r.rhs[i], conds[r.name]) for r in regions]) for i in range(7)
-    )
+    rhs = tuple(sp.Piecewise(*[(r.rhs[i], conds[r.name]) for r in regions]) for i in range(7))
     return OdeModel(
         name="full_piecewise",
         description="full coupled model over all attitudes (Eq. 10), regions by lit panels",

@@ -14,7 +14,7 @@ import sympy as sp
 
 from .derivation import A_s, inertia_D, torque_coefficients
 from .parameters import SailParameters
-from .symbols import I_zb, J2, L, R_E, alpha, d, eta, h, m_b, m_s, mu, p_SR, w
+from .symbols import J2, R_E, I_zb, L, alpha, d, eta, h, m_b, m_s, mu, p_SR, w
 
 PHYSICAL_SYMBOLS = (alpha, d, eta, m_b, m_s, w, h, I_zb, p_SR, mu, J2, R_E, L)
 

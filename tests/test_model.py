@@ -1,0 +1,144 @@
+"""Model objects: K_eps vs the equations of motion, and the lambdified model vs a direct
+numpy evaluation of Eq. 3 summed over the lit panels, in physical units."""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from lieavg.symbolic import model
+from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.scaling import constants
+from lieavg.symbolic.symbols import Phi, alpha, delta, k02_k11, k20_k11, phi, theta
+from lieavg.symbolic.trig import is_zero
+
+
+def test_state_and_parameter_order():
+    g, pw = model.full_g(), model.full_piecewise()
+    assert g.state_names == ("phi", "Phi", "x", "y", "vx", "vy", "lam")
+    assert g.param_names == ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")
+    assert pw.param_names == g.param_names + ("k20_k11", "k02_k11")
+    assert [r.name for r in pw.regions] == ["both", "plus_only", "minus_only", "none"]
+
+
+def test_fast_hamiltonian_g_reproduces_attitude_equations():
+    g = model.full_g()
+    dphi, dPhi = model.fast_subsystem_rhs(model.fast_hamiltonian_g())
+    assert sp.simplify(dphi - g.rhs[0]) == 0
+    assert is_zero(sp.expand_trig(dPhi - g.rhs[1]))
+
+
+def test_gravity_gradient_term_sign_errata_4():
+    K = model.fast_hamiltonian_g()
+    assert sp.simplify(K.coeff(delta) + sp.cos(2 * theta - 2 * phi) / 2) == 0
+
+
+@pytest.mark.parametrize("region", ["both", "plus_only", "minus_only", "none"])
+def test_piecewise_hamiltonian_reproduces_each_region(region):
+    pw = model.full_piecewise()
+    reg = pw.region(region)
+    K = model.fast_hamiltonian_piecewise()
+    # pick a phi inside the region for a 45 deg sail and compare dK/dphi there
+    pts = {"both": 0.3, "plus_only": -1.5, "minus_only": 1.5, "none": 3.0}
+    point = {alpha: sp.pi / 4, phi: pts[region], Phi: 0.2, delta: 0, k20_k11: 0.55,
+             k02_k11: 0.44}  # fmt: skip
+    lhs = float((-sp.diff(K, phi)).subs(point))
+    rhs = float(reg.M1.subs(point))
+    assert lhs == pytest.approx(rhs, rel=1e-14, abs=1e-14)
+
+
+def test_piecewise_potential_is_C1_at_switching_manifolds():
+    V = model.attitude_potential_piecewise()
+    c = constants(SailParameters.from_degrees(40, d=0.3))
+    vals = {alpha: math.radians(40), k20_k11: c.k20 / c.k11, k02_k11: c.k02 / c.k11}
+    f = sp.lambdify(phi, V.subs(vals))
+    df = sp.lambdify(phi, sp.diff(V, phi).subs(vals))
+    a = math.radians(40)
+    for edge in (a, math.pi - a, -a, -math.pi + a):
+        h = 1e-9
+        assert f(edge - h) == pytest.approx(f(edge + h), abs=1e-8)
+        assert df(edge - h) == pytest.approx(df(edge + h), abs=1e-7)
+
+
+# ----------------------------------------------------------------------------------------------
+# Direct numpy evaluation in physical units: Eq. 1, Eq. 3 over the lit panels, Eq. 4, Eq. 7.
+
+
+def _rot(a):
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+
+def direct_rhs(state, p: SailParameters):
+    """Fast-time rhs computed from forces and torques, not from the model's expressions."""
+    phi_, Phi_, x, y, vx, vy, lam = state
+    c = constants(p)
+    a, eta, w = p.alpha, p.eta, p.w
+    varphi = phi_ + lam
+    u = np.array([np.cos(lam), np.sin(lam)])
+    R = _rot(varphi)
+    mass = p.m_b + p.m_s
+    xi_panels = -p.m_b * p.d / mass
+    hinge = xi_panels + w / 2 * np.cos(a)
+    force, torque = np.zeros(2), 0.0
+    for s in (1, -1):
+        n = R @ np.array([np.sin(a), s * np.cos(a)])
+        centroid = R @ (np.array([hinge, 0.0]) + w / 2 * np.array([-np.cos(a), s * np.sin(a)]))
+        cinc = n @ u
+        if cinc > 0:
+            f = -p.p_SR * p.A_s * cinc * (2 * eta * cinc * n + (1 - eta) * u)
+            force += f
+            torque += centroid[0] * f[1] - centroid[1] * f[0]
+    L, T, mu = p.L, c.T_s, p.mu
+    rvec = L * np.array([x, y])
+    r = np.hypot(*rvec)
+    torque_gg = 3 * mu / r**3 * c.D * np.sin(2 * (math.atan2(y, x) - varphi))
+    eps = c.eps
+    Phi_dot = eps**2 * T**2 * (torque + torque_gg) / c.C  # d/dt in fast time t = tau / eps
+    acc = -mu * rvec / r**3 - 1.5 * p.J2 * mu * p.R**2 * rvec / r**5 + force / mass
+    v_dot = eps * T**2 / L * acc
+    return np.array([Phi_, Phi_dot, eps * vx, eps * vy, v_dot[0], v_dot[1], eps * c.nsun])
+
+
+def _random_sail(rng):
+    alpha_deg = rng.uniform(5, 85)
+    eta = rng.uniform(0.05, 0.95)
+    p0 = SailParameters.from_degrees(alpha_deg, eta=eta)
+    dmin = constants(p0).d_min_m
+    d = rng.uniform(dmin + 0.2, 3.0)
+    return SailParameters.from_degrees(alpha_deg, eta=eta, d=d)
+
+
+def _model_params(p: SailParameters, piecewise: bool):
+    c = constants(p)
+    vals = [p.alpha, p.eta, c.eps, c.c2, c.c3, c.c4, c.nsun]
+    if piecewise:
+        vals += [c.k20 / c.k11, c.k02 / c.k11]
+    return vals
+
+
+@pytest.mark.parametrize("name", ["full_g", "full_piecewise"])
+def test_lambdified_model_matches_direct_evaluation(name, rng):
+    m = model.MODELS[name]()
+    f = sp.lambdify(m.states + m.params, list(m.rhs), modules="numpy")
+    worst = 0.0
+    sails = [_random_sail(rng) for _ in range(40)]
+    for i in range(1000):
+        p = sails[i % len(sails)]
+        bound = p.alpha if name == "full_g" else math.pi
+        r = rng.uniform(0.25, 2.0)
+        th = rng.uniform(-math.pi, math.pi)
+        state = np.array([
+            rng.uniform(-bound, bound), rng.normal(), r * math.cos(th), r * math.sin(th),
+            rng.normal(), rng.normal(), rng.uniform(-math.pi, math.pi),
+        ])  # fmt: skip
+        got = np.array(f(*state, *_model_params(p, name == "full_piecewise")), dtype=float)
+        want = direct_rhs(state, p)
+        # scale per component: the size of the terms that make it up
+        c = constants(p)
+        scale = np.array([abs(state[1]), 1.0, c.eps * abs(state[4]), c.eps * abs(state[5]),
+                          c.eps / r**2, c.eps / r**2, c.eps * c.nsun])  # fmt: skip
+        err = np.abs(got - want) / np.maximum(np.abs(want), scale)
+        worst = max(worst, float(err.max()))
+    print(name, "worst relative difference", worst)
+    assert worst <= 1e-13, worst
