@@ -1,0 +1,139 @@
+"""Compile and call the generated DOP853 integrators (ctypes; the GIL is released in C)."""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass, field
+from functools import cache
+
+import numpy as np
+
+from lieavg.runtime import ccompile
+
+STOP_REASONS = ("done", "guard", "max_steps", "step_underflow", "records_full", "rhs_error",
+                "nonfinite")  # fmt: skip
+_dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+_lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
+
+
+@dataclass
+class Trajectory:
+    """One integration: final state, Sigma records and counters (times in the model's units)."""
+
+    model: str
+    state_names: tuple[str, ...]
+    quad_names: tuple[str, ...]
+    t0: float
+    t_end: float
+    y_end: np.ndarray
+    records: np.ndarray  # (n, 1 + n_states + n_quad): t, state, quadratures at Sigma
+    samples: np.ndarray  # (n_out, n_states + n_quad) at the requested times
+    stop_reason: str
+    steps: int
+    rejected: int
+    nfev: int
+    phi_upcrossings: int = 0
+    t_first_up: float = float("nan")
+    t_last_up: float = float("nan")
+    extra: dict = field(default_factory=dict)
+
+    def state(self, name: str) -> float:
+        return float(self.y_end[self.state_names.index(name)])
+
+    def quad_average(self, name: str) -> float:
+        """Time average of a quadrature integrand over [t0, t_end]."""
+        i = len(self.state_names) + self.quad_names.index(name)
+        return float(self.y_end[i] / (self.t_end - self.t0))
+
+    @property
+    def omega_measured(self) -> float:
+        """Attitude angular frequency from the upward zero crossings of Phi."""
+        if self.phi_upcrossings < 2:
+            return float("nan")
+        return 2 * np.pi * (self.phi_upcrossings - 1) / (self.t_last_up - self.t_first_up)
+
+
+class Integrator:
+    """A compiled integrator for one model (see ``symbolic.emit_integrator``)."""
+
+    def __init__(self, source):
+        self.source = source
+        self.model = source.model
+        self.state_names = source.state_names
+        self.param_names = source.param_names
+        self.quad_names = source.quad_names
+        self.ns, self.nq = len(source.state_names), len(source.quad_names)
+        lib = ctypes.CDLL(str(ccompile.compile_shared(source.sources)))
+        fn = getattr(lib, f"lieavg_{self.model}_integrate")
+        fn.restype = ctypes.c_int
+        fn.argtypes = [_dptr, _dptr, _dptr, _dptr, _dptr, ctypes.c_long, _dptr, _lptr, _dptr]
+        self._fn = fn
+        self._lib = lib
+
+    def params_vector(self, values: dict[str, float]) -> np.ndarray:
+        missing = [n for n in self.param_names if n not in values]
+        if missing:
+            raise KeyError(f"missing parameters for {self.model}: {missing}")
+        return np.array([float(values[n]) for n in self.param_names])
+
+    def run(
+        self,
+        y0,
+        params: dict[str, float] | np.ndarray,
+        t1: float,
+        *,
+        t0: float = 0.0,
+        rtol: float = 1e-12,
+        atol: float = 1e-12,
+        h0: float = 0.0,
+        hmax: float = 0.0,
+        max_steps: int = 100_000_000,
+        max_records: int | None = None,
+        t_out=None,
+    ) -> Trajectory:
+        p = params if isinstance(params, np.ndarray) else self.params_vector(params)
+        y = np.zeros(self.ns + self.nq)
+        y[: self.ns] = np.asarray(y0, dtype=float)
+        if max_records is None:
+            max_records = 64 + int(abs(t1 - t0))  # at most one crossing per time unit
+        records = np.zeros((max_records, 1 + self.ns + self.nq))
+        t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
+        samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
+        counts = np.zeros(6, dtype=np.int64)
+        times = np.zeros(3)
+        opts = np.array([t0, t1, rtol, atol, h0, hmax, float(max_steps), float(max_records)])
+        self._fn(opts, np.ascontiguousarray(p, dtype=np.float64), y, records.ravel(), t_out,
+                 len(t_out), samples.ravel(), counts, times)  # fmt: skip
+        return Trajectory(
+            model=self.model,
+            state_names=self.state_names,
+            quad_names=self.quad_names,
+            t0=t0,
+            t_end=float(times[0]),
+            y_end=y,
+            records=records[: counts[3]].copy(),
+            samples=samples[: len(t_out)].copy(),
+            stop_reason=STOP_REASONS[int(counts[4])],
+            steps=int(counts[0]),
+            rejected=int(counts[1]),
+            nfev=int(counts[2]),
+            phi_upcrossings=int(counts[5]),
+            t_first_up=float(times[1]),
+            t_last_up=float(times[2]),
+        )
+
+
+@cache
+def integrator(model_name: str, order: int | None = None, gg: bool = False) -> Integrator:
+    """The compiled integrator of a named model (built once per process, cached on disk)."""
+    from lieavg.symbolic import emit_integrator, model
+
+    if model_name == "full_g":
+        m = model.full_g()
+    elif model_name == "averaged":
+        from lieavg.symbolic.averaged_model import averaged_model
+
+        m = averaged_model(order, gg=gg)
+    else:
+        raise ValueError(f"no integrator for model {model_name!r}")
+    return Integrator(emit_integrator.integrator_source(m))
