@@ -26,7 +26,7 @@ class Trajectory:
     t0: float
     t_end: float
     y_end: np.ndarray
-    records: np.ndarray  # (n, 1 + n_states + n_quad): t, state, quadratures at Sigma
+    records: np.ndarray  # (n, 1 + ns + 2 nq): t, state, quadratures, integrands at Sigma
     samples: np.ndarray  # (n_out, n_states + n_quad) at the requested times
     stop_reason: str
     steps: int
@@ -96,7 +96,7 @@ class Integrator:
         y[: self.ns] = np.asarray(y0, dtype=float)
         if max_records is None:
             max_records = 64 + int(abs(t1 - t0))  # at most one crossing per time unit
-        records = np.zeros((max_records, 1 + self.ns + self.nq))
+        records = np.zeros((max_records, 1 + self.ns + 2 * self.nq))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
         counts = np.zeros(6, dtype=np.int64)

@@ -1,0 +1,111 @@
+"""Ensembles of trajectories on every local core (threads: the C integrator releases the GIL),
+or on a Dask cluster, streaming each finished trajectory to its own file."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from lieavg.runtime.rundir import RunDir
+
+
+@dataclass(frozen=True)
+class Task:
+    """One trajectory of the paper's experiment."""
+
+    model: str  # "full_g" or "averaged"
+    alpha_deg: float
+    phi0: float
+    years: float = 1.0
+    tol: float = 1e-12
+    order: int | None = None
+    gravity_gradient: bool = True
+    A_eff: float | None = None  # averaged model fed with a given area factor (paper's way)
+    key: str = ""
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def run_task(task: Task) -> tuple[dict, dict[str, np.ndarray]]:
+    """Integrate one task; returns (summary, arrays). Pure: safe on any worker."""
+    from lieavg.runtime.simulate import simulate
+
+    return simulate(task)
+
+
+class Progress:
+    """A one-line progress counter on a terminal; silent otherwise."""
+
+    def __init__(self, total: int, label: str, stream=None):
+        self.total, self.label, self.done = total, label, 0
+        self.stream = stream or sys.stderr
+        self.enabled = self.stream.isatty()
+        self.start = time.perf_counter()
+
+    def step(self, n: int = 1) -> None:
+        self.done += n
+        if self.enabled:
+            rate = self.done / max(time.perf_counter() - self.start, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+            self.stream.write(f"\r{self.label}: {self.done}/{self.total} ({eta:.0f} s left)  ")
+            if self.done >= self.total:
+                self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_ensemble(
+    tasks: Iterable[Task],
+    rundir: RunDir,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_result: Callable[[Task, dict], None] | None = None,
+    label: str = "trajectories",
+) -> list[str]:
+    """Run every task whose file is missing; return the keys run now (in completion order)."""
+    todo = [t for t in tasks if not rundir.done(t.key)]
+    progress = Progress(len(todo), label)
+    finished: list[str] = []
+
+    def store(task: Task, result: tuple[dict, dict]) -> None:
+        summary, arrays = result
+        rundir.save(task.key, arrays, summary)
+        finished.append(task.key)
+        progress.step()
+        if on_result:
+            on_result(task, summary)
+
+    if scheduler:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+
+        with Client(scheduler) as client:
+            futures = {client.submit(run_task, t, pure=False): t for t in todo}
+            for fut in dask_completed(futures):
+                store(futures[fut], fut.result())
+                fut.release()
+        return finished
+    workers = workers or os.cpu_count() or 1
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        # bounded submission: at most 4 tasks per worker in flight, so memory stays flat
+        pending: dict = {}
+        it = iter(todo)
+        for t in it:
+            pending[pool.submit(run_task, t)] = t
+            if len(pending) >= 4 * workers:
+                break
+        while pending:
+            fut = next(as_completed(pending))
+            task = pending.pop(fut)
+            store(task, fut.result())
+            nxt = next(it, None)
+            if nxt is not None:
+                pending[pool.submit(run_task, nxt)] = nxt
+    return finished

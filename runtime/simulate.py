@@ -1,0 +1,88 @@
+"""One trajectory of the full or averaged system, with its analysis against the series."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from lieavg.runtime import experiment as xp
+from lieavg.runtime.integrate import integrator
+from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.scaling import constants
+
+
+def series_predictions(alpha: float, eta: float, phi0: float, Phi0: float, order: int) -> dict:
+    """J of the initial attitude and the order-N series at that J (frozen pendulum, no gg)."""
+    from lieavg.symbolic import averaged
+
+    J = averaged.action_of_initial_condition(phi0, Phi0, order)
+    return {
+        "J": J,
+        "A_eff_series": averaged.area_factor_value(alpha, eta, J, order),
+        "omega_series": averaged.frequency_value(J, order),
+    }
+
+
+def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
+    """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz)."""
+    p = SailParameters.from_degrees(task.alpha_deg)
+    c = constants(p)
+    pars = xp.model_parameters(p, c, gravity_gradient=task.gravity_gradient)
+    if task.model == "full_g":
+        integ = integrator("full_g")
+        start = time.perf_counter()
+        y0 = xp.full_initial_state(p, task.phi0)
+        t1 = task.years * xp.year_fast(c)
+        traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
+        time_unit = c.time_unit_s
+    elif task.model == "averaged":
+        from lieavg.symbolic import averaged
+
+        order = task.order or 1
+        integ = integrator("averaged", order, False)
+        start = time.perf_counter()
+        pars = dict(pars)
+        pars["J"] = averaged.action_of_initial_condition(task.phi0, 0.0, order)
+        y0 = np.array([*xp.orbit_initial_state(p), p.lambda0])
+        t1 = task.years * xp.year_slow(c)
+        traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
+        time_unit = c.T_s
+    else:
+        raise ValueError(f"unknown model {task.model!r}")
+    wall = time.perf_counter() - start
+    ns = len(traj.state_names)
+    rec = traj.records
+    ix = 1 + traj.state_names.index("x")  # columns x, y, vx, vy of the records
+    elements = xp.osculating_elements(rec[:, ix : ix + 4]) if len(rec) else np.zeros((0, 3))
+    summary = {
+        "model": traj.model,
+        "alpha_deg": task.alpha_deg,
+        "phi0": task.phi0,
+        "gravity_gradient": task.gravity_gradient,
+        "crossings": int(len(rec)),
+        "t_end": traj.t_end,
+        "t_end_s": traj.t_end * time_unit,
+        "stop_reason": traj.stop_reason,
+        "final_state": {n: float(v) for n, v in zip(traj.state_names, traj.y_end, strict=False)},
+        "steps": traj.steps,
+        "rejected": traj.rejected,
+        "wall_s": wall,
+    }
+    if task.model == "full_g":
+        nq = len(traj.quad_names)
+        sigma_a_u = rec[:, 1 + ns + nq + traj.quad_names.index("a_u")] if len(rec) else []
+        summary |= {
+            "mean_Phibar": traj.quad_average("Phibar"),
+            "A_eff_star": -traj.quad_average("a_u"),
+            "A_perp_star": traj.quad_average("a_perp"),
+            "A_eff_star_sigma": float(-np.mean(sigma_a_u)) if len(rec) else math.nan,
+            "omega_measured": traj.omega_measured,
+        }
+        if task.order:
+            summary |= series_predictions(p.alpha, p.eta, task.phi0, 0.0, task.order)
+    else:
+        summary["J"] = pars["J"]
+    arrays = {"records": rec, "elements": elements, "y_end": traj.y_end}
+    return summary, arrays
