@@ -45,6 +45,15 @@ class Trajectory:
         i = len(self.state_names) + self.quad_names.index(name)
         return float(self.y_end[i] / (self.t_end - self.t0))
 
+    def period_average(self, name: str) -> float:
+        """Average of a quadrature integrand over the whole attitude periods of the run
+        (between the first and the last upward zero crossing of Phi): no windowing error."""
+        if self.phi_upcrossings < 2:
+            return float("nan")
+        k = self.quad_names.index(name)
+        dq = self.extra["quad_last_up"][k] - self.extra["quad_first_up"][k]
+        return float(dq / (self.t_last_up - self.t_first_up))
+
     @property
     def omega_measured(self) -> float:
         """Attitude angular frequency from the upward zero crossings of Phi."""
@@ -100,7 +109,7 @@ class Integrator:
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
         counts = np.zeros(6, dtype=np.int64)
-        times = np.zeros(3)
+        times = np.full(3 + 2 * self.nq, np.nan)
         opts = np.array([t0, t1, rtol, atol, h0, hmax, float(max_steps), float(max_records)])
         self._fn(opts, np.ascontiguousarray(p, dtype=np.float64), y, records.ravel(), t_out,
                  len(t_out), samples.ravel(), counts, times)  # fmt: skip
@@ -120,6 +129,10 @@ class Integrator:
             phi_upcrossings=int(counts[5]),
             t_first_up=float(times[1]),
             t_last_up=float(times[2]),
+            extra={
+                "quad_first_up": times[3 : 3 + self.nq].copy(),
+                "quad_last_up": times[3 + self.nq :].copy(),
+            },
         )
 
 

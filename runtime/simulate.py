@@ -17,12 +17,9 @@ def series_predictions(alpha: float, eta: float, phi0: float, Phi0: float, order
     """J of the initial attitude and the order-N series at that J (frozen pendulum, no gg)."""
     from lieavg.symbolic import averaged
 
-    J = averaged.action_of_initial_condition(phi0, Phi0, order)
-    return {
-        "J": J,
-        "A_eff_series": averaged.area_factor_value(alpha, eta, J, order),
-        "omega_series": averaged.frequency_value(J, order),
-    }
+    J = averaged.mean_action(phi0, Phi0, order)
+    A_eff, A_perp, omega = averaged.area_factors_numeric(J, alpha, eta, order)
+    return {"J": J, "A_eff_series": A_eff, "A_perp_series": A_perp, "omega_series": omega}
 
 
 def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
@@ -44,7 +41,7 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
         integ = integrator("averaged", order, False)
         start = time.perf_counter()
         pars = dict(pars)
-        pars["J"] = averaged.action_of_initial_condition(task.phi0, 0.0, order)
+        pars["J"] = averaged.mean_action(task.phi0, 0.0, order)
         y0 = np.array([*xp.orbit_initial_state(p), p.lambda0])
         t1 = task.years * xp.year_slow(c)
         traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
@@ -77,6 +74,8 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
             "mean_Phibar": traj.quad_average("Phibar"),
             "A_eff_star": -traj.quad_average("a_u"),
             "A_perp_star": traj.quad_average("a_perp"),
+            "A_eff_star_periods": -traj.period_average("a_u"),
+            "mean_Phibar_periods": traj.period_average("Phibar"),
             "A_eff_star_sigma": float(-np.mean(sigma_a_u)) if len(rec) else math.nan,
             "omega_measured": traj.omega_measured,
         }

@@ -1,0 +1,212 @@
+"""Work-precision benchmark of the integrators on the full system (and the averaged one).
+
+    python bench/integrate.py [--quick] [--json] [--out DIR]
+
+All numbers come from one run on this machine: seconds per trajectory-year and the position
+error after a fixed span against a tighter reference (lieavg's own DOP853 at tol 3e-15, which
+agrees with scipy's DOP853 at rtol 2.3e-14 to ~1e-12, see tests/test_integrate.py).
+Integrators: lieavg (generated C DOP853), heyoka (taylor_adaptive_batch, Sigma as a
+non-terminal event; optional), scipy DOP853 with a Python rhs (short span, extrapolated).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+from lieavg.runtime import experiment as xp
+from lieavg.runtime.integrate import integrator
+from lieavg.symbolic import model
+from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.scaling import constants
+
+TOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13)
+
+
+def lieavg_point(integ, y0s, pars, span, tol, ref):
+    t0 = time.perf_counter()
+    ends = [integ.run(y0, pars, span, rtol=tol, atol=tol).y_end[:7] for y0 in y0s]
+    wall = (time.perf_counter() - t0) / len(y0s)
+    err = float(np.mean([np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)]))
+    return wall, err
+
+
+def heyoka_point(y0s, pars, span, tol, ref):
+    import heyoka as hy
+
+    m = model.full_g()
+    hv = {s: hy.make_vars(s.name)[0] if False else None for s in m.states}
+    names = [s.name for s in m.states]
+    hvars = hy.make_vars(*names)
+    smap = {s: v for s, v in zip(m.states, hvars, strict=True)}
+    num = {s: sp.Float(pars[s.name], 30) for s in m.params}
+    sys_ = []
+    for s, e in zip(m.states, m.rhs, strict=True):
+        sys_.append((smap[s], hy.from_sympy(e.subs(num), smap)))
+    del hv
+    batch = len(y0s)
+    counter = [0]
+
+    def cb(ta, t, d_sgn, bidx):
+        counter[0] += 1
+
+    ev = hy.nt_event_batch(hvars[2], cb)
+    ta = hy.taylor_adaptive_batch(sys_, np.array(y0s).T.copy(), tol=tol, nt_events=[ev])
+    t0 = time.perf_counter()
+    ta.propagate_until(span)
+    wall = (time.perf_counter() - t0) / batch
+    ends = ta.state.T
+    err = float(np.mean([np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)]))
+    return wall, err
+
+
+def scipy_point(y0, pars, span, tol, ref):
+    m = model.full_g()
+    f = sp.lambdify(m.states + m.params, list(m.rhs), "math")
+    pv = [pars[n] for n in m.param_names]
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, y: f(*y, *pv), (0, span), y0, method="DOP853", rtol=tol, atol=tol)
+    wall = time.perf_counter() - t0
+    return wall, float(np.abs(sol.y[2:4, -1] - ref[2:4]).max())
+
+
+def interp_time(line, err):
+    """Seconds at a given error, read off a work-precision line (log-log interpolation)."""
+    pts = sorted((e, w) for w, e in line if e > 0)
+    le = [math.log(e) for e, _ in pts]
+    lw = [math.log(w) for _, w in pts]
+    x = math.log(err)
+    if x <= le[0]:
+        return math.exp(lw[0])
+    if x >= le[-1]:
+        return math.exp(lw[-1])
+    return math.exp(float(np.interp(x, le, lw)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer initial conditions and tolerances")
+    ap.add_argument("--json", action="store_true", help="print JSON only")
+    ap.add_argument("--out", default="bench/results", help="folder for the JSON and the PNG")
+    args = ap.parse_args(argv)
+
+    p = SailParameters.from_degrees(45)
+    c = constants(p)
+    pars = xp.model_parameters(p, c)
+    year = xp.year_fast(c)
+    span = 0.002 * year if args.quick else 0.01 * year
+    n_ics = 4 if args.quick else 16
+    js = np.linspace(0, 400, n_ics).astype(int)
+    y0s = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js]
+    integ = integrator("full_g")
+    ref = [integ.run(y0, pars, span, rtol=3e-15, atol=3e-15).y_end[:7] for y0 in y0s]
+    tols = TOLS[1::2] if args.quick else TOLS
+    per_year = year / span
+    out: dict = {"span_years": span / year, "n_initial_conditions": n_ics, "machine_note":
+                 "shared 2-core machine; ratios are measured in the same run"}  # fmt: skip
+    lines: dict[str, list] = {}
+    for name, fn in (("lieavg", lambda tol: lieavg_point(integ, y0s, pars, span, tol, ref)),
+                     ("lieavg_j0", lambda tol: lieavg_point(integ, y0s[:1], pars, span, tol,
+                                                             ref[:1]))):  # fmt: skip
+        lines[name] = [(w * per_year, e) for w, e in (fn(t) for t in tols)]
+    try:
+        lines["heyoka"] = [
+            (w * per_year, e) for w, e in (heyoka_point(y0s, pars, span, t, ref) for t in tols)
+        ]
+        heyoka_12 = heyoka_point(y0s, pars, span, 1e-12, ref)
+    except ImportError as exc:
+        lines["heyoka"], heyoka_12 = [], None
+        out["heyoka"] = f"not available: {exc}"
+    short = span / 20
+    ref_short = integ.run(y0s[0], pars, short, rtol=3e-15, atol=3e-15).y_end[:7]
+    lines["scipy_dop853"] = [
+        (w * year / short, e)
+        for w, e in (scipy_point(y0s[0], pars, short, t, ref_short) for t in (1e-8, 1e-10))
+    ]
+    out["work_precision"] = {
+        k: [{"tol": t, "s_per_traj_year": w, "pos_error": e} for t, (w, e) in zip(
+            tols if k != "scipy_dop853" else (1e-8, 1e-10), v, strict=True)]
+        for k, v in lines.items()
+    }  # fmt: skip
+    if heyoka_12 is not None:
+        h_s, h_err = heyoka_12[0] * per_year, heyoka_12[1]
+        out["ratio_vs_heyoka"] = interp_time(lines["lieavg"], h_err) / h_s
+        out["heyoka_tol_1e-12"] = {"s_per_traj_year": h_s, "pos_error": h_err}
+    lieavg_short = [lieavg_point(integ, y0s[:1], pars, short, t, [ref_short]) for t in tols]
+    lieavg_short_line = [(w * year / short, e) for w, e in lieavg_short]
+    s_time, s_err = lines["scipy_dop853"][-1]
+    out["ratio_vs_scipy"] = s_time / interp_time(lieavg_short_line, s_err)
+    try:
+        out["averaged"] = averaged_point(p, c, pars, y0s[0], span, lines["lieavg_j0"])
+        out["averaged_speedup"] = out["averaged"]["speedup"]
+    except (ImportError, AttributeError, NotImplementedError) as exc:
+        out["averaged"] = f"not available: {exc}"
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    (Path(args.out) / "integrate.json").write_text(json.dumps(out, indent=2))
+    plot(lines, Path(args.out) / "integrate_work_precision.png")
+    json.dump(out, sys.stdout, indent=2)
+    print()
+    return 0
+
+
+def averaged_point(p, c, pars, y0, span_fast, full_line):
+    """Averaged model: seconds per year at a tolerance whose error is <= 1/10 of the full run's."""
+    from lieavg.symbolic import averaged
+
+    integ = integrator("averaged", 8, False)
+    ap = dict(pars)
+    ap["J"] = averaged.mean_action(float(y0[0]), 0.0, 8)
+    ya = np.array([*y0[2:6], y0[6]])
+    span = span_fast * c.eps
+    ref = integ.run(ya, ap, span, rtol=1e-15, atol=1e-15).y_end[:4]
+    full_s, full_err = next((w, e) for w, e in full_line[::-1] if True)
+    best = None
+    for tol in (1e-10, 1e-11, 1e-12, 1e-13, 1e-14):
+        t0 = time.perf_counter()
+        reps = 20
+        for _ in range(reps):
+            tr = integ.run(ya, ap, span, rtol=tol, atol=tol)
+        wall = (time.perf_counter() - t0) / reps
+        err = float(np.abs(tr.y_end[:2] - ref[:2]).max())
+        best = {"tol": tol, "s_per_traj_year": wall * (1 / (span / xp.year_slow(c))),
+                "pos_error": err}  # fmt: skip
+        if err <= full_err / 10:
+            break
+    best["full_s_per_traj_year"] = full_s
+    best["full_pos_error"] = full_err
+    best["speedup"] = full_s / best["s_per_traj_year"]
+    return best
+
+
+def plot(lines, path):
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for name, pts in lines.items():
+        if pts:
+            ax.loglog([e for _, e in pts], [w for w, _ in pts], "o-", label=name)
+    ax.set_xlabel("position error after the span (adimensional)")
+    ax.set_ylabel("seconds per trajectory-year")
+    ax.set_title("full system, alpha = 45 deg")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
