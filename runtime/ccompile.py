@@ -1,0 +1,97 @@
+"""Compile C sources into a cached shared library (no shell; content-addressed cache).
+
+The cache lives under ``$XDG_CACHE_HOME/lieavg`` (or ``~/.cache/lieavg``); the key is the
+sha256 of the sources, the compiler's identity and the flags. The library is linked under a
+temporary name in the cache folder and renamed into place, so concurrent runs never load a
+half-written file.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from functools import cache
+from pathlib import Path
+
+DEFAULT_FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+
+class CompilerError(RuntimeError):
+    """No C compiler, or the compiler rejected the source (message has its stderr)."""
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "lieavg"
+
+
+def find_compiler(cc: str | None = None) -> str:
+    """Path of the C compiler: ``cc`` argument, $CC, then cc, gcc, clang."""
+    for cand in [cc, os.environ.get("CC"), "cc", "gcc", "clang"]:
+        if cand:
+            path = shutil.which(cand)
+            if path:
+                return path
+    raise CompilerError("no C compiler found (tried $CC, cc, gcc, clang); install one or set CC")
+
+
+@cache
+def _compiler_identity(path: str) -> str:
+    try:
+        out = subprocess.run([path, "--version"], capture_output=True, text=True, check=False)
+    except OSError as exc:  # pragma: no cover - which() found it
+        raise CompilerError(f"cannot run the C compiler {path}: {exc}") from exc
+    return path + "\n" + out.stdout
+
+
+def compile_shared(
+    sources: dict[str, str],
+    *,
+    flags: Sequence[str] = DEFAULT_FLAGS,
+    cc: str | None = None,
+    libs: Sequence[str] = ("-lm",),
+    out_dir: Path | None = None,
+) -> Path:
+    """Build {filename: text} (.c and .h) into a shared library and return its path.
+
+    Files ending in .c are compiled; the rest are written next to them for #include.
+    """
+    compiler = find_compiler(cc)
+    h = hashlib.sha256()
+    h.update(_compiler_identity(compiler).encode())
+    for f in list(flags) + list(libs):
+        h.update(f.encode() + b"\0")
+    for name in sorted(sources):
+        h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
+    key = h.hexdigest()
+    target_dir = Path(out_dir) if out_dir is not None else cache_dir()
+    target_dir.mkdir(parents=True, exist_ok=True)
+    lib = target_dir / f"lib{key[:32]}.so"
+    if lib.exists():
+        return lib
+    with tempfile.TemporaryDirectory(prefix="lieavg-cc-") as tmp:
+        tmpdir = Path(tmp)
+        for name, text in sources.items():
+            (tmpdir / name).write_text(text)
+        c_files = [str(tmpdir / n) for n in sorted(sources) if n.endswith(".c")]
+        if not c_files:
+            raise CompilerError("no .c source given")
+        fd, partial = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=target_dir)
+        os.close(fd)
+        cmd = [compiler, *flags, "-I", str(tmpdir), *c_files, "-o", partial, *libs]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            os.unlink(partial)
+            raise CompilerError(f"{' '.join(cmd[:1])} failed:\n{proc.stderr.strip()}")
+        os.replace(partial, lib)
+    return lib
+
+
+def load(sources: dict[str, str], **kwargs: object) -> ctypes.CDLL:
+    """compile_shared, then load the library with ctypes."""
+    return ctypes.CDLL(str(compile_shared(sources, **kwargs)))  # type: ignore[arg-type]

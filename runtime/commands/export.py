@@ -1,0 +1,144 @@
+"""``lieavg export``: a self-contained C bundle of one model that builds and runs without Python.
+
+The bundle holds the model's source and header, an example ``main.c`` (fixed-step RK4 over the
+prepared-cache ABI, printing the trajectory), a ``Makefile``, a ``CMakeLists.txt`` and a
+README. The example's parameters are the paper's sail (alpha 45 deg by default, d = 0,
+eta = 0.8, constants from `scaling.constants`); the initial orbit is circular at r = 1.
+Every file is written atomically; a non-empty folder that is not an earlier bundle is refused
+unless ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from lieavg.runtime.commands._common import finite_float, nonnegative_int
+from lieavg.runtime.errors import UsageError
+
+NAME = "export"
+HELP = "write a self-contained C bundle (sources, Makefile, CMake, example) of one model"
+ORDER = 51
+
+MARKER = "lieavg-bundle.json"
+FULL_MODELS = ("full_g", "full_piecewise")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--order", type=nonnegative_int, help="averaging order N >= 1")
+    p.add_argument("--gg", action="store_true", help="averaged model with gravity-gradient terms")
+    p.add_argument("--model", choices=FULL_MODELS, help="export a full model instead")
+    p.add_argument("--out", type=Path, required=True, help="bundle folder")
+    p.add_argument("--alpha", type=finite_float, default=45.0, help="example's alpha [deg]")
+    p.add_argument("--J", type=finite_float, default=0.05, help="example's J (averaged)")
+    p.add_argument("--force", action="store_true", help="write into a non-bundle, non-empty dir")
+
+
+def example_setup(model, alpha_deg: float = 45.0, J: float = 0.05) -> dict:
+    """Parameter values, initial state and span of the example driver for a model."""
+    from lieavg.symbolic.parameters import SailParameters
+    from lieavg.symbolic.scaling import constants
+
+    c = constants(SailParameters.from_degrees(alpha_deg))
+    if not c.stable:
+        raise UsageError(f"--alpha {alpha_deg}: that sail is not helio-stable (k11 <= 0)")
+    values = {
+        "alpha": math.radians(alpha_deg),
+        "eta": c.eta,
+        "eps": c.eps,
+        "c2": c.c2,
+        "c3": c.c3,
+        "c4": c.c4,
+        "nsun": c.nsun,
+        "k20_k11": c.k20 / c.k11,
+        "k02_k11": c.k02 / c.k11,
+        "J": J,
+    }
+    x0 = {"phi": 0.1, "Phi": 0.0, "x": 1.0, "y": 0.0, "vx": 0.0, "vy": 1.0, "lam": 0.0}
+    slow = model.time.name == "tau"
+    # One orbit (2 pi in slow time); the full models run in fast time t = tau / eps.
+    t_end = 2 * math.pi if slow else 2 * math.pi / c.eps
+    return {
+        "params": [(n, values[n]) for n in model.param_names],
+        "x0": [(n, x0[n]) for n in model.state_names],
+        "t_end": t_end,
+        "n_steps": 4000 if slow else 200000,
+        "n_print": 100,
+        "alpha_deg": alpha_deg,
+    }
+
+
+def bundle_files(model, setup: dict) -> dict[str, bytes]:
+    """{filename: bytes} of the bundle."""
+    import json
+
+    from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_bytes
+    from lieavg.symbolic.emit_c import emit_c, model_input_hash, render
+
+    files = {k: v.encode() for k, v in emit_c(model).items()}
+    ctx = {
+        "version": GENERATOR_VERSION,
+        "input_hash": model_input_hash(model, setup),
+        "model": model.name,
+        "description": model.description,
+        "states": list(model.state_names),
+        "params": list(model.param_names),
+        "n_states": len(model.states),
+        "n_params": len(model.params),
+        "t_end": repr(float(setup["t_end"])),
+        "n_steps": int(setup["n_steps"]),
+        "n_print": int(setup["n_print"]),
+        "param_comment": ", ".join(f"{n} = {v!r}" for n, v in setup["params"])
+        + "; x0: "
+        + ", ".join(f"{n} = {v!r}" for n, v in setup["x0"])
+        + f" (alpha {setup['alpha_deg']} deg)",
+    }
+    ctx_values = dict(ctx)
+    ctx_values["params"] = [(n, repr(float(v))) for n, v in setup["params"]]
+    ctx_values["x0"] = [(n, repr(float(v))) for n, v in setup["x0"]]
+    files["main.c"] = render("example_main.c.j2", **ctx_values).encode()
+    files["Makefile"] = render("Makefile.j2", **ctx).encode()
+    files["CMakeLists.txt"] = render("CMakeLists.txt.j2", **ctx).encode()
+    files["README.md"] = render("README.md.j2", **ctx).encode()
+    marker = {
+        "generator": GENERATOR_VERSION,
+        "model": model.name,
+        "files": {k: sha256_bytes(v) for k, v in sorted(files.items())},
+    }
+    files[MARKER] = (json.dumps(marker, indent=2, sort_keys=True) + "\n").encode()
+    return files
+
+
+def export_bundle(model, out: Path, setup: dict, force: bool = False) -> list[str]:
+    """Write the bundle of ``model`` into ``out``; returns the file names."""
+    from lieavg.runtime.commands.generate import ensure_writable
+    from lieavg.symbolic.codegen_common import write_atomic
+
+    out = Path(out)
+    ensure_writable(out, force, marker=MARKER)
+    files = bundle_files(model, setup)
+    for name, data in files.items():
+        if name != MARKER:
+            write_atomic(out / name, data)
+    write_atomic(out / MARKER, files[MARKER])
+    return sorted(files)
+
+
+def run(args: argparse.Namespace) -> int:
+    if (args.order is None) == (args.model is None):
+        raise UsageError("give exactly one of --order N (averaged model) or --model NAME")
+    if args.model is not None:
+        from lieavg.symbolic.model import MODELS
+
+        model = MODELS[args.model]()
+    else:
+        if args.order < 1:
+            raise UsageError(f"--order {args.order}: the averaging order must be >= 1")
+        from lieavg.symbolic.averaged_model import averaged_model
+
+        model = averaged_model(args.order, gg=args.gg)
+    if not 0.0 < args.alpha < 90.0:
+        raise UsageError(f"--alpha {args.alpha} deg is outside the allowed range (0, 90) deg")
+    export_bundle(model, args.out, example_setup(model, args.alpha, args.J), force=args.force)
+    return 0

@@ -1,0 +1,183 @@
+"""``lieavg generate``: emit the models as C and CasADi into a folder, or check a folder.
+
+Layout of the output folder (the committed ``generated/`` by default):
+
+    c/lieavg_<model>.c, c/lieavg_<model>.h     C99 sources (see the header for the ABI)
+    casadi/<model>_{rhs,jac,obs}.casadi        casadi.Function.save output
+    manifest.json                              generator version, input hash per model,
+                                               sha256 per file
+
+Models: full_g, full_piecewise and averaged_n<N> (averaged_n<N>_gg with --gg) for each order.
+The same inputs give the same bytes (CasADi's serialisation was checked to be byte-stable),
+so ``--check`` compares bytes and lists every file that differs, is missing or is extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from lieavg.runtime.commands._common import nonnegative_int
+from lieavg.runtime.errors import UsageError
+
+NAME = "generate"
+HELP = "emit full and averaged models as C and CasADi (committed output: generated/)"
+ORDER = 50
+
+DEFAULT_ORDERS = (1, 2, 4, 8)
+MANIFEST = "manifest.json"
+BACKENDS = ("c", "casadi", "all")
+
+
+def default_out() -> Path:
+    import lieavg.generated
+
+    return Path(next(iter(lieavg.generated.__path__)))
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--order",
+        type=nonnegative_int,
+        action="append",
+        help=f"averaging order N >= 1 (repeatable; default {', '.join(map(str, DEFAULT_ORDERS))})",
+    )
+    p.add_argument("--gg", action="store_true", help="averaged models keep gravity-gradient terms")
+    p.add_argument("--backend", choices=BACKENDS, default="all", help="what to emit (default all)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: generated/)")
+    p.add_argument("--check", action="store_true", help="regenerate and compare with --out")
+    p.add_argument("--force", action="store_true", help="write into a non-lieavg, non-empty dir")
+    p.add_argument("--no-full", action="store_true", help="emit only the averaged models")
+
+
+def models(orders: tuple[int, ...], gg: bool, full: bool = True) -> list:
+    """The OdeModel objects to emit, in a fixed order."""
+    from lieavg.symbolic.averaged_model import averaged_model
+    from lieavg.symbolic.model import full_g, full_piecewise
+
+    out = [full_g(), full_piecewise()] if full else []
+    for n in orders:
+        if n < 1:
+            raise UsageError(f"--order {n}: the averaging order must be >= 1")
+        out.append(averaged_model(n, gg=gg))
+    return out
+
+
+def build_outputs(
+    model_list: list, backend: str = "all", comment_of: dict[str, str] | None = None
+) -> dict[str, bytes]:
+    """{relative path: bytes} for every file, manifest.json included."""
+    from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_bytes
+    from lieavg.symbolic.emit_c import emit_c, model_input_hash
+
+    files: dict[str, bytes] = {}
+    entries: dict[str, dict] = {}
+    for m in model_list:
+        produced = []
+        if backend in ("c", "all"):
+            comment = (comment_of or {}).get(m.name, "")
+            for name, text in emit_c(m, comment=comment).items():
+                files[f"c/{name}"] = text.encode()
+                produced.append(f"c/{name}")
+        if backend in ("casadi", "all"):
+            from lieavg.symbolic.emit_casadi import casadi_functions, serialized
+
+            for name, data in serialized(casadi_functions(m)).items():
+                files[f"casadi/{name}"] = data
+                produced.append(f"casadi/{name}")
+        entries[m.name] = {
+            "input_hash": model_input_hash(m),
+            "states": list(m.state_names),
+            "params": list(m.param_names),
+            "files": sorted(produced),
+        }
+    manifest = {
+        "generator": GENERATOR_VERSION,
+        "backend": backend,
+        "models": entries,
+        "files": {k: sha256_bytes(v) for k, v in sorted(files.items())},
+    }
+    files[MANIFEST] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return dict(sorted(files.items()))
+
+
+def is_lieavg_output(out: Path) -> bool:
+    try:
+        manifest = json.loads((out / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(manifest, dict) and str(manifest.get("generator", "")).startswith("lieavg")
+
+
+def ensure_writable(out: Path, force: bool, marker: str = MANIFEST) -> None:
+    """Refuse a non-empty folder that no earlier lieavg run wrote, unless force."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    ours = (out / marker).exists() and (marker != MANIFEST or is_lieavg_output(out))
+    if out.is_dir() and any(out.iterdir()) and not force and not ours:
+        raise UsageError(
+            f"--out {out}: folder is not empty and holds no lieavg {marker}; "
+            "pass --force to write into it"
+        )
+
+
+def write_outputs(files: dict[str, bytes], out: Path, force: bool = False) -> list[str]:
+    """Write every file atomically; remove files an earlier manifest listed and this one lacks."""
+    from lieavg.symbolic.codegen_common import write_atomic
+
+    ensure_writable(out, force)
+    stale: list[str] = []
+    if is_lieavg_output(out):
+        old = json.loads((out / MANIFEST).read_text()).get("files", {})
+        stale = sorted(set(old) - set(files))
+    for rel, data in files.items():
+        if rel != MANIFEST:
+            write_atomic(out / rel, data)
+    for rel in stale:
+        (out / rel).unlink(missing_ok=True)
+    write_atomic(out / MANIFEST, files[MANIFEST])  # last: it vouches for the rest
+    return sorted(files)
+
+
+def differences(files: dict[str, bytes], out: Path) -> list[str]:
+    """'changed|missing|extra: path' for each difference between files and the folder out."""
+    diffs = []
+    for rel, data in files.items():
+        path = out / rel
+        if not path.is_file():
+            diffs.append(f"missing: {rel}")
+        elif path.read_bytes() != data:
+            diffs.append(f"changed: {rel}")
+    present = set()
+    for sub in ("c", "casadi"):
+        if (out / sub).is_dir():
+            present |= {f"{sub}/{p.name}" for p in (out / sub).iterdir() if p.is_file()}
+    diffs += [f"extra: {rel}" for rel in sorted(present - set(files))]
+    return diffs
+
+
+def run(args: argparse.Namespace) -> int:
+    orders = tuple(args.order) if args.order else DEFAULT_ORDERS
+    out = args.out if args.out is not None else default_out()
+    model_list = models(orders, args.gg, full=not args.no_full)
+    files = build_outputs(model_list, args.backend)
+    if args.check:
+        with tempfile.TemporaryDirectory(prefix="lieavg-check-") as tmp:
+            write_outputs(files, Path(tmp))  # the regenerated tree, as it would be written
+            regenerated = {rel: (Path(tmp) / rel).read_bytes() for rel in files}
+        diffs = differences(regenerated, out)
+        if diffs:
+            print(f"lieavg generate --check: {len(diffs)} file(s) differ from {out}:")
+            for d in diffs:
+                print(f"  {d}")
+            return 1
+        print(f"lieavg generate --check: {len(files)} files in {out} are up to date")
+        return 0
+    write_outputs(files, out, force=args.force)
+    if sys.stdout.isatty() or os.environ.get("LIEAVG_VERBOSE"):
+        print(f"wrote {len(files)} files to {out}")
+    return 0

@@ -1,0 +1,443 @@
+"""Shared machinery of the code emitters: hashing, rewrites, the parameter/state split, CSE.
+
+The emitters never print a model's SymPy expressions as they come. `prepare` turns a list of
+expressions into a `Prepared` program in three layers, so that the generated code is cheap and
+the same inputs always give the same program:
+
+1. rewrites that are exact identities: sin/cos of k atan2(y, x) + rest become polynomials in
+   x, y over powers of r (no atan2 in the rhs); every sine and cosine of a state-dependent
+   argument becomes a named *trig atom* defined from sin/cos of single states by the addition
+   and multiple-angle formulas; every power (x^2 + y^2)^(k/2) becomes a power of a named root
+   atom r (or its inverse ir), so one sqrt and one division serve every radius term;
+2. each output, now a polynomial in the state atoms, is split into parameter-only coefficients
+   (computed once per parameter set: the *cache*) times state monomials;
+3. `sympy.cse` with stable, numbered temporary names over the cache and over the state part.
+
+Nothing here evaluates strings; the printers walk the SymPy trees.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import sympy as sp
+
+GENERATOR_VERSION = "lieavg-codegen 1"
+
+
+# ---------------------------------------------------------------------------------------------
+# Hashing and deterministic writing
+
+
+def canonical_text(obj: object) -> str:
+    """A stable text form of expressions, tuples, dicts and plain values, for hashing."""
+    if isinstance(obj, sp.Basic):
+        return sp.srepr(obj)
+    if isinstance(obj, dict):
+        items = sorted((str(k), canonical_text(v)) for k, v in obj.items())
+        return "{" + ",".join(f"{k}:{v}" for k, v in items) + "}"
+    if isinstance(obj, list | tuple):
+        return "[" + ",".join(canonical_text(v) for v in obj) + "]"
+    return json.dumps(obj, sort_keys=True)
+
+
+def sha256_text(*parts: object) -> str:
+    h = hashlib.sha256()
+    for part in parts:
+        h.update(canonical_text(part).encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write to a temporary name in the same folder, then rename: readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(data, str):
+        data = data.encode()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+# ---------------------------------------------------------------------------------------------
+# Exact rewrites
+
+
+def _atan2_terms(arg: sp.Expr) -> tuple[sp.Expr, int, sp.Expr] | None:
+    """Split arg = k atan2(Y, X) + rest with integer k; None when arg has no atan2."""
+    atans = sorted(arg.atoms(sp.atan2), key=sp.default_sort_key)
+    if not atans:
+        return None
+    a = atans[0]
+    k = sp.expand(arg).coeff(a)
+    rest = sp.expand(arg - k * a)
+    if not (k.is_Integer and not rest.has(a)):
+        raise ValueError(f"atan2 enters {arg} other than linearly with an integer factor")
+    return a, int(k), rest
+
+
+def _poly_parts(z: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """Real and imaginary parts of a polynomial in real symbols and I, exactly."""
+    re, im = sp.S.Zero, sp.S.Zero
+    for term in sp.Add.make_args(sp.expand(z)):
+        c, rest = term.as_independent(sp.I)
+        if rest == 1:
+            re += term
+        elif rest == sp.I:
+            im += c
+        else:  # pragma: no cover - expand leaves only I^0, I^1
+            raise ValueError(term)
+    return re, im
+
+
+def rewrite_atan2(expr: sp.Expr) -> sp.Expr:
+    """Replace sin/cos(k atan2(Y, X) + rest) by polynomials in X, Y over (X^2 + Y^2)^(k/2).
+
+    sin(kA + rest) = sin kA cos rest + cos kA sin rest, and (cos kA, sin kA) are the real and
+    imaginary parts of (X + iY)^k / r^k; e.g. sin(2 atan2(y, x) - 2 psi)
+    = (2 x y cos 2psi - (x^2 - y^2) sin 2psi) / r^2. An atan2 outside sin/cos is left alone.
+    """
+
+    def repl(f: sp.Expr) -> sp.Expr:
+        arg = f.args[0]
+        split = _atan2_terms(arg)
+        if split is None:
+            return f
+        a, k, rest = split
+        Y, X = a.args
+        re, im = _poly_parts((X + sp.I * Y) ** abs(k))
+        if k < 0:
+            im = -im
+        norm = (X**2 + Y**2) ** sp.Rational(abs(k), 2)
+        ck, sk = re / norm, im / norm
+        if isinstance(f, sp.sin):
+            return rewrite_atan2(sk * sp.cos(rest) + ck * sp.sin(rest))
+        return rewrite_atan2(ck * sp.cos(rest) - sk * sp.sin(rest))
+
+    return expr.replace(lambda e: isinstance(e, sp.sin | sp.cos) and e.has(sp.atan2), repl)
+
+
+# ---------------------------------------------------------------------------------------------
+# The prepared program
+
+
+@dataclass
+class Prepared:
+    """A straight-line program: cache (parameters only), state atoms, temporaries, outputs.
+
+    ``cache`` entries are (symbol, expr in params); ``state`` entries are (symbol, expr in states,
+    params' cache symbols and earlier entries) in evaluation order; ``outputs`` are exprs in all
+    of those. Symbols: cache k0.., state atoms by name (s_phi, c_lam, r, ir, ...), temporaries
+    t0...
+    """
+
+    states: tuple[sp.Symbol, ...]
+    params: tuple[sp.Symbol, ...]
+    cache: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
+    state: list[tuple[sp.Symbol, sp.Expr]] = field(default_factory=list)
+    outputs: list[sp.Expr] = field(default_factory=list)
+
+
+def _lin_name(arg: sp.Expr, syms: Sequence[sp.Symbol]) -> str:
+    """A C identifier for an integer linear combination of symbols (2*lam + 2*phi -> 2lam_2phi)."""
+    parts = []
+    for s in syms:
+        c = arg.coeff(s)
+        if c == 0:
+            continue
+        sign = "m" if c < 0 else ""
+        mag = "" if abs(c) == 1 else str(abs(c))
+        parts.append(f"{sign}{mag}{s.name}")
+    return "_".join(parts)
+
+
+class _Atoms:
+    """Builds the state atoms (trig of linear state combinations, radius roots) on demand."""
+
+    def __init__(self, states: Sequence[sp.Symbol], params: Sequence[sp.Symbol]):
+        self.states = tuple(states)
+        self.params = set(params)
+        self.defs: list[tuple[sp.Symbol, sp.Expr]] = []
+        self.memo: dict[tuple[str, sp.Expr], sp.Symbol] = {}
+        # atan2(Y, X) of the states enters as an extra angle A whose sine and cosine are
+        # algebraic, Y / r and X / r: sin/cos(k A + rest) never call atan2 (the identity of
+        # `rewrite_atan2`, kept in factored form so powers of it do not expand in x, y).
+        self.angles: dict[sp.Symbol, sp.atan2] = {}
+
+    def angle_vars(self) -> tuple[sp.Symbol, ...]:
+        return self.states + tuple(self.angles)
+
+    def angle_of(self, a: sp.atan2) -> sp.Symbol:
+        for sym, expr in self.angles.items():
+            if expr == a:
+                return sym
+        sym = sp.Symbol("A" if not self.angles else f"A{len(self.angles)}", real=True)
+        self.angles[sym] = a
+        return sym
+
+    def _new(self, key: tuple[str, sp.Expr], name: str, expr: sp.Expr) -> sp.Symbol:
+        if key in self.memo:
+            return self.memo[key]
+        sym = sp.Symbol(name, real=True)
+        self.defs.append((sym, expr))
+        self.memo[key] = sym
+        return sym
+
+    def trig(self, kind: str, arg: sp.Expr) -> sp.Expr:
+        """sin or cos of a state-dependent argument as an atom (or a polynomial of atoms)."""
+        arg = sp.expand(arg)
+        angles = self.angle_vars()
+        state_part = sum((arg.coeff(s) * s for s in angles), sp.S.Zero)
+        par = sp.expand(arg - state_part)
+        if par.free_symbols & set(angles):
+            raise ValueError(f"argument {arg} is not linear in the states")
+        for s in angles:
+            c = arg.coeff(s)
+            if c != 0 and not c.is_Integer:
+                raise ValueError(f"argument {arg}: state {s} has a non-integer factor")
+        if par != 0:  # sin(L + P) = sin L cos P + cos L sin P, P parameter-only
+            sL, cL = self.trig("sin", state_part), self.trig("cos", state_part)
+            sP, cP = sp.sin(par), sp.cos(par)
+            return sL * cP + cL * sP if kind == "sin" else cL * cP - sL * sP
+        # normalise the sign so that the first state's coefficient is positive
+        first = next(s for s in angles if arg.coeff(s) != 0)
+        if arg.coeff(first) < 0:
+            v = self.trig(kind, -arg)
+            return -v if kind == "sin" else v
+        key = (kind, arg)
+        if key in self.memo:
+            return self.memo[key]
+        name = ("s_" if kind == "sin" else "c_") + _lin_name(arg, angles)
+        terms = [(arg.coeff(s), s) for s in angles if arg.coeff(s) != 0]
+        if len(terms) == 1 and terms[0][0] == 1 and terms[0][1] in self.angles:
+            Y, X = self.angles[terms[0][1]].args
+            Y, X = _atomize(Y, self), _atomize(X, self)
+            ir = self.root(X**2 + Y**2, sp.Rational(-1, 2))
+            return self._new(key, name, (Y if kind == "sin" else X) * ir)
+        if len(terms) == 1 and terms[0][0] == 1:
+            fn = sp.sin if kind == "sin" else sp.cos
+            return self._new(key, name, fn(terms[0][1]))
+        if len(terms) == 1:  # multiple angle: halve when even, else peel one
+            n, s = terms[0]
+            if n % 2 == 0:
+                half = sp.Integer(n // 2) * s
+                sh, ch = self.trig("sin", half), self.trig("cos", half)
+                expr = 2 * sh * ch if kind == "sin" else (ch - sh) * (ch + sh)
+            else:
+                rest = sp.Integer(n - 1) * s
+                s1, c1 = self.trig("sin", s), self.trig("cos", s)
+                sr, cr = self.trig("sin", rest), self.trig("cos", rest)
+                expr = sr * c1 + cr * s1 if kind == "sin" else cr * c1 - sr * s1
+            return self._new(key, name, expr)
+        # sum of several states: peel the first term
+        n, s = terms[0]
+        a, b = n * s, sp.expand(arg - n * s)
+        sa, ca_ = self.trig("sin", a), self.trig("cos", a)
+        sb, cb = self.trig("sin", b), self.trig("cos", b)
+        expr = sa * cb + ca_ * sb if kind == "sin" else ca_ * cb - sa * sb
+        return self._new(key, name, expr)
+
+    def root(self, base: sp.Expr, power: sp.Rational) -> sp.Expr:
+        """base^power with base > 0 state-dependent: powers of r = sqrt(base) or ir = 1/r."""
+        k = 2 * power
+        if not k.is_Integer:
+            raise ValueError(f"power {power} of {base} is not a multiple of 1/2")
+        idx = sum(1 for key in self.memo if key[0] == "r")
+        key = ("r", base)
+        if key in self.memo:
+            r = self.memo[key]
+        else:
+            name = "r" if idx == 0 else f"r{idx}"
+            r = self._new(key, name, sp.sqrt(base))
+        k = int(k)
+        if k >= 0:
+            return r**k
+        ir = self._new(("ir", base), "i" + r.name, 1 / r)
+        return ir ** (-k)
+
+
+def _is_state_dep(e: sp.Expr, states: set[sp.Symbol]) -> bool:
+    return bool(e.free_symbols & states)
+
+
+def _atomize(expr: sp.Expr, atoms: _Atoms) -> sp.Expr:
+    """Replace state trig and radius powers by atoms, bottom-up."""
+    states = set(atoms.states)
+    if not _is_state_dep(expr, states) or expr.is_Symbol:
+        return expr
+    if isinstance(expr, sp.sin | sp.cos):
+        arg = expr.args[0]
+        arg = arg.xreplace({a: atoms.angle_of(a) for a in arg.atoms(sp.atan2)})
+        if arg.has(sp.sin, sp.cos, sp.atan2, sp.Pow):
+            raise ValueError(f"cannot emit {expr}: nested function of the states")
+        return atoms.trig("sin" if isinstance(expr, sp.sin) else "cos", arg)
+    if isinstance(expr, sp.Pow):
+        base, ex = expr.args
+        if (
+            ex.is_Rational
+            and not ex.is_Integer
+            and _is_state_dep(base, states)
+            or (
+                ex.is_Integer
+                and ex < 0
+                and isinstance(base, sp.Add)
+                and _is_state_dep(base, states)
+            )
+        ):
+            return atoms.root(_atomize(base, atoms), ex)
+        return _atomize(base, atoms) ** ex
+    if expr.args:
+        return expr.func(*[_atomize(a, atoms) for a in expr.args])
+    return expr
+
+
+def _numbered(prefix: str, start: int = 0) -> Iterable[sp.Symbol]:
+    i = start
+    while True:
+        yield sp.Symbol(f"{prefix}{i}", real=True)
+        i += 1
+
+
+def prepare(
+    exprs: Sequence[sp.Expr],
+    states: Sequence[sp.Symbol],
+    params: Sequence[sp.Symbol],
+    *,
+    atoms: _Atoms | None = None,
+    cache_prefix: str = "k",
+    temp_prefix: str = "t",
+    cache: list[tuple[sp.Symbol, sp.Expr]] | None = None,
+) -> Prepared:
+    """Turn expressions in (states, params) into a `Prepared` straight-line program.
+
+    Pass the same ``atoms`` and ``cache`` to several calls (e.g. the regions of the piecewise
+    model) to share state atoms and parameter coefficients between them.
+    """
+    states = tuple(states)
+    params = tuple(params)
+    atoms = atoms or _Atoms(states, params)
+    cache = cache if cache is not None else []
+    cache_index = {e: s for s, e in cache}
+    n_atoms_before = len(atoms.defs)
+    rewritten = [_atomize(sp.sympify(e), atoms) for e in exprs]
+    # atoms defined during this call (their definitions are in states and earlier atoms only)
+    new_defs = atoms.defs[n_atoms_before:]
+    gens = [s for s in states] + [s for s, _ in atoms.defs]
+    gen_set = set(gens)
+
+    def coeff_symbol(c: sp.Expr) -> sp.Expr:
+        if c.is_Number:
+            return c
+        neg = c.could_extract_minus_sign()
+        key = -c if neg else c
+        if key not in cache_index:
+            sym = sp.Symbol(f"{cache_prefix}{len(cache)}", real=True)
+            cache.append((sym, key))
+            cache_index[key] = sym
+        return -cache_index[key] if neg else cache_index[key]
+
+    outputs = []
+    for e in rewritten:
+        e = sp.expand(e)
+        used = [g for g in gens if g in e.free_symbols]
+        if not used:
+            outputs.append(coeff_symbol(sp.simplify(e)) if e != 0 else sp.S.Zero)
+            continue
+        poly = sp.Poly(e, *used)
+        if any(s in gen_set for c in poly.coeffs() for s in c.free_symbols):  # pragma: no cover
+            raise ValueError("coefficient depends on the states")
+        total = sp.S.Zero
+        for monom, coef in sorted(poly.terms(), key=lambda mc: mc[0]):
+            m = sp.Mul(*[g**k for g, k in zip(used, monom, strict=True) if k])
+            total += coeff_symbol(sp.factor_terms(coef)) * m
+        outputs.append(total)
+    # Only state atoms actually used, in definition order (definitions only point backwards).
+    return Prepared(states, params, cache=cache, state=list(new_defs), outputs=outputs)
+
+
+def cse_program(
+    defs: Sequence[tuple[sp.Symbol, sp.Expr]],
+    outputs: Sequence[sp.Expr],
+    prefix: str,
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    """CSE over outputs with stable names prefix0, prefix1, ...; defs are kept first, in order."""
+    repl, reduced = sp.cse(
+        list(outputs), symbols=_numbered(prefix), optimizations=None, order="canonical"
+    )
+    return list(defs) + list(repl), list(reduced)
+
+
+def prune(
+    defs: Sequence[tuple[sp.Symbol, sp.Expr]], outputs: Sequence[sp.Expr]
+) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """Drop definitions that no output (directly or through another definition) uses."""
+    needed: set[sp.Symbol] = set()
+    for o in outputs:
+        needed |= o.free_symbols
+    keep = []
+    for sym, e in reversed(list(defs)):
+        if sym in needed:
+            keep.append((sym, e))
+            needed |= e.free_symbols
+    return list(reversed(keep))
+
+
+def parameter_trig_names(cache: Sequence[tuple[sp.Symbol, sp.Expr]]) -> list[str]:
+    """Names of the parameter-only functions the cache computes (documentation)."""
+    funcs: set[str] = set()
+    for _, e in cache:
+        for f in e.atoms(sp.Function):
+            funcs.add(str(f))
+    return sorted(funcs)
+
+
+def rounding_scale(expr: sp.Expr) -> sp.Expr:
+    """First-order scale of the rounding error of evaluating ``expr`` as written.
+
+    Two correct evaluation orders of the same function differ by about ulp times this scale
+    (each Add contributes the sum of the magnitudes of its terms, sin and cos their argument's
+    scale times the derivative), so agreement tests compare |a - b| with tol * scale: near a
+    cancellation, plain relative error measures the conditioning, not the code.
+    """
+    e = expr
+    if e.is_Number or e.is_NumberSymbol:
+        return sp.Abs(e)
+    if e.is_Symbol:
+        return sp.Abs(e)
+    if isinstance(e, sp.Add | sp.Mul):
+        return e.func(*[rounding_scale(a) for a in e.args])
+    if isinstance(e, sp.Pow):
+        b, n = e.args
+        if not n.is_Number:
+            raise ValueError(f"rounding_scale: non-numeric exponent in {e}")
+        return sp.Abs(b) ** n + sp.Abs(n) * sp.Abs(b) ** (n - 1) * rounding_scale(b)
+    if isinstance(e, sp.sin):
+        return sp.Abs(e) + sp.Abs(sp.cos(e.args[0])) * rounding_scale(e.args[0])
+    if isinstance(e, sp.cos):
+        return sp.Abs(e) + sp.Abs(sp.sin(e.args[0])) * rounding_scale(e.args[0])
+    if isinstance(e, sp.atan2):
+        Y, X = e.args
+        return sp.Abs(e) + (sp.Abs(X) * rounding_scale(Y) + sp.Abs(Y) * rounding_scale(X)) / (
+            X**2 + Y**2
+        )
+    if isinstance(e, sp.Piecewise):
+        return sp.Piecewise(*[(rounding_scale(v), c) for v, c in e.args])
+    raise ValueError(f"rounding_scale: unsupported {type(e).__name__} in {e}")

@@ -1,0 +1,107 @@
+"""`lieavg export`: the bundle builds with make (and cmake) and its RK4 trajectory matches a
+SciPy integration of the lambdified model."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+from lieavg.runtime.cli import main
+from lieavg.runtime.commands.export import MARKER, example_setup, export_bundle
+from lieavg.symbolic.averaged_model import averaged_model
+from lieavg.symbolic.symbols import alpha, eta
+
+pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+
+
+def _model(order: int):
+    try:
+        return averaged_model(order)
+    except (ImportError, AttributeError):  # series engine not there yet: a small stand-in
+        J = sp.Symbol("J", positive=True)
+
+        def standin(n: int, gg: bool):
+            return ((2 + eta) * sp.sin(alpha) * (1 - J / 2) - eta * sp.sin(3 * alpha) * J, J / 7)
+
+        return averaged_model(order, factors=standin)
+
+
+def _run_bundle(model, tmp_path, **over):
+    setup = example_setup(model)
+    setup.update(over)
+    out = tmp_path / "bundle"
+    export_bundle(model, out, setup)
+    subprocess.run(["make", "-s"], cwd=out, check=True, capture_output=True)
+    res = subprocess.run(["./example"], cwd=out, check=True, capture_output=True, text=True)
+    return setup, out, np.loadtxt(res.stdout.splitlines())
+
+
+def _scipy(model, setup, times):
+    f = sp.lambdify([model.states, model.params], list(model.rhs), modules="numpy")
+    p = [v for _, v in setup["params"]]
+    x0 = [v for _, v in setup["x0"]]
+    sol = solve_ivp(lambda t, x: f(x, p), (0, times[-1]), x0, method="DOP853",
+                    rtol=1e-12, atol=1e-12, t_eval=times)  # fmt: skip
+    return sol.y.T
+
+
+def test_averaged_bundle_matches_scipy(tmp_path) -> None:
+    model = _model(2)
+    setup, out, traj = _run_bundle(model, tmp_path)
+    assert {"Makefile", "CMakeLists.txt", "README.md", "main.c", MARKER} <= {
+        p.name for p in out.iterdir()
+    }
+    assert traj.shape == (setup["n_print"] + 1, 1 + len(model.states))
+    ref = _scipy(model, setup, traj[:, 0])
+    # RK4 with h = 2 pi / 4000 on a circular orbit: global error ~1e-11.
+    assert np.max(np.abs(traj[:, 1:] - ref)) < 1e-9
+    # The orbit moved: the comparison is not of two constants.
+    assert np.ptp(traj[:, 1]) > 1.5
+
+
+def test_full_g_bundle_matches_scipy(tmp_path) -> None:
+    from lieavg.symbolic.model import full_g
+
+    model = full_g()
+    setup = example_setup(model)
+    # a tenth of an orbit in fast time keeps the test short
+    setup, out, traj = _run_bundle(model, tmp_path, t_end=setup["t_end"] / 10, n_steps=20000)
+    ref = _scipy(model, setup, traj[:, 0])
+    assert np.max(np.abs(traj[:, 1:] - ref)) < 1e-8
+    assert np.ptp(traj[:, 1]) > 0.1  # the attitude oscillates
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="needs cmake")
+def test_bundle_builds_with_cmake(tmp_path) -> None:
+    model = _model(1)
+    out = tmp_path / "b"
+    export_bundle(model, out, example_setup(model))
+    build = tmp_path / "build"
+    subprocess.run(["cmake", "-S", str(out), "-B", str(build)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True)
+    res = subprocess.run([str(build / "example"), "1.0", "10", "2"], check=True,
+                         capture_output=True, text=True)  # fmt: skip
+    assert len(res.stdout.splitlines()) == 3
+
+
+def test_export_refuses_foreign_nonempty_dir(tmp_path, capsys) -> None:
+    (tmp_path / "precious.txt").write_text("keep me")
+    rc = main(["export", "--model", "full_g", "--out", str(tmp_path)])
+    assert rc == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (tmp_path / "precious.txt").read_text() == "keep me"
+    assert main(["export", "--model", "full_g", "--out", str(tmp_path / "b")]) == 0
+    # an earlier bundle may be overwritten
+    assert main(["export", "--model", "full_g", "--out", str(tmp_path / "b")]) == 0
+    assert main(["export", "--model", "full_g", "--out", str(tmp_path), "--force"]) == 0
+
+
+def test_export_bad_input(capsys) -> None:
+    assert main(["export", "--out", "/tmp/x"]) == 2
+    assert "exactly one of" in capsys.readouterr().err
+    assert main(["export", "--order", "0", "--out", "/tmp/x"]) == 2
