@@ -35,6 +35,8 @@ class Trajectory:
     phi_upcrossings: int = 0
     t_first_up: float = float("nan")
     t_last_up: float = float("nan")
+    region_switches: int = 0
+    final_region: int = 0
     extra: dict = field(default_factory=dict)
 
     def state(self, name: str) -> float:
@@ -108,7 +110,7 @@ class Integrator:
         records = np.zeros((max_records, 1 + self.ns + 2 * self.nq))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
-        counts = np.zeros(6, dtype=np.int64)
+        counts = np.zeros(8, dtype=np.int64)
         times = np.full(3 + 2 * self.nq, np.nan)
         opts = np.array([t0, t1, rtol, atol, h0, hmax, float(max_steps), float(max_records)])
         self._fn(opts, np.ascontiguousarray(p, dtype=np.float64), y, records.ravel(), t_out,
@@ -129,6 +131,8 @@ class Integrator:
             phi_upcrossings=int(counts[5]),
             t_first_up=float(times[1]),
             t_last_up=float(times[2]),
+            region_switches=int(counts[6]),
+            final_region=int(counts[7]),
             extra={
                 "quad_first_up": times[3 : 3 + self.nq].copy(),
                 "quad_last_up": times[3 + self.nq :].copy(),
@@ -141,8 +145,8 @@ def integrator(model_name: str, order: int | None = None, gg: bool = False) -> I
     """The compiled integrator of a named model (built once per process, cached on disk)."""
     from lieavg.symbolic import emit_integrator, model
 
-    if model_name == "full_g":
-        m = model.full_g()
+    if model_name in ("full_g", "full_piecewise"):
+        m = model.MODELS[model_name]()
     elif model_name == "averaged":
         from lieavg.symbolic.averaged_model import averaged_model
 

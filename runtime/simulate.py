@@ -27,8 +27,8 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
     p = SailParameters.from_degrees(task.alpha_deg)
     c = constants(p)
     pars = xp.model_parameters(p, c, gravity_gradient=task.gravity_gradient)
-    if task.model == "full_g":
-        integ = integrator("full_g")
+    if task.model in ("full_g", "full_piecewise"):
+        integ = integrator(task.model)
         start = time.perf_counter()
         y0 = xp.full_initial_state(p, task.phi0)
         t1 = task.years * xp.year_fast(c)
@@ -67,7 +67,7 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
         "rejected": traj.rejected,
         "wall_s": wall,
     }
-    if task.model == "full_g":
+    if task.model in ("full_g", "full_piecewise"):
         nq = len(traj.quad_names)
         sigma_a_u = rec[:, 1 + ns + nq + traj.quad_names.index("a_u")] if len(rec) else []
         summary |= {
@@ -79,6 +79,9 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
             "A_eff_star_sigma": float(-np.mean(sigma_a_u)) if len(rec) else math.nan,
             "omega_measured": traj.omega_measured,
         }
+        if task.model == "full_piecewise":
+            summary["region_switches"] = traj.region_switches
+            summary["final_region"] = traj.final_region
         if task.order:
             summary |= series_predictions(p.alpha, p.eta, task.phi0, 0.0, task.order)
     else:

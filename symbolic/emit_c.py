@@ -199,7 +199,7 @@ def emit_c(model: OdeModel, *, comment: str = "", extra_hash: object = None) -> 
                     "index": r.index,
                     "lit": [int(v) for v in r.lit],
                     "rhs": _body(rp, rp.outputs, "dxdt", zero_fill=True),
-                    "jac": _body(jp, jp.outputs, "J", zero_fill=False),
+                    "jac": _body(jp, jp.outputs, "jac_out", zero_fill=False),
                 }
             )
         sp_ = prepare(model.switching, model.states, model.params, cache=cache)
@@ -210,11 +210,16 @@ def emit_c(model: OdeModel, *, comment: str = "", extra_hash: object = None) -> 
         rp = prepare(model.rhs, model.states, model.params, cache=cache)
         jp = prepare(jacobian(model.rhs, model.states), model.states, model.params, cache=cache)
         rhs_body = _body(rp, rp.outputs, "dxdt", zero_fill=True)
-        jac_body = _body(jp, jp.outputs, "J", zero_fill=False)
+        jac_body = _body(jp, jp.outputs, "jac_out", zero_fill=False)
         switching = []
     all_prep = Prepared(model.states, model.params, cache=cache)
     prepare_body = _cache_body(all_prep)
     input_hash = model_input_hash(model, extra_hash)
+    if not comment and model.name.startswith("averaged_n"):
+        comment = (
+            "Slow time tau. The order-N area factors A_eff(J), A_perp(J) of the Lie series "
+            "are parameter-only and live in the cache k[]."
+        )
     ctx = {
         "version": GENERATOR_VERSION,
         "input_hash": input_hash,

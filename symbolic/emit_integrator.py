@@ -73,14 +73,26 @@ def _env() -> jinja2.Environment:
 
 
 def integrator_source(m: model.OdeModel) -> IntegratorSource:
-    """Render the integrator for ``m`` (full_g or an averaged model)."""
+    """Render the integrator for ``m`` (full_g, full_piecewise or an averaged model)."""
     names = m.state_names
     full = "phi" in names
-    if full:
-        if m.regions:
-            raise NotImplementedError("the event-switching integrator for full_piecewise")
+    piecewise = bool(m.regions)
+    quad_code: list[str] = []
+    if piecewise:
+        # the SRP factor depends on the region: one block of integrands per region
+        quad = {"Phibar": None, "a_u": None, "a_perp": None}
+        quad_code.append("switch (region) {")
+        for r in m.regions:
+            quad_code.append(f"case {r.index}: {{  /* {r.name} */")
+            exprs = [m.observables["Phibar"], *r.srp]
+            quad_code += ["    " + line for line in _quadrature_code(m, exprs)]
+            quad_code += ["    break;", "}"]
+        quad_code.append("default: break;")
+        quad_code.append("}")
+    elif full:
         a_u, a_perp = model.srp_factors_g()
         quad = {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}
+        quad_code = _quadrature_code(m, list(quad.values()))
     else:
         quad = {}
     model_sources = emit_c(m)
@@ -90,12 +102,15 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "ns": len(names),
         "nq": len(quad),
         "quad_names": list(quad) or ["none"],
-        "quad_code": _quadrature_code(m, list(quad.values())) if quad else [],
+        "quad_code": quad_code,
+        "piecewise": piecewise,
+        "n_regions": len(m.regions),
+        "region_lit": [[int(v) for v in r.lit] for r in m.regions],
         "ix": names.index("x"),
         "iy": names.index("y"),
         "x_name": "x",
         "y_name": "y",
-        "guard": full,
+        "guard": full and not piecewise,
         "iphi": names.index("phi") if full else -1,
         "ifreq": names.index("Phi") if full else -1,
         "guard_alpha_index": m.param_names.index("alpha") if full else -1,
@@ -115,7 +130,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         state_names=names,
         param_names=m.param_names,
         quad_names=tuple(quad),
-        guard=full,
+        guard=full and not piecewise,
         sources={header: model_sources[header], f"lieavg_{m.name}_dop853.c": unit},
         input_hash=ctx["input_hash"],
     )

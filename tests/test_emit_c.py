@@ -132,13 +132,24 @@ MODELS = {
     "full_g": full_g,
     "full_piecewise": full_piecewise,
     "averaged_n1": lambda: real_or_standin(1),
+    "averaged_n2": lambda: real_or_standin(2),
+    "averaged_n4": lambda: real_or_standin(4),
+    "averaged_n8": lambda: real_or_standin(8),
     "averaged_n2_gg": lambda: real_or_standin(2, gg=True),
 }
 
 
 @pytest.mark.parametrize("key", sorted(MODELS))
 def test_three_way_agreement(key: str) -> None:
-    model = MODELS[key]()
+    check_agreement(MODELS[key](), key)
+
+
+@pytest.mark.slow
+def test_three_way_agreement_averaged_n8_gg() -> None:
+    check_agreement(real_or_standin(8, gg=True), "averaged_n8_gg")
+
+
+def check_agreement(model, key: str) -> None:
     n = len(model.states)
     lib = build_lib(model)
     fns = casadi_functions(model)

@@ -48,7 +48,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--gg", action="store_true", help="averaged models keep gravity-gradient terms")
     p.add_argument("--backend", choices=BACKENDS, default="all", help="what to emit (default all)")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: generated/)")
+    p.add_argument(
+        "--out", type=Path, default=None, help="output folder (required; --check: generated/)"
+    )
     p.add_argument("--check", action="store_true", help="regenerate and compare with --out")
     p.add_argument("--force", action="store_true", help="write into a non-lieavg, non-empty dir")
     p.add_argument("--no-full", action="store_true", help="emit only the averaged models")
@@ -162,6 +164,8 @@ def differences(files: dict[str, bytes], out: Path) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     orders = tuple(args.order) if args.order else DEFAULT_ORDERS
+    if args.out is None and not args.check:
+        raise UsageError("--out DIR is required (the committed output: --out generated)")
     out = args.out if args.out is not None else default_out()
     model_list = models(orders, args.gg, full=not args.no_full)
     files = build_outputs(model_list, args.backend)

@@ -43,15 +43,13 @@ def task_from_args(args: argparse.Namespace):
         phi0 = phi0_of_index(args.j, alpha)
     else:
         phi0 = args.phi0
-        if not abs(phi0) < alpha:
+        if args.model != "piecewise" and not abs(phi0) < alpha:
             raise UsageError(f"--phi0 {phi0} is outside region G: |phi0| < alpha = {alpha:.6g}")
     if not args.years > 0:
         raise UsageError(f"--years {args.years} must be positive")
     if not 1e-15 <= args.tol <= 1e-3:
         raise UsageError(f"--tol {args.tol} must be in [1e-15, 1e-3]")
-    if args.model == "piecewise":
-        raise UsageError("--model piecewise: its event-switching integrator is not built yet")
-    model = "full_g" if args.model == "full" else "averaged"
+    model = {"full": "full_g", "piecewise": "full_piecewise", "averaged": "averaged"}[args.model]
     return Task(model=model, alpha_deg=args.alpha, phi0=phi0, years=args.years, tol=args.tol,
                 order=args.order, gravity_gradient=not args.no_gravity_gradient,
                 key=f"{model}_a{args.alpha:g}_phi{phi0:.12g}")  # fmt: skip

@@ -1,0 +1,59 @@
+"""The piecewise model's event-switching integration: switching manifolds located on the dense
+output, the region changed there and the step sequence restarted."""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from lieavg.runtime import experiment as xp
+from lieavg.runtime.integrate import integrator
+from lieavg.symbolic import model
+from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.scaling import constants
+from lieavg.symbolic.symbols import Phi, alpha, delta, k02_k11, k20_k11, phi, theta
+
+
+@pytest.fixture(scope="module")
+def sail():
+    p = SailParameters.from_degrees(45, d=0.2)  # d != 0: single-panel torque has k20, k02
+    return p, constants(p)
+
+
+def test_frozen_attitude_energy_conserved_across_switches(sail):
+    """eps = 0 freezes the orbit: the attitude is the 1-DOF system K_0 (C^1, piecewise)."""
+    p, c = sail
+    pars = xp.model_parameters(p, c) | {"eps": 0.0}
+    y0 = xp.full_initial_state(p, 0.0, Phi0=1.2)
+    tr = integrator("full_piecewise").run(y0, pars, 300.0, rtol=1e-13, atol=1e-13)
+    assert tr.stop_reason == "done" and tr.region_switches > 50
+    K = model.fast_hamiltonian_piecewise().subs({delta: 0, theta: 0})
+    vals = {alpha: p.alpha, k20_k11: c.k20 / c.k11, k02_k11: c.k02 / c.k11}
+    energy = sp.lambdify((phi, Phi), K.subs(vals))
+    wrapped = (tr.y_end[0] + np.pi) % (2 * np.pi) - np.pi
+    assert energy(wrapped, tr.y_end[1]) == pytest.approx(energy(0.0, 1.2), abs=1e-11)
+
+
+def test_piecewise_matches_brute_force_reference(sail):
+    p, c = sail
+    from scipy.integrate import solve_ivp
+
+    pars = xp.model_parameters(p, c)
+    y0 = xp.full_initial_state(p, 0.0, Phi0=1.2)
+    tr = integrator("full_piecewise").run(y0, pars, 200.0)
+    m = model.full_piecewise()
+    f = sp.lambdify(m.states + m.params, list(m.rhs), "numpy")
+    pv = [pars[n] for n in m.param_names]
+    ref = solve_ivp(lambda t, y: np.array(f(*y, *pv), dtype=float), (0, 200), y0,
+                    method="DOP853", rtol=1e-13, atol=1e-13)  # fmt: skip
+    assert tr.region_switches > 50
+    assert np.abs(ref.y[:, -1] - tr.y_end[:7]).max() < 1e-7
+
+
+def test_piecewise_equals_region_g_model_inside_g(sail):
+    p, c = sail
+    pars = xp.model_parameters(p, c)
+    y0 = xp.full_initial_state(p, 0.3)
+    a = integrator("full_piecewise").run(y0, pars, 300.0)
+    b = integrator("full_g").run(y0, pars, 300.0)
+    assert a.region_switches == 0 and a.final_region == 0
+    assert np.array_equal(a.y_end, b.y_end)
