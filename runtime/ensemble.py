@@ -19,14 +19,15 @@ from lieavg.runtime.rundir import RunDir
 class Task:
     """One trajectory of the paper's experiment."""
 
-    model: str  # "full_g" or "averaged"
+    model: str  # "full_g", "full_piecewise", "averaged" or "averaged_const"
     alpha_deg: float
     phi0: float
     years: float = 1.0
     tol: float = 1e-12
     order: int | None = None
     gravity_gradient: bool = True
-    A_eff: float | None = None  # averaged model fed with a given area factor (paper's way)
+    A_eff: float | None = None  # averaged_const: the given area factor (the paper's way)
+    averaged_gg: bool = False  # averaged model with the series' gravity-gradient terms
     key: str = ""
 
     def as_dict(self) -> dict:

@@ -151,6 +151,10 @@ def integrator(model_name: str, order: int | None = None, gg: bool = False) -> I
         from lieavg.symbolic.averaged_model import averaged_model
 
         m = averaged_model(order, gg=gg)
+    elif model_name == "averaged_const":
+        from lieavg.symbolic.baseline_model import constant_area_model
+
+        m = constant_area_model()
     else:
         raise ValueError(f"no integrator for model {model_name!r}")
     return Integrator(emit_integrator.integrator_source(m))

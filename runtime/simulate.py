@@ -22,6 +22,37 @@ def series_predictions(alpha: float, eta: float, phi0: float, Phi0: float, order
     return {"J": J, "A_eff_series": A_eff, "A_perp_series": A_perp, "omega_series": omega}
 
 
+def series_at_mean_phibar(alpha: float, eta: float, mean_phibar: float, order: int) -> dict:
+    """The series at the J* whose averaged Phibar is the run's (see symbolic.inversion)."""
+    from lieavg.symbolic import averaged
+    from lieavg.symbolic.inversion import action_of_mean_phibar
+
+    Js = action_of_mean_phibar(mean_phibar, order, alpha)
+    if math.isnan(Js):
+        return {"J_star": Js, "A_eff_series_at_J_star": math.nan}
+    return {
+        "J_star": Js,
+        "A_eff_series_at_J_star": averaged.area_factors_numeric(Js, alpha, eta, order)[0],
+    }
+
+
+def averaged_initial_state(task, p: SailParameters, pars: dict) -> tuple[np.ndarray, dict]:
+    """Averaged initial state and parameters of the full initial condition of ``task``."""
+    from lieavg.symbolic.averaged_model import full_to_averaged
+
+    pars = dict(pars)
+    x_full = xp.full_initial_state(p, task.phi0)
+    if task.model == "averaged_const":
+        if task.A_eff is None:
+            raise ValueError("the constant-area model needs an area factor (Task.A_eff)")
+        pars["A_eff"] = float(task.A_eff)
+        return np.asarray(x_full[2:]), pars
+    p_full = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
+    x_avg, p_avg, _ = full_to_averaged(x_full, p_full, task.order or 1, gg=task.averaged_gg)
+    pars["J"] = p_avg[-1]
+    return np.asarray(x_avg), pars
+
+
 def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
     """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz)."""
     p = SailParameters.from_degrees(task.alpha_deg)
@@ -34,15 +65,11 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
         t1 = task.years * xp.year_fast(c)
         traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
         time_unit = c.time_unit_s
-    elif task.model == "averaged":
-        from lieavg.symbolic import averaged
-
-        order = task.order or 1
-        integ = integrator("averaged", order, False)
+    elif task.model in ("averaged", "averaged_const"):
+        y0, pars = averaged_initial_state(task, p, pars)
+        integ = (integrator("averaged_const") if task.model == "averaged_const"
+                 else integrator("averaged", task.order or 1, task.averaged_gg))  # fmt: skip
         start = time.perf_counter()
-        pars = dict(pars)
-        pars["J"] = averaged.mean_action(task.phi0, 0.0, order)
-        y0 = np.array([*xp.orbit_initial_state(p), p.lambda0])
         t1 = task.years * xp.year_slow(c)
         traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
         time_unit = c.T_s
@@ -84,7 +111,9 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
             summary["final_region"] = traj.final_region
         if task.order:
             summary |= series_predictions(p.alpha, p.eta, task.phi0, 0.0, task.order)
+            summary |= series_at_mean_phibar(p.alpha, p.eta, summary["mean_Phibar"], task.order)
     else:
-        summary["J"] = pars["J"]
+        summary["J"] = pars.get("J", math.nan)
+        summary["A_eff"] = pars.get("A_eff", math.nan)
     arrays = {"records": rec, "elements": elements, "y_end": traj.y_end}
     return summary, arrays

@@ -93,6 +93,12 @@ def averaged_model(
         nsun,
     )
     observables: dict[str, sp.Expr] = {"J": J}
+    if factors is None:  # <Phibar>^(N)(J): the fast-angle average of the Poincare action
+        from . import averaged
+        from .model import observables as full_observables
+
+        mean_phibar = averaged.averaged_observable(full_observables()["Phibar"], order, gg)
+        observables["Phibar"] = mean_phibar.subs(sub) if gg else mean_phibar
     if frequency is not None:
         observables["frequency"] = frequency.subs(sub) if gg else frequency
     return OdeModel(

@@ -4,11 +4,14 @@ The emitters never print a model's SymPy expressions as they come. `prepare` tur
 expressions into a `Prepared` program in three layers, so that the generated code is cheap and
 the same inputs always give the same program:
 
-1. rewrites that are exact identities: sin/cos of k atan2(y, x) + rest become polynomials in
-   x, y over powers of r (no atan2 in the rhs); every sine and cosine of a state-dependent
-   argument becomes a named *trig atom* defined from sin/cos of single states by the addition
-   and multiple-angle formulas; every power (x^2 + y^2)^(k/2) becomes a power of a named root
-   atom r (or its inverse ir), so one sqrt and one division serve every radius term;
+1. rewrites that are exact identities: every sine and cosine of a state-dependent argument
+   becomes a named *trig atom* defined from sin/cos of single states by the addition and
+   multiple-angle formulas; atan2(y, x) inside sin/cos is an extra angle A with the algebraic
+   sin A = y / r, cos A = x / r, so sin(2A - 2psi) = s_2A c_2psi - c_2A s_2psi with
+   s_2A = 2 x y / r^2, c_2A = (x^2 - y^2) / r^2 (the identity of `rewrite_atan2`, kept
+   factored so that powers of it do not expand in x, y): no atan2 in the rhs; every power
+   (x^2 + y^2)^(k/2) becomes a power of a named root atom r (or its inverse ir), so one sqrt
+   and one division serve every radius term;
 2. each output, now a polynomial in the state atoms, is split into parameter-only coefficients
    (computed once per parameter set: the *cache*) times state monomials;
 3. `sympy.cse` with stable, numbered temporary names over the cache and over the state part.
@@ -255,6 +258,12 @@ class _Atoms:
         expr = sa * cb + ca_ * sb if kind == "sin" else ca_ * cb - sa * sb
         return self._new(key, name, expr)
 
+    def inverse(self, base: sp.Expr) -> sp.Symbol:
+        """1 / base as an atom (one division for every negative power of it)."""
+        key = ("inv", base)
+        idx = sum(1 for k in self.memo if k[0] == "inv")
+        return self._new(key, f"inv{idx}", 1 / base)
+
     def root(self, base: sp.Expr, power: sp.Rational) -> sp.Expr:
         """base^power with base > 0 state-dependent: powers of r = sqrt(base) or ir = 1/r."""
         k = 2 * power
@@ -291,18 +300,13 @@ def _atomize(expr: sp.Expr, atoms: _Atoms) -> sp.Expr:
         return atoms.trig("sin" if isinstance(expr, sp.sin) else "cos", arg)
     if isinstance(expr, sp.Pow):
         base, ex = expr.args
-        if (
-            ex.is_Rational
-            and not ex.is_Integer
-            and _is_state_dep(base, states)
-            or (
-                ex.is_Integer
-                and ex < 0
-                and isinstance(base, sp.Add)
-                and _is_state_dep(base, states)
-            )
-        ):
+        if ex.is_Rational and not ex.is_Integer and _is_state_dep(base, states):
             return atoms.root(_atomize(base, atoms), ex)
+        if ex.is_Integer and ex < 0 and isinstance(base, sp.Add) and _is_state_dep(base, states):
+            b = _atomize(base, atoms)
+            if ("r", b) in atoms.memo:  # a known positive radius: reuse its inverse
+                return atoms.root(b, ex)
+            return atoms.inverse(b) ** int(-ex)
         return _atomize(base, atoms) ** ex
     if expr.args:
         return expr.func(*[_atomize(a, atoms) for a in expr.args])
@@ -323,7 +327,6 @@ def prepare(
     *,
     atoms: _Atoms | None = None,
     cache_prefix: str = "k",
-    temp_prefix: str = "t",
     cache: list[tuple[sp.Symbol, sp.Expr]] | None = None,
 ) -> Prepared:
     """Turn expressions in (states, params) into a `Prepared` straight-line program.
@@ -337,7 +340,15 @@ def prepare(
     cache = cache if cache is not None else []
     cache_index = {e: s for s, e in cache}
     n_atoms_before = len(atoms.defs)
-    rewritten = [_atomize(sp.sympify(e), atoms) for e in exprs]
+    exprs = [sp.sympify(e) for e in exprs]
+    # Radii first: a base that appears under a square root is positive, so its integer
+    # negative powers reuse ir = 1/r instead of a separate division.
+    for e in exprs:
+        for pw in sorted(e.atoms(sp.Pow), key=sp.default_sort_key):
+            b, n = pw.args
+            if n.is_Rational and not n.is_Integer and b.free_symbols & set(states):
+                atoms.root(_atomize(b, atoms), sp.S.Half)
+    rewritten = [_atomize(e, atoms) for e in exprs]
     # atoms defined during this call (their definitions are in states and earlier atoms only)
     new_defs = atoms.defs[n_atoms_before:]
     gens = [s for s in states] + [s for s, _ in atoms.defs]
@@ -398,15 +409,6 @@ def prune(
             keep.append((sym, e))
             needed |= e.free_symbols
     return list(reversed(keep))
-
-
-def parameter_trig_names(cache: Sequence[tuple[sp.Symbol, sp.Expr]]) -> list[str]:
-    """Names of the parameter-only functions the cache computes (documentation)."""
-    funcs: set[str] = set()
-    for _, e in cache:
-        for f in e.atoms(sp.Function):
-            funcs.add(str(f))
-    return sorted(funcs)
 
 
 def rounding_scale(expr: sp.Expr) -> sp.Expr:

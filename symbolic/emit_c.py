@@ -238,6 +238,7 @@ def emit_c(model: OdeModel, *, comment: str = "", extra_hash: object = None) -> 
         "piecewise": piecewise,
         "regions": region_blocks,
         "n_switching": len(model.switching),
+        "switching_text": [sp.sstr(e) for e in model.switching],
         "switching_body": switching,
     }
     return {

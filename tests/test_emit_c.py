@@ -24,29 +24,11 @@ from lieavg.symbolic.codegen_common import rewrite_atan2, rounding_scale
 from lieavg.symbolic.emit_c import emit_c, jacobian, render
 from lieavg.symbolic.emit_casadi import casadi_functions
 from lieavg.symbolic.model import full_g, full_piecewise
-from lieavg.symbolic.symbols import alpha, delta, eta, theta, x, y
+from lieavg.symbolic.symbols import x, y
 
 N_SAMPLES = 1000
 TOL = 1e-13
 D = ctypes.POINTER(ctypes.c_double)
-J = sp.Symbol("J", positive=True)
-
-
-def standin_factors(order: int, gg: bool) -> tuple[sp.Expr, sp.Expr]:
-    """A small stand-in of the series engine's factors (first-order Bessel truncation)."""
-    a_eff = (2 + eta) * sp.sin(alpha) * (1 - J / 2) - eta * sp.sin(3 * alpha) * (1 - 9 * J / 2)
-    a_perp = sp.S.Zero
-    if gg:
-        a_eff += delta * J * sp.cos(2 * theta) * eta
-        a_perp += delta * sp.sin(2 * theta) * (1 + J)
-    return a_eff, a_perp
-
-
-def real_or_standin(order: int, gg: bool = False):
-    try:
-        return averaged_model(order, gg=gg)
-    except (ImportError, AttributeError):
-        return averaged_model(order, gg=gg, factors=standin_factors)
 
 
 def sample(model, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -131,11 +113,11 @@ def build_lib(model):
 MODELS = {
     "full_g": full_g,
     "full_piecewise": full_piecewise,
-    "averaged_n1": lambda: real_or_standin(1),
-    "averaged_n2": lambda: real_or_standin(2),
-    "averaged_n4": lambda: real_or_standin(4),
-    "averaged_n8": lambda: real_or_standin(8),
-    "averaged_n2_gg": lambda: real_or_standin(2, gg=True),
+    "averaged_n1": lambda: averaged_model(1),
+    "averaged_n2": lambda: averaged_model(2),
+    "averaged_n4": lambda: averaged_model(4),
+    "averaged_n8": lambda: averaged_model(8),
+    "averaged_n2_gg": lambda: averaged_model(2, gg=True),
 }
 
 
@@ -145,8 +127,10 @@ def test_three_way_agreement(key: str) -> None:
 
 
 @pytest.mark.slow
-def test_three_way_agreement_averaged_n8_gg() -> None:
-    check_agreement(real_or_standin(8, gg=True), "averaged_n8_gg")
+def test_three_way_agreement_averaged_n8_gg(request) -> None:
+    if "slow" not in (request.config.getoption("markexpr") or ""):
+        pytest.skip("slow (about 45 s): run with -m slow")
+    check_agreement(averaged_model(8, gg=True), "averaged_n8_gg")
 
 
 def check_agreement(model, key: str) -> None:
@@ -173,8 +157,9 @@ def check_agreement(model, key: str) -> None:
     assert np.count_nonzero(ref) > N_SAMPLES
     well = scale <= 2 * np.abs(ref)
     assert well.mean() > 0.5
-    rel = np.abs(c_rhs - ref)[well] / np.abs(ref)[well]
-    assert rel.max() <= 2 * TOL
+    for got in (c_rhs, ca_rhs):
+        rel = np.abs(got - ref)[well] / np.abs(ref)[well]
+        assert rel.max() <= TOL
 
 
 def test_rewrite_atan2_identity() -> None:
@@ -287,3 +272,22 @@ def test_ccompile_caches_and_reports_errors(tmp_path, monkeypatch) -> None:
     monkeypatch.delenv("CC", raising=False)
     with pytest.raises(CompilerError, match="no C compiler"):
         find_compiler()
+
+
+def test_negative_powers_of_signed_bases_are_not_square_rooted() -> None:
+    from lieavg.symbolic.codegen_common import prepare
+    from lieavg.symbolic.model import OdeModel
+
+    a = sp.Symbol("a", real=True)
+    rhs = (1 / (x - y) ** 2 + a / (x**2 + y**2) ** sp.Rational(3, 2), x / (x**2 + y**2))
+    prog = prepare(rhs, (x, y), (a,))
+    names = [s.name for s, _ in prog.state]
+    assert sorted(names) == ["inv0", "ir", "r"]  # (x^2+y^2)^-1 reuses ir; 1/(x-y) divides
+    model = OdeModel("toy", "toy", sp.Symbol("t"), (x, y), (a,), rhs)
+    lib = build_lib(model)
+    out = np.zeros(2)
+    xs, ps = np.array([0.3, 1.1]), np.array([0.7])
+    lib.lieavg_toy_rhs(ctypes.c_double(0), xs.ctypes.data_as(D), ps.ctypes.data_as(D),
+                       out.ctypes.data_as(D))  # fmt: skip
+    want = sp.lambdify(((x, y), (a,)), list(rhs))(xs, ps)
+    assert np.allclose(out, want, rtol=1e-15, atol=0)

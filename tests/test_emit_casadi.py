@@ -112,6 +112,12 @@ def test_averaged_model_is_eq38_with_series_factors(order: int) -> None:
     assert sp.expand(m.rhs[2] - want_vx) == 0 and sp.expand(m.rhs[3] - want_vy) == 0
     assert J in m.rhs[2].free_symbols
     assert sp.expand(m.observables["frequency"] - averaged.frequency(order)) == 0
+    obs = casadi_functions(m)[f"averaged_n{order}_obs"]
+    assert obs.name_out() == ["a", "e", "gamma", "J", "Phibar", "frequency"]
+    vals = [float(v) for v in obs(0, X0[2:], P0 + [0.03])]
+    assert vals[3] == 0.03
+    assert vals[5] == pytest.approx(float(averaged.frequency(order).subs(J, 0.03)), rel=1e-15)
+    assert vals[4] == pytest.approx(0.03, rel=1e-12)  # <Phibar> = J without gravity gradient
 
 
 def test_averaged_gg_uses_the_state() -> None:

@@ -14,21 +14,8 @@ from scipy.integrate import solve_ivp
 from lieavg.runtime.cli import main
 from lieavg.runtime.commands.export import MARKER, example_setup, export_bundle
 from lieavg.symbolic.averaged_model import averaged_model
-from lieavg.symbolic.symbols import alpha, eta
 
 pytestmark = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
-
-
-def _model(order: int):
-    try:
-        return averaged_model(order)
-    except (ImportError, AttributeError):  # series engine not there yet: a small stand-in
-        J = sp.Symbol("J", positive=True)
-
-        def standin(n: int, gg: bool):
-            return ((2 + eta) * sp.sin(alpha) * (1 - J / 2) - eta * sp.sin(3 * alpha) * J, J / 7)
-
-        return averaged_model(order, factors=standin)
 
 
 def _run_bundle(model, tmp_path, **over):
@@ -51,7 +38,7 @@ def _scipy(model, setup, times):
 
 
 def test_averaged_bundle_matches_scipy(tmp_path) -> None:
-    model = _model(2)
+    model = averaged_model(2)
     setup, out, traj = _run_bundle(model, tmp_path)
     assert {"Makefile", "CMakeLists.txt", "README.md", "main.c", MARKER} <= {
         p.name for p in out.iterdir()
@@ -78,7 +65,7 @@ def test_full_g_bundle_matches_scipy(tmp_path) -> None:
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="needs cmake")
 def test_bundle_builds_with_cmake(tmp_path) -> None:
-    model = _model(1)
+    model = averaged_model(1)
     out = tmp_path / "b"
     export_bundle(model, out, example_setup(model))
     build = tmp_path / "build"
@@ -105,3 +92,15 @@ def test_export_bad_input(capsys) -> None:
     assert main(["export", "--out", "/tmp/x"]) == 2
     assert "exactly one of" in capsys.readouterr().err
     assert main(["export", "--order", "0", "--out", "/tmp/x"]) == 2
+
+
+def test_export_cli_order(tmp_path) -> None:
+    out = tmp_path / "n4"
+    assert main(["export", "--order", "4", "--out", str(out)]) == 0
+    src = (out / "lieavg_averaged_n4.c").read_text()
+    assert "averaged orbit model of order 4" in src
+    subprocess.run(["make", "-s"], cwd=out, check=True, capture_output=True)
+    res = subprocess.run(["./example", "1.0", "10", "5"], cwd=out, check=True,
+                         capture_output=True, text=True)  # fmt: skip
+    rows = np.loadtxt(res.stdout.splitlines())
+    assert rows.shape == (6, 6) and rows[-1, 0] == 1.0

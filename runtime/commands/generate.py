@@ -69,9 +69,7 @@ def models(orders: tuple[int, ...], gg: bool, full: bool = True) -> list:
     return out
 
 
-def build_outputs(
-    model_list: list, backend: str = "all", comment_of: dict[str, str] | None = None
-) -> dict[str, bytes]:
+def build_outputs(model_list: list, backend: str = "all") -> dict[str, bytes]:
     """{relative path: bytes} for every file, manifest.json included."""
     from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_bytes
     from lieavg.symbolic.emit_c import emit_c, model_input_hash
@@ -81,8 +79,7 @@ def build_outputs(
     for m in model_list:
         produced = []
         if backend in ("c", "all"):
-            comment = (comment_of or {}).get(m.name, "")
-            for name, text in emit_c(m, comment=comment).items():
+            for name, text in emit_c(m).items():
                 files[f"c/{name}"] = text.encode()
                 produced.append(f"c/{name}")
         if backend in ("casadi", "all"):

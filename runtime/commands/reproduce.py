@@ -1,0 +1,57 @@
+"""``lieavg reproduce``: the paper's Tables 2-3 and Figures 6, 8-11 from the toolkit's runs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lieavg.runtime.commands._common import finite_float
+from lieavg.runtime.errors import UsageError
+
+NAME = "reproduce"
+HELP = "reproduce the paper's tables and figures (PNG + CSV) from lieavg's own runs"
+ORDER = 50
+ITEMS = ("table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11", "all")
+
+
+def alpha_list(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of degrees")
+    if not vals or any(not 0 < v < 90 for v in vals):
+        raise argparse.ArgumentTypeError(f"apertures {text!r} must be in (0, 90) deg")
+    return vals
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=ITEMS, help="which table or figure (or all)")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+    p.add_argument(
+        "--ics",
+        type=int,
+        default=8,
+        help="initial conditions per aperture, spread over j = 0..479 (8; paper 480)",
+    )
+    p.add_argument("--years", type=finite_float, default=1.0, help="span in years (1)")
+    p.add_argument(
+        "--alphas",
+        type=alpha_list,
+        default=[35.0, 40.0, 45.0, 60.0],
+        help="apertures in degrees (35,40,45,60)",
+    )
+    p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime.reproduce import reproduce
+
+    if not 1 <= args.ics <= 480:
+        raise UsageError(f"--ics {args.ics} must be in 1..480")
+    if not 0 < args.years <= 10:
+        raise UsageError(f"--years {args.years} must be in (0, 10]")
+    paths = reproduce(args.what, Path(args.out), ics=args.ics, years=args.years,
+                      alphas=args.alphas, scheduler=args.scheduler)  # fmt: skip
+    for path in paths:
+        print(path)
+    return 0

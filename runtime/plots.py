@@ -1,0 +1,54 @@
+"""PNG figures (matplotlib with the Agg backend; imported only when a figure is made)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def pyplot():
+    try:
+        import matplotlib
+    except ImportError as exc:  # pragma: no cover - matplotlib is a listed extra
+        from lieavg.runtime.errors import UsageError
+
+        raise UsageError("figures need matplotlib: pip install 'lieavg[plot]'") from exc
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    tmp.replace(path)
+    return path
+
+
+def order_study(result: dict, path: Path) -> Path:
+    plt = pyplot()
+    rows = result["orders"]
+    orders = [r["order"] for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    ax = axes[0]
+    ax.semilogy(orders, [r["area_factor_error"] for r in rows], "o-", label="A_eff^(N)(J)")
+    ax.axhline(result["baseline_eq34"]["area_factor_error"], color="k", ls="--",
+               label="Eq. 34 at <Phibar>")  # fmt: skip
+    ax.set_xlabel("averaging order N")
+    ax.set_ylabel("mean |A_eff - A_eff*|")
+    ax.set_title(f"area factor, alpha = {result['alpha_deg']:g} deg")
+    ax.legend()
+    ax = axes[1]
+    for key, label in (("max_da", "max |da|"), ("max_de", "max |de|"),
+                       ("max_dgamma", "max |dgamma| [rad]")):  # fmt: skip
+        (line,) = ax.semilogy(orders, [r[key] for r in rows], "o-", label=label)
+        ax.axhline(result["baseline"][key], color=line.get_color(), ls=":", lw=1)
+    ax.set_xlabel("averaging order N")
+    ax.set_ylabel("averaged vs full on Sigma")
+    ax.set_title("dotted: Eq. 38 with A_eff* (paper)")
+    ax.legend()
+    fig.tight_layout()
+    out = save(fig, path)
+    plt.close(fig)
+    return out

@@ -1,0 +1,159 @@
+"""The paper's §4 experiment and the order-truncation study, on top of the ensemble runner.
+
+Every trajectory goes to its own file in a run directory (resumable); the studies read them
+back, compare the averaged systems with the full one on Sigma, and return plain dicts that the
+commands write as JSON/CSV and plot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lieavg.runtime.ensemble import Task, run_ensemble
+from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
+from lieavg.runtime.rundir import RunDir
+
+PAPER_ALPHAS = (35.0, 40.0, 45.0, 60.0)
+
+
+def spread_indices(n: int) -> list[int]:
+    """n Eq. 36 indices spread over 0..479 (always including 0)."""
+    if not 1 <= n <= N_PAPER_ICS:
+        raise ValueError(f"number of initial conditions {n} outside 1..{N_PAPER_ICS}")
+    return sorted({int(round(v)) for v in np.linspace(0, N_PAPER_ICS - 1, n)})
+
+
+@dataclass
+class Run:
+    summary: dict
+    records: np.ndarray
+    elements: np.ndarray
+
+
+@dataclass
+class Study:
+    """Where the runs of one study live, and how they are integrated."""
+
+    out: Path
+    years: float = 1.0
+    tol: float = 1e-12
+    gravity_gradient: bool = True
+    workers: int | None = None
+    scheduler: str | None = None
+    _cache: dict = field(default_factory=dict)
+
+    def rundir(self) -> RunDir:
+        identity = {"years": self.years, "tol": self.tol, "gravity_gradient":
+                    self.gravity_gradient}  # fmt: skip
+        return RunDir(self.out / "runs", identity)
+
+    def run(self, tasks: list[Task], label: str) -> dict[str, Run]:
+        rd = self.rundir()
+        run_ensemble(tasks, rd, workers=self.workers, scheduler=self.scheduler, label=label)
+        out = {}
+        for t in tasks:
+            with np.load(rd.file(t.key)) as z:
+                import json
+
+                out[t.key] = Run(json.loads(str(z["summary"])), z["records"], z["elements"])
+        return out
+
+    def task(self, model: str, alpha_deg: float, j: int, **kw) -> Task:
+        phi0 = phi0_of_index(j, math.radians(alpha_deg))
+        tag = "_".join(f"{k}{v}" for k, v in sorted(kw.items()) if v not in (None, False))
+        key = f"{model}_a{alpha_deg:g}_j{j:03d}" + (f"_{tag}" if tag else "")
+        return Task(model=model, alpha_deg=alpha_deg, phi0=phi0, years=self.years, tol=self.tol,
+                    gravity_gradient=self.gravity_gradient, key=key, **kw)  # fmt: skip
+
+    def full(self, alpha_deg: float, js: list[int], order: int = 8) -> dict[int, Run]:
+        tasks = [self.task("full_g", alpha_deg, j, order=order) for j in js]
+        runs = self.run(tasks, f"full system, alpha {alpha_deg:g}")
+        return {j: runs[t.key] for j, t in zip(js, tasks, strict=True)}
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def sigma_differences(full: Run, avg: Run) -> dict[str, float | np.ndarray]:
+    """|Delta a|, |Delta e|, |Delta gamma| iterate by iterate on Sigma, and their maxima."""
+    n = min(len(full.elements), len(avg.elements))
+    d = np.abs(full.elements[:n] - avg.elements[:n])
+    d[:, 2] = np.abs(wrap(full.elements[:n, 2] - avg.elements[:n, 2]))
+    return {"n": n, "da": d[:, 0], "de": d[:, 1], "dgamma": d[:, 2],
+            "max_da": float(d[:, 0].max()) if n else math.nan,
+            "max_de": float(d[:, 1].max()) if n else math.nan,
+            "max_dgamma": float(d[:, 2].max()) if n else math.nan,
+            "crossings_full": len(full.elements), "crossings_avg": len(avg.elements)}  # fmt: skip
+
+
+def compare_orders(
+    study: Study, alpha_deg: float, orders: list[int], js: list[int], gg_terms: bool
+) -> dict:
+    """The order-truncation study: area factor and Sigma differences per order, and the
+    paper's baseline (Eq. 38 with A_eff* of the full run, and with Eq. 34 at <Phibar>)."""
+    from lieavg.symbolic import averaged
+
+    full = study.full(alpha_deg, js)
+    alpha = math.radians(alpha_deg)
+    eta = 0.8
+    rows = []
+    for order in orders:
+        tasks = [study.task("averaged", alpha_deg, j, order=order, averaged_gg=gg_terms)
+                 for j in js]  # fmt: skip
+        avg = study.run(tasks, f"averaged order {order}")
+        errs, errs_window, diffs = [], [], []
+        for j, t in zip(js, tasks, strict=True):
+            s = full[j].summary
+            J = avg[t.key].summary["J"]
+            a_series = averaged.area_factors_numeric(J, alpha, eta, order)[0]
+            errs.append(abs(a_series - s["A_eff_star_periods"]))
+            errs_window.append(abs(a_series - s["A_eff_star"]))
+            diffs.append(sigma_differences(full[j], avg[t.key]))
+        row = _row({"order": order}, errs, diffs)
+        row["area_factor_error_window"] = float(np.mean(errs_window))
+        rows.append(row)
+    base_tasks = [study.task("averaged_const", alpha_deg, j, A_eff=full[j].summary["A_eff_star"])
+                  for j in js]  # fmt: skip
+    base = study.run(base_tasks, "baseline Eq. 38 with A_eff*")
+    eq34_tasks, eq34_errs = [], []
+    for j in js:
+        s = full[j].summary
+        a34 = averaged.area_factor_paper(s["mean_Phibar"], alpha, eta)
+        eq34_errs.append(abs(a34 - s["A_eff_star_periods"]))
+        eq34_tasks.append(study.task("averaged_const", alpha_deg, j, A_eff=a34))
+    eq34 = study.run(eq34_tasks, "baseline Eq. 38 with Eq. 34")
+    baseline = _row(
+        {"method": "Eq. 38 with A_eff* of the full run (the paper's comparison)"},
+        [0.0] * len(js),
+        [sigma_differences(full[j], base[t.key]) for j, t in zip(js, base_tasks, strict=True)],
+    )
+    baseline_eq34 = _row(
+        {"method": "Eq. 38 with Eq. 34 at <Phibar>"},
+        eq34_errs,
+        [sigma_differences(full[j], eq34[t.key]) for j, t in zip(js, eq34_tasks, strict=True)],
+    )
+    per_ic = [{"j": j, "A_eff_star": full[j].summary["A_eff_star"],
+               "A_eff_star_periods": full[j].summary["A_eff_star_periods"],
+               "mean_Phibar": full[j].summary["mean_Phibar"],
+               "stop_reason": full[j].summary["stop_reason"]} for j in js]  # fmt: skip
+    return {"alpha_deg": alpha_deg, "years": study.years, "js": js, "gg_terms": gg_terms,
+            "gravity_gradient": study.gravity_gradient, "orders": rows, "baseline": baseline,
+            "baseline_eq34": baseline_eq34, "initial_conditions": per_ic}  # fmt: skip
+
+
+def _row(head: dict, errs: list[float], diffs: list[dict]) -> dict:
+    return head | {
+        "area_factor_error": float(np.mean(errs)),
+        "area_factor_error_max": float(np.max(errs)),
+        "max_da": float(max(d["max_da"] for d in diffs)),
+        "max_de": float(max(d["max_de"] for d in diffs)),
+        "max_dgamma": float(max(d["max_dgamma"] for d in diffs)),
+        "mean_max_da": float(np.mean([d["max_da"] for d in diffs])),
+        "mean_max_de": float(np.mean([d["max_de"] for d in diffs])),
+        "mean_max_dgamma": float(np.mean([d["max_dgamma"] for d in diffs])),
+    }
