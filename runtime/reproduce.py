@@ -170,9 +170,9 @@ def make_fig10(study: Study, alphas, js, out: Path, order: int = 8) -> list[Path
     fig.tight_layout()
     png = plots.save(fig, out / "fig10.png")
     plt.close(fig)
-    return [png, _csv(out / "fig10.csv", ["alpha_deg", "j", "mean_Phibar", "A_eff_star",
-                                          "A_eff_eq34", f"A_eff_order{order}_at_J_star", "full_year"],
-                      rows)]  # fmt: skip
+    header = ["alpha_deg", "j", "mean_Phibar", "A_eff_star", "A_eff_eq34",
+              f"A_eff_order{order}_at_J_star", "full_year"]  # fmt: skip
+    return [png, _csv(out / "fig10.csv", header, rows)]
 
 
 def make_fig11(study: Study, alphas, js, out: Path) -> list[Path]:

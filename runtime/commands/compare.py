@@ -19,7 +19,9 @@ def order_list(text: str) -> list[int]:
     try:
         orders = [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of integers"
+        ) from None
     if not orders or any(o < 1 or o > 40 for o in orders):
         raise argparse.ArgumentTypeError(f"orders {text!r} must be integers in 1..40")
     return sorted(set(orders))

@@ -18,7 +18,9 @@ def alpha_list(text: str) -> list[float]:
     try:
         vals = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of degrees")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of degrees"
+        ) from None
     if not vals or any(not 0 < v < 90 for v in vals):
         raise argparse.ArgumentTypeError(f"apertures {text!r} must be in (0, 90) deg")
     return vals
