@@ -49,7 +49,8 @@ class Study:
     def rundir(self) -> RunDir:
         identity = {"years": self.years, "tol": self.tol, "gravity_gradient":
                     self.gravity_gradient}  # fmt: skip
-        return RunDir(self.out / "runs", identity)
+        tag = f"{self.years:g}y-tol{self.tol:g}-{'gg' if self.gravity_gradient else 'nogg'}"
+        return RunDir(self.out / f"runs-{tag}", identity)
 
     def run(self, tasks: list[Task], label: str) -> dict[str, Run]:
         rd = self.rundir()

@@ -173,6 +173,7 @@ def model_input_hash(model: OdeModel, extra: object = None) -> str:
         model.rhs,
         [(r.name, r.index, r.lit, r.rhs) for r in model.regions],
         model.switching,
+        sorted(model.observables.items()),
         extra,
         template_sources(),
     )

@@ -117,7 +117,11 @@ def test_averaged_model_is_eq38_with_series_factors(order: int) -> None:
     vals = [float(v) for v in obs(0, X0[2:], P0 + [0.03])]
     assert vals[3] == 0.03
     assert vals[5] == pytest.approx(float(averaged.frequency(order).subs(J, 0.03)), rel=1e-15)
-    assert vals[4] == pytest.approx(0.03, rel=1e-12)  # <Phibar> = J without gravity gradient
+    from lieavg.symbolic.model import observables
+
+    mean_phibar = averaged.averaged_observable(observables()["Phibar"], order)
+    assert vals[4] == pytest.approx(float(mean_phibar.subs(J, 0.03)), rel=1e-15)
+    assert abs(vals[4] - 0.03) < 1e-4  # the mean of the osculating action is close to J
 
 
 def test_averaged_gg_uses_the_state() -> None:

@@ -1,67 +1,126 @@
 """``lieavg demo``: the README's main job on its embedded default.
 
-Derives the model from first principles, checks it against the paper's printed formulas where
-they are right, and prints Tables 2-3 of the paper recomputed from the derivation.
+Derives the model from first principles, generates and compiles its C code, integrates the full
+system and the averaged systems of order 1 and 8 for one aperture over about 0.02 year, and
+prints what the series predicts next to what the integration measures. Writes a PNG and the
+data under ./lieavg-demo/ (or --out).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import time
+from pathlib import Path
+
+from lieavg.runtime.commands._common import alpha_degrees, finite_float
 
 NAME = "demo"
-HELP = "derive the model, print its summary and the paper's Tables 2-3"
+HELP = "the main job: derive, generate, compile, integrate full and averaged, compare"
 ORDER = 0
-
-TABLE_ALPHAS = (35.0, 40.0, 45.0, 60.0)
-TABLE_ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--eta", type=float, default=0.8, help="reflectance (default 0.8)")
+    p.add_argument("--alpha", type=finite_float, default=45.0, help="aperture [deg] (45)")
+    p.add_argument("--j", type=int, default=300, help="Eq. 36 initial condition index (300)")
+    p.add_argument("--years", type=finite_float, default=0.02, help="span in years (0.02)")
+    p.add_argument("--out", default="lieavg-demo", help="output folder (lieavg-demo)")
 
 
-def model_summary() -> list[str]:
-    import sympy as sp
-
-    from lieavg.symbolic import model
-    from lieavg.symbolic.derivation import torque_coefficients
-
-    tc = torque_coefficients()
-    g = model.full_g()
-    a_u, a_perp = model.srp_factors_g()
-    lines = [
-        "Derived from Eq. 1-3 and the two-panel geometry (docs/model.md):",
-        f"  k11 = {sp.factor(tc.k11)}",
-        f"  k20 = {sp.factor(tc.k20)}",
-        f"  k02 = {sp.factor(tc.k02)}",
-        "  M1(phi), both panels lit        = " + str(tc.M1_both),
-        "  M1(phi), one panel (alpha<phi<pi-alpha) = " + str(tc.M1_minus_only),
-        f"  SRP factor along u (G)   a_u    = {sp.simplify(sp.fu(a_u))}",
-        f"  SRP factor along u_perp  a_perp = {sp.simplify(sp.fu(a_perp))}",
-        f"  K_eps in G = {model.fast_hamiltonian_g()}",
-        f"Model {g.name}: states {', '.join(g.state_names)}; params {', '.join(g.param_names)}",
-    ]
-    lines += [f"  {s}' = {e}" for s, e in zip(g.state_names, g.rhs, strict=True)][:2]
-    return lines
-
-
-def tables(eta: float) -> list[str]:
-    from lieavg.runtime.commands.constants import compute
-
-    cols = [compute(a, 0.0, eta) for a in TABLE_ALPHAS]
-    head = "              " + "".join(f"alpha={a:>4.0f} deg, d=0 m   " for a in TABLE_ALPHAS)
-    lines = ["Tables 2-3 (recomputed):", head]
-    for row in TABLE_ROWS:
-        label = "time unit s" if row == "time_unit_s" else row
-        lines.append(f"  {label:<12}" + "".join(f"{c[row]:<26.15e}" for c in cols))
-    return lines
+def _say(msg: str, start: float) -> None:
+    print(f"[{time.perf_counter() - start:6.1f} s] {msg}", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime import plots
+    from lieavg.runtime.errors import UsageError
+    from lieavg.runtime.integrate import integrator
+    from lieavg.runtime.studies import Study, sigma_differences
+    from lieavg.symbolic import averaged, model
+    from lieavg.symbolic.derivation import torque_coefficients
+    from lieavg.symbolic.parameters import SailParameters
+    from lieavg.symbolic.scaling import constants
+
+    alpha_degrees(args.alpha)
+    if not 0 <= args.j < 480:
+        raise UsageError(f"--j {args.j} is outside 0..479")
+    if not 0 < args.years <= 1:
+        raise UsageError(f"--years {args.years} must be in (0, 1]")
     start = time.perf_counter()
-    print("\n".join(model_summary()))
+    out = Path(args.out)
+    tc = torque_coefficients()
+    g = model.full_g()
+    p = SailParameters.from_degrees(args.alpha)
+    c = constants(p)
+    _say(f"derived the SRP torque from Eq. 3: M1 = {tc.M1_both} in G; k11 = {c.k11:.10g} m kg, "
+         f"k20 = {c.k20:.10g}, k02 = {c.k02:.10g}", start)  # fmt: skip
+    _say(f"model {g.name}: states {', '.join(g.state_names)}; "
+         f"params {', '.join(g.param_names)}", start)  # fmt: skip
+    _say(f"alpha = {args.alpha:g} deg: c1 = {c.c1:.12g}, eps = {c.eps:.12g}, "
+         f"time unit = {c.time_unit_s:.10g} s", start)  # fmt: skip
+    for name, order in (("full_g", None), ("averaged", 1), ("averaged", 8)):
+        integrator(name, order) if order else integrator(name)
+    integrator("averaged_const")
+    _say("generated and compiled the C of full_g, averaged_n1, averaged_n8 (cached)", start)
+
+    # gravity gradient off: the attitude is then exactly the pendulum the series describes
+    study = Study(out, years=args.years, gravity_gradient=False)
+    full = study.full(args.alpha, [args.j])[args.j]
+    s = full.summary
+    _say(f"full system: {s['steps']} steps, {s['crossings']} crossings of Sigma, "
+         f"{s['wall_s']:.2f} s", start)  # fmt: skip
+    rows, diffs = [], {}
+    for order in (1, 8):
+        task = study.task("averaged", args.alpha, args.j, order=order)
+        avg = study.run([task], f"averaged order {order}")[task.key]
+        J = avg.summary["J"]
+        A, _, om = averaged.area_factors_numeric(J, p.alpha, p.eta, order)
+        d = sigma_differences(full, avg)
+        diffs[f"order {order}"] = d
+        rows.append({"row": f"order {order}", "J": J, "omega": om, "A_eff": A,
+                     "max_da": d["max_da"], "max_de": d["max_de"],
+                     "max_dgamma": d["max_dgamma"]})  # fmt: skip
+    a34 = averaged.area_factor_paper(s["mean_Phibar"], p.alpha, p.eta)
+    task = study.task("averaged_const", args.alpha, args.j, A_eff=a34)
+    base = study.run([task], "Eq. 38 with Eq. 34")[task.key]
+    d = sigma_differences(full, base)
+    diffs["Eq. 38 + Eq. 34"] = d
+    rows.append({"row": "paper (Eq. 34)", "J": s["mean_Phibar"], "omega": math.nan,
+                 "A_eff": a34, "max_da": d["max_da"], "max_de": d["max_de"],
+                 "max_dgamma": d["max_dgamma"]})  # fmt: skip
+    measured = {"omega": s["omega_measured"], "A_eff": s["A_eff_star_periods"]}
+    _say("averaged systems integrated", start)
+
     print()
-    print("\n".join(tables(args.eta)))
-    print(f"\n(done in {time.perf_counter() - start:.1f} s)")
+    print(f"alpha = {args.alpha:g} deg, j = {args.j} (phi0 = {s['phi0']:.6f} rad), "
+          f"{args.years:g} year, gravity gradient off")  # fmt: skip
+    print(f"measured in the full run: omega = {measured['omega']:.12f}, "
+          f"A_eff* = {measured['A_eff']:.12f}")  # fmt: skip
+    print(f"{'':<16}{'omega err':>12}{'A_eff err':>12}{'max|da|':>11}{'max|de|':>11}"
+          f"{'max|dgam|':>11}")  # fmt: skip
+    for r in rows:
+        om_err = abs(r["omega"] - measured["omega"]) if not math.isnan(r["omega"]) else math.nan
+        print(f"{r['row']:<16}{om_err:>12.2e}{abs(r['A_eff'] - measured['A_eff']):>12.2e}"
+              f"{r['max_da']:>11.2e}{r['max_de']:>11.2e}{r['max_dgamma']:>11.2e}")  # fmt: skip
+    result = {"alpha_deg": args.alpha, "j": args.j, "years": args.years,
+              "measured": measured, "rows": rows, "full": s}  # fmt: skip
+    (out / "demo.json").write_text(json.dumps(result, indent=2))
+
+    plt = plots.pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for label, d in diffs.items():
+        axes[0].semilogy(d["de"] + 1e-18, lw=0.8, label=label)
+        axes[1].semilogy(d["dgamma"] + 1e-18, lw=0.8, label=label)
+    axes[0].set_ylabel("|e_averaged - e_full| on Sigma")
+    axes[1].set_ylabel("|gamma_averaged - gamma_full| [rad]")
+    for ax in axes:
+        ax.set_xlabel("iterate on Sigma")
+        ax.legend(fontsize=8)
+    fig.suptitle(f"averaged vs full, alpha = {args.alpha:g} deg, j = {args.j}")
+    fig.tight_layout()
+    png = plots.save(fig, out / "demo.png")
+    plt.close(fig)
+    print(f"\nwrote {out / 'demo.json'}, {png} and the runs under {out / 'runs'}")
+    _say("done", start)
     return 0
