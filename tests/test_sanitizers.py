@@ -21,8 +21,8 @@ int main(void)
     double p[7] = {%(p)s};
     double y[10] = {%(y0)s, 0.0, 0.0, 0.0};
     double records[64 * 14], t_out[1] = {1.0}, y_out[10];
-    long counts[6];
-    double times[3];
+    long counts[8];
+    double times[3 + 2 * 3];
     int rc = lieavg_full_g_integrate(opts, p, y, records, t_out, 1, y_out, counts, times);
     printf("%%d %%ld %%ld %%.17g\n", rc, counts[0], counts[3], y[2]);
     return rc != 0;

@@ -34,7 +34,8 @@ def test_reproduce_tables_and_cheap_figures(tmp_path):
     out = tmp_path / "rep"
     for what in ("table2", "table3", "fig6", "fig9"):
         assert main(["reproduce", what, "--out", str(out)]) == 0
-    rows = list(csv.reader(open(out / "table3.csv")))
+    with open(out / "table3.csv") as fh:
+        rows = list(csv.reader(fh))
     assert rows[0][0] == "quantity" and len(rows) == 7
     for r in rows[1:]:  # lieavg vs printed, both apertures
         assert float(r[3]) < 1e-12 and float(r[6]) < 1e-12

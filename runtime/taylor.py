@@ -1,0 +1,270 @@
+"""Compile and call the generated Taylor integrators (ctypes; the GIL is released in C).
+
+`TaylorIntegrator.run` has the signature of `integrate.Integrator.run` and returns the same
+`Trajectory`; `run_batch` integrates many initial conditions in SIMD lanes (per-lane step
+sizes, lanes refilled as trajectories finish), split over threads.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache
+
+import numpy as np
+
+from lieavg.runtime import ccompile
+from lieavg.runtime.integrate import STOP_REASONS, Trajectory
+
+_dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+_lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
+# -O3 lets the compiler vectorize the lane loops; -march=native picks the machine's SIMD width
+# (the library cache is per machine, keyed by the flags as well as the source).
+TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-shared", "-fPIC", "-Wall", "-Wextra",
+                "-Werror", "-pedantic")  # fmt: skip
+DEFAULT_LANES = 8
+
+
+def _load(source, flags=TAYLOR_FLAGS):
+    return ctypes.CDLL(str(ccompile.compile_shared(source.sources, flags=flags)))
+
+
+class TaylorIntegrator:
+    """A compiled Taylor integrator for one model (see ``symbolic.emit_taylor``).
+
+    ``source`` is the one-lane source (used by `run`, `coefficients`, `rhs`); ``batch_source``
+    the multi-lane one for `run_batch` (built lazily from ``model`` when not given).
+    """
+
+    def __init__(self, source, batch_source=None, model=None, real: str = "double"):
+        self.source = source
+        self.model = source.model
+        self.state_names = source.state_names
+        self.param_names = source.param_names
+        self.quad_names = source.quad_names
+        self.ns, self.nq = len(source.state_names), len(source.quad_names)
+        self.real = real
+        self._sfx = "" if real == "double" else "_ld"
+        self._model_obj = model
+        self._batch_source = batch_source
+        self._batch_fn = None
+        self._lib = _load(source)
+        self._fn = self._entry(self._lib)
+        coeffs = getattr(self._lib, f"lieavg_{self.model}_taylor_coeffs")
+        coeffs.restype = ctypes.c_int
+        coeffs.argtypes = [_dptr, _dptr, ctypes.c_int, _dptr]
+        self._coeffs = coeffs
+        rhs = getattr(self._lib, f"lieavg_{self.model}_taylor_rhs")
+        rhs.restype = ctypes.c_int
+        rhs.argtypes = [_dptr, _dptr, _dptr]
+        self._rhs = rhs
+        info = np.zeros(5, dtype=np.int64)
+        fn = getattr(self._lib, f"lieavg_{self.model}_taylor_info")
+        fn.argtypes = [_lptr]
+        fn(info)
+        self.n_nodes, self.n_consts, _, self.max_order, self.real_bytes = map(int, info)
+
+    def _entry(self, lib):
+        fn = getattr(lib, f"lieavg_{self.model}_taylor{self._sfx}")
+        fn.restype = ctypes.c_int
+        fn.argtypes = [_dptr, ctypes.c_long, _dptr, ctypes.c_long, _dptr, _dptr, _dptr,
+                       ctypes.c_long, _dptr, _lptr, _dptr]  # fmt: skip
+        return fn
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def params_vector(self, values: dict[str, float]) -> np.ndarray:
+        missing = [n for n in self.param_names if n not in values]
+        if missing:
+            raise KeyError(f"missing parameters for {self.model}: {missing}")
+        return np.array([float(values[n]) for n in self.param_names])
+
+    def _pvec(self, params) -> np.ndarray:
+        p = params if isinstance(params, np.ndarray) else self.params_vector(params)
+        return np.ascontiguousarray(p, dtype=np.float64)
+
+    @staticmethod
+    def order_for(rtol: float, atol: float) -> int:
+        """The Taylor order the integrator uses at this tolerance: ceil(-ln(tol) / 2 + 1)."""
+        import math
+
+        return max(2, math.ceil(-math.log(min(rtol, atol)) / 2 + 1))
+
+    def coefficients(self, y, params, order: int) -> np.ndarray:
+        """Normalized Taylor coefficients (order + 1, ns + nq) of the solution through y."""
+        out = np.zeros((order + 1) * (self.ns + self.nq))
+        y0 = np.asarray(y, dtype=float)
+        y = np.zeros(self.ns + self.nq)
+        y[: len(y0)] = y0[: self.ns + self.nq]
+        if self._coeffs(self._pvec(params), np.ascontiguousarray(y), order, out) != 0:
+            raise ValueError(f"order must be in 1..{self.max_order}, got {order}")
+        return out.reshape(order + 1, self.ns + self.nq)
+
+    def rhs(self, y, params) -> np.ndarray:
+        """The rhs and the quadrature integrands at y, from the decomposition (order 0)."""
+        out = np.zeros(self.ns + self.nq)
+        self._rhs(self._pvec(params), np.ascontiguousarray(y[: self.ns], dtype=float), out)
+        return out
+
+    # -- integration -----------------------------------------------------------------------------
+    def _call(self, fn, y0s, p, p_stride, t1, t0, rtol, atol, hmax, max_steps, max_records, t_out,
+              order):  # fmt: skip
+        n = len(y0s)
+        y = np.zeros((n, self.ns + self.nq))
+        y[:, : self.ns] = y0s
+        nrec = 1 + self.ns + 2 * self.nq
+        records = np.zeros((n, max_records, nrec))
+        t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
+        samples = np.zeros((n, max(len(t_out), 1), self.ns + self.nq))
+        counts = np.zeros((n, 8), dtype=np.int64)
+        times = np.full((n, 3 + 2 * self.nq), np.nan)
+        opts = np.array([t0, t1, rtol, atol, 0.0, hmax, float(max_steps), float(max_records),
+                         float(order or 0)])  # fmt: skip
+        rc = fn(opts, n, p, p_stride, y, records, t_out, len(t_out),
+                samples, counts, times)  # fmt: skip
+        if rc != 0:
+            raise MemoryError("the Taylor integrator could not allocate its workspace")
+        p_order = order or self.order_for(rtol, atol)
+        return [
+            Trajectory(
+                model=self.model,
+                state_names=self.state_names,
+                quad_names=self.quad_names,
+                t0=t0,
+                t_end=float(times[m, 0]),
+                y_end=y[m].copy(),
+                records=records[m, : counts[m, 3]].copy(),
+                samples=samples[m, : len(t_out)].copy(),
+                stop_reason=STOP_REASONS[int(counts[m, 4])],
+                steps=int(counts[m, 0]),
+                rejected=0,
+                nfev=int(counts[m, 2]),
+                phi_upcrossings=int(counts[m, 5]),
+                t_first_up=float(times[m, 1]),
+                t_last_up=float(times[m, 2]),
+                region_switches=0,
+                final_region=0,
+                extra={
+                    "quad_first_up": times[m, 3 : 3 + self.nq].copy(),
+                    "quad_last_up": times[m, 3 + self.nq :].copy(),
+                    "integrator": "taylor",
+                    "order": min(p_order, self.max_order),
+                    "real": self.real,
+                },
+            )
+            for m in range(n)
+        ]
+
+    def run(
+        self,
+        y0,
+        params: dict[str, float] | np.ndarray,
+        t1: float,
+        *,
+        t0: float = 0.0,
+        rtol: float = 1e-12,
+        atol: float = 1e-12,
+        h0: float = 0.0,
+        hmax: float = 0.0,
+        max_steps: int = 100_000_000,
+        max_records: int | None = None,
+        t_out=None,
+        order: int | None = None,
+    ) -> Trajectory:
+        """Integrate one initial condition (as `Integrator.run`; h0 is unused: the Taylor
+        step comes from the coefficients). ``order`` overrides the order from the tolerance."""
+        del h0
+        if max_records is None:
+            max_records = 64 + int(abs(t1 - t0))
+        y0s = np.asarray(y0, dtype=float)[None, : self.ns]
+        return self._call(self._fn, y0s, self._pvec(params), 0, t1, t0, rtol, atol, hmax,
+                          max_steps, max_records, t_out, order)[0]  # fmt: skip
+
+    def run_batch(
+        self,
+        y0s,
+        params: dict[str, float] | np.ndarray,
+        t1: float,
+        *,
+        t0: float = 0.0,
+        rtol: float = 1e-12,
+        atol: float = 1e-12,
+        hmax: float = 0.0,
+        max_steps: int = 100_000_000,
+        max_records: int | None = None,
+        t_out=None,
+        order: int | None = None,
+        threads: int | None = None,
+    ) -> list[Trajectory]:
+        """Integrate many initial conditions (rows of y0s) in SIMD lanes on ``threads`` threads
+        (default: the CPUs available). ``params``: one set for all, or an array with one row
+        per trajectory."""
+        fn = self._batch_entry()
+        y0s = np.ascontiguousarray(np.atleast_2d(np.asarray(y0s, dtype=float))[:, : self.ns])
+        n = len(y0s)
+        if max_records is None:
+            max_records = 64 + int(abs(t1 - t0))
+        if isinstance(params, np.ndarray) and params.ndim == 2:
+            pm = np.ascontiguousarray(params, dtype=np.float64)
+            if pm.shape != (n, len(self.param_names)):
+                raise ValueError(f"params must be ({n}, {len(self.param_names)}), got {pm.shape}")
+            stride = pm.shape[1]
+        else:
+            pm, stride = self._pvec(params), 0
+        if threads is None:
+            threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+        threads = max(1, min(int(threads), n))
+        chunks = np.array_split(np.arange(n), threads)
+
+        def work(idx):
+            p = pm[idx] if stride else pm
+            return self._call(fn, y0s[idx], np.ascontiguousarray(p), stride, t1, t0, rtol, atol,
+                              hmax, max_steps, max_records, t_out, order)  # fmt: skip
+
+        if threads == 1:
+            return work(chunks[0])
+        with ThreadPoolExecutor(threads) as ex:
+            parts = list(ex.map(work, chunks))
+        return [tr for part in parts for tr in part]
+
+    def _batch_entry(self):
+        if self._batch_fn is None:
+            if self._batch_source is None:
+                from lieavg.symbolic import emit_taylor
+
+                self._batch_source = emit_taylor.taylor_source(
+                    self._model_obj, real=self.real, lanes=DEFAULT_LANES, with_coeffs=False
+                )
+            self._batch_fn = self._entry(_load(self._batch_source))
+        return self._batch_fn
+
+
+def _model(model_name: str, order: int | None, gg: bool):
+    from lieavg.symbolic import model
+
+    if model_name in ("full_g", "full_piecewise"):
+        return model.MODELS[model_name]()
+    if model_name == "averaged":
+        from lieavg.symbolic.averaged_model import averaged_model
+
+        return averaged_model(order, gg=gg)
+    raise ValueError(f"no Taylor integrator for model {model_name!r}")
+
+
+@cache
+def taylor_integrator(
+    model_name: str,
+    order: int | None = None,
+    gg: bool = False,
+    *,
+    real: str = "double",
+    lanes: int = DEFAULT_LANES,
+) -> TaylorIntegrator:
+    """The compiled Taylor integrator of a named model (built once per process, cached on
+    disk). ``order`` is the averaging order of the averaged model, not the Taylor order."""
+    from lieavg.symbolic import emit_taylor
+
+    m = _model(model_name, order, gg)
+    single = emit_taylor.taylor_source(m, real=real, lanes=1)
+    batch = emit_taylor.taylor_source(m, real=real, lanes=lanes, with_coeffs=False)
+    return TaylorIntegrator(single, batch, model=m, real=real)

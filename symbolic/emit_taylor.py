@@ -1,0 +1,293 @@
+"""C source of the runtime's Taylor integrator for one model, from ``templates/taylor.c.j2``.
+
+The model's rhs and its quadrature integrands (the same observables as the DOP853 path: Phibar
+and the SRP factors a_u, a_perp for the full model in G) are decomposed into elementary
+operations (`symbolic.taylor_decompose`); this module prints, for each node, the C of its
+order-0 value and of its order-n recurrence, and renders the template around them: the
+parameter-only constants, the step-size control, events on the step polynomial and the
+lane-batched driver. ``real`` picks the floating-point type (``LIEAVG_REAL``; "long double" for
+reference runs); literals are printed through the ``RL()`` macro so they keep that precision.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from . import __version__, model
+from .codegen_common import sha256_text
+from .emit_integrator import IntegratorSource, _env
+from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
+
+PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)
+REALS = ("double", "long double")
+
+
+def _literal(v: sp.Expr) -> str:
+    """A numeric literal at full precision of either real type, through RL()."""
+    if v.is_Integer:
+        s = f"RL({abs(int(v))}.0)"
+    elif v.is_Rational:
+        s = f"(RL({abs(v.p)}.0) / RL({v.q}.0))"
+    else:
+        s = f"RL({sp.N(abs(v), 36)})"
+    return f"(-{s})" if v < 0 else s
+
+
+class _Printer(C99CodePrinter):
+    """C99 printer for the constants: parameters as p[i], literals through RL()."""
+
+    def __init__(self, params: dict[sp.Symbol, str]):
+        super().__init__({"math_macros": {}})
+        self._params = params
+
+    def _print_Symbol(self, expr):  # noqa: N802 - SymPy's printer protocol
+        return self._params.get(expr, expr.name)
+
+    def _print_Integer(self, expr):  # noqa: N802
+        return _literal(expr)
+
+    def _print_Rational(self, expr):  # noqa: N802
+        return _literal(expr)
+
+    def _print_Float(self, expr):  # noqa: N802
+        return _literal(expr)
+
+    def _print_NumberSymbol(self, expr):  # noqa: N802
+        return _literal(sp.Float(expr.evalf(40), 40))
+
+    _print_Pi = _print_NumberSymbol
+    _print_Exp1 = _print_NumberSymbol
+
+    def _print_Pow(self, expr):  # noqa: N802
+        if expr.exp == sp.Rational(1, 2):
+            return f"sqrt({self._print(expr.base)})"
+        if expr.exp.is_Integer and 0 < expr.exp <= 4:
+            b = self.parenthesize(expr.base, 100)
+            return "(" + "*".join([b] * int(expr.exp)) + ")"
+        return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"
+
+
+def _lo(n_minus: int) -> str:
+    """max(0, n - d) for a degree bound d (INF: 0)."""
+    return "0" if n_minus >= INF else f"(n > {n_minus} ? n - {n_minus} : 0)"
+
+
+def _hi(d: int) -> str:
+    return "n" if d >= INF else f"(n < {d} ? n : {d})"
+
+
+class _Code:
+    """C lines of one decomposition."""
+
+    def __init__(self, d: TaylorDecomposition, quad: tuple[Operand, ...]):
+        self.d = d
+        self.quad = quad
+        consts = d.constants()
+        self.kidx = {c: i for i, c in enumerate(consts)}
+        self.consts = consts
+
+    def weight(self, w: sp.Expr, K: Callable[[int], str]) -> str:
+        return _literal(w) if w.is_Number else K(self.kidx[w])
+
+    def operand(self, o: Operand, V: Callable[[int], str], K: Callable[[int], str]) -> str:
+        return self.weight(o.const, K) if o.is_const else V(o.node)
+
+    def const_code(self, printer: _Printer) -> list[str]:
+        if not self.consts:
+            return []
+        subs, reduced = sp.cse(self.consts, symbols=sp.numbered_symbols("k"), order="canonical")
+        lines = [f"const R {s} = {printer.doprint(e)};" for s, e in subs]
+        lines += [f"k[{i}] = {printer.doprint(e)};" for i, e in enumerate(reduced)]
+        return lines
+
+    def order0(self, V, K, A) -> list[str]:
+        out = []
+        for i, nd in enumerate(self.d.nodes):
+            a = [V(j) for j in nd.args]
+            op = nd.op
+            if op == "var" or op == "cos":
+                continue
+            if op == "const":
+                out.append(f"{V(i)} = {self.weight(nd.consts[0], K)};")
+            elif op == "lin":
+                terms = [f"{self.weight(w, K)} * {x}" for w, x in zip(nd.consts[:-1], a, strict=True)]
+                off = nd.consts[-1]
+                if off != 0:
+                    terms.append(self.weight(off, K))
+                out.append(f"{V(i)} = {' + '.join(terms)};")
+            elif op == "mul":
+                out.append(f"{V(i)} = {a[0]} * {a[1]};")
+            elif op == "sqr":
+                out.append(f"{V(i)} = {a[0]} * {a[0]};")
+            elif op == "sqrt":
+                out.append(f"{V(i)} = sqrt({a[0]}); {A(i)} = 1 / (2 * {V(i)});")
+            elif op == "pow":
+                out.append(f"{V(i)} = pow({a[0]}, {_literal(nd.consts[0])}); {A(i)} = 1 / {a[0]};")
+            elif op == "div":
+                out.append(f"{A(i)} = 1 / {a[1]}; {V(i)} = {a[0]} * {A(i)};")
+            elif op == "sin":
+                out.append(f"{V(i)} = sin({a[0]}); {V(nd.partner)} = cos({a[0]});")
+            elif op == "exp":
+                out.append(f"{V(i)} = exp({a[0]});")
+            elif op == "atan2":
+                out.append(f"{V(i)} = atan2({a[0]}, {a[1]}); {A(i)} = 1 / {a[2]};")
+            else:  # pragma: no cover - the decomposition's ops are closed
+                raise AssertionError(op)
+        return out
+
+    def var_code(self) -> list[str]:
+        lines = []
+        d = self.d
+        slots = [(i, o) for i, o in enumerate(d.rhs)]
+        slots += [(len(d.nodes) + q, o) for q, o in enumerate(self.quad)]
+        for i, o in slots:
+            if o.is_const:
+                if o.const != 0:
+                    w = self.weight(o.const, lambda k: f"K[{k} * W + l]")
+                    lines.append(f"if (n == 1) LANELOOP CF({i})[W + l] = {w};")
+            else:
+                lines.append(f"LANELOOP CF({i})[n * W + l] = CF({o.node})[(n - 1) * W + l] * invn;")
+        return lines
+
+    def ordern(self) -> list[str]:
+        out = []
+        nodes = self.d.nodes
+        for i, nd in enumerate(nodes):
+            op, a = nd.op, nd.args
+            if op in ("var", "cos", "const"):
+                continue
+            deg = [nodes[j].degree for j in a]
+            if op == "lin":
+                terms = [
+                    f"{self.weight(w, lambda k: f'K[{k} * W + l]')} * CF({j})[n * W + l]"
+                    for w, j in zip(nd.consts[:-1], a, strict=True)
+                ]
+                line = f"LANELOOP CF({i})[n * W + l] = {' + '.join(terms)};"
+            elif op == "mul":
+                lo, hi = _lo(deg[1]), _hi(deg[0])
+                line = f"tz_mul(CF({i}), CF({a[0]}), CF({a[1]}), n, {lo}, {hi});"
+            elif op == "sqr":
+                line = f"tz_sqr(CF({i}), CF({a[0]}), n);"
+            elif op == "sqrt":
+                line = f"tz_sqrt(CF({i}), CF({a[0]}), AUXP({i}), n);"
+            elif op == "pow":
+                e = _literal(nd.consts[0])
+                line = f"tz_pow(CF({i}), CF({a[0]}), AUXP({i}), {e}, n, {_lo(deg[0])}, invn);"
+            elif op == "div":
+                line = f"tz_div(CF({i}), CF({a[0]}), CF({a[1]}), AUXP({i}), n, {_hi(deg[1])});"
+            elif op == "sin":
+                hi = _hi(deg[0])
+                line = f"tz_sincos(CF({i}), CF({nd.partner}), CF({a[0]}), n, {hi}, invn);"
+            elif op == "exp":
+                line = f"tz_exp(CF({i}), CF({a[0]}), n, {_hi(deg[0])}, invn);"
+            elif op == "atan2":
+                line = f"tz_atan2(CF({i}), CF({a[0]}), CF({a[1]}), CF({a[2]}), AUXP({i}), n, invn);"
+            else:  # pragma: no cover
+                raise AssertionError(op)
+            if nd.degree < INF:  # higher coefficients are zero (the workspace starts zeroed)
+                line = f"if (n <= {nd.degree}) {{ {line} }}"
+            out.append(line)
+        return out
+
+
+def model_for_taylor(m: model.OdeModel) -> tuple[dict[str, sp.Expr], bool]:
+    """Quadrature integrands (as the DOP853 path) and whether the model has the G guard."""
+    full = "phi" in m.state_names
+    if m.regions:
+        raise NotImplementedError(
+            "the Taylor integrator does not handle the piecewise model's region switches yet; "
+            "use the dop853 integrator for full_piecewise"
+        )
+    if full:
+        a_u, a_perp = model.srp_factors_g()
+        return {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}, True
+    return {}, False
+
+
+def taylor_source(
+    m: model.OdeModel, *, real: str = "double", lanes: int = 1, with_coeffs: bool = True
+) -> IntegratorSource:
+    """Render the Taylor integrator of ``m`` (full_g or an averaged model) with ``lanes`` lanes.
+
+    The entry point is ``lieavg_<model>_taylor``; with ``with_coeffs`` the source also exports
+    ``_taylor_coeffs`` (coefficients at a state), ``_taylor_rhs`` and ``_taylor_info``.
+    """
+    if real not in REALS:
+        raise ValueError(f"real must be one of {REALS}, got {real!r}")
+    if not isinstance(lanes, int) or not 1 <= lanes <= 64:
+        raise ValueError(f"lanes must be an integer in 1..64, got {lanes!r}")
+    quad, guard = model_for_taylor(m)
+    d = decompose(m.states, m.params, m.rhs, {"quad": list(quad.values())})
+    qops = d.outputs["quad"]
+    code = _Code(d, qops)
+    names = m.state_names
+    pnames = {s: f"((R)p[{i}])" for i, s in enumerate(m.params)}
+    ns = len(names)
+    sfx = "" if real == "double" else "_ld"
+
+    def vb(i: int) -> str:
+        return f"c[(size_t)({i}) * (PMAX + 1) * W + l]"
+
+    def kb(i: int) -> str:
+        return f"K[{i} * W + l]"
+
+    def ab(i: int) -> str:
+        return f"aux[{i} * W + l]"
+
+    def vs(i: int) -> str:
+        return f"v[{i}]"
+
+    def ks(i: int) -> str:
+        return f"k[{i}]"
+
+    def as_(i: int) -> str:
+        return f"a[{i}]"
+
+    rhs0 = [f"out[{i}] = (double)({code.operand(o, vs, ks)});" for i, o in enumerate(d.rhs)]
+    ctx = {
+        "version": __version__,
+        "model": m.name,
+        "suffix": sfx,
+        "real": real,
+        "literal_macro": "x" if real == "double" else "x##L",
+        "lanes": lanes,
+        "pmax": PMAX,
+        "ns": ns,
+        "nq": len(quad),
+        "quad_names": list(quad) or ["none"],
+        "n_nodes": len(d.nodes),
+        "n_consts": len(code.consts),
+        "n_consts_alloc": max(1, len(code.consts)),
+        "const_code": code.const_code(_Printer(pnames)),
+        "order0_code": code.order0(vb, kb, ab),
+        "order0_scalar": code.order0(vs, ks, as_),
+        "var_code": code.var_code(),
+        "ordern_code": code.ordern(),
+        "integrand_code": [f"dq[{q}] = {code.operand(o, vs, ks)};" for q, o in enumerate(qops)],
+        "rhs0_code": rhs0,
+        "with_coeffs": with_coeffs,
+        "ops": sorted({nd.op for nd in d.nodes}),
+        "ix": names.index("x"),
+        "iy": names.index("y"),
+        "x_name": "x",
+        "y_name": "y",
+        "guard": guard,
+        "iphi": names.index("phi") if guard else -1,
+        "ifreq": names.index("Phi") if guard else -1,
+        "guard_alpha_index": m.param_names.index("alpha") if guard else -1,
+    }
+    ctx["input_hash"] = sha256_text(sorted(ctx.items()))
+    text = _env().get_template("taylor.c.j2").render(**ctx)
+    fname = f"lieavg_{m.name}_taylor{sfx}_w{lanes}.c"
+    return IntegratorSource(
+        model=m.name,
+        state_names=names,
+        param_names=m.param_names,
+        quad_names=tuple(quad),
+        guard=guard,
+        sources={fname: text},
+        input_hash=ctx["input_hash"],
+    )
