@@ -70,6 +70,17 @@ class _Printer(C99CodePrinter):
         return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"
 
 
+def _pow0(a: str, e: sp.Expr) -> str:
+    """a^e at order 0: integer and half-integer exponents by sqrt and products (these
+    vectorize; pow() is a scalar library call)."""
+    k = 2 * e
+    if k.is_Integer and 0 < abs(k) <= 12:
+        base, m = (f"sqrt({a})", abs(int(k))) if k % 2 else (a, abs(int(k)) // 2)
+        prod = "*".join([base] * m)
+        return f"(1 / ({prod}))" if e < 0 else f"({prod})"
+    return f"pow({a}, {_literal(e)})"
+
+
 def _lo(n_minus: int) -> str:
     """max(0, n - d) for a degree bound d (INF: 0)."""
     return "0" if n_minus >= INF else f"(n > {n_minus} ? n - {n_minus} : 0)"
@@ -125,7 +136,7 @@ class _Code:
             elif op == "sqrt":
                 out.append(f"{V(i)} = sqrt({a[0]}); {A(i)} = 1 / (2 * {V(i)});")
             elif op == "pow":
-                out.append(f"{V(i)} = pow({a[0]}, {_literal(nd.consts[0])}); {A(i)} = 1 / {a[0]};")
+                out.append(f"{V(i)} = {_pow0(a[0], nd.consts[0])}; {A(i)} = 1 / {a[0]};")
             elif op == "div":
                 out.append(f"{A(i)} = 1 / {a[1]}; {V(i)} = {a[0]} * {A(i)};")
             elif op == "sin":
@@ -220,7 +231,10 @@ def taylor_source(
     if not isinstance(lanes, int) or not 1 <= lanes <= 64:
         raise ValueError(f"lanes must be an integer in 1..64, got {lanes!r}")
     quad, guard = model_for_taylor(m)
-    d = decompose(m.states, m.params, m.rhs, {"quad": list(quad.values())})
+    alpha_sym = next((s for s in m.params if s.name == "alpha"), None)
+    # alpha itself is a constant of the decomposition when the guard needs it
+    extra = {"guard": [alpha_sym]} if guard else {}
+    d = decompose(m.states, m.params, m.rhs, {"quad": list(quad.values()), **extra})
     qops = d.outputs["quad"]
     code = _Code(d, qops)
     names = m.state_names
@@ -278,6 +292,10 @@ def taylor_source(
         "iphi": names.index("phi") if guard else -1,
         "ifreq": names.index("Phi") if guard else -1,
         "guard_alpha_index": m.param_names.index("alpha") if guard else -1,
+        # slots whose polynomials are checked for events: x, then phi and Phi (guard)
+        "event_slots": [names.index("x")]
+        + ([names.index("phi"), names.index("Phi")] if guard else []),
+        "alpha_const": code.kidx[alpha_sym] if guard else -1,
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))
     text = _env().get_template("taylor.c.j2").render(**ctx)
