@@ -22,8 +22,9 @@ _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
 # -O3 lets the compiler vectorize the lane loops; -march=native picks the machine's SIMD width
 # (the library cache is per machine, keyed by the flags as well as the source).
 # -ffp-contract=fast: fused multiply-adds (ISO C mode turns them off by default).
-TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-shared", "-fPIC",
-                "-Wall", "-Wextra", "-Werror", "-pedantic")  # fmt: skip
+TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fopenmp-simd",
+                "-DLIEAVG_OMP_SIMD", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
+                "-pedantic")  # fmt: skip
 DEFAULT_LANES = 8
 
 

@@ -104,3 +104,27 @@ def test_export_cli_order(tmp_path) -> None:
                          capture_output=True, text=True)  # fmt: skip
     rows = np.loadtxt(res.stdout.splitlines())
     assert rows.shape == (6, 6) and rows[-1, 0] == 1.0
+
+
+def test_bundle_dop853_integrator_matches_the_runtime(tmp_path) -> None:
+    """The exported adaptive integrator (no Python) gives the runtime's trajectory."""
+    from lieavg.runtime.integrate import integrator
+    from lieavg.symbolic.model import full_g
+
+    model = full_g()
+    setup = example_setup(model)
+    out = tmp_path / "bundle"
+    export_bundle(model, out, setup)
+    subprocess.run(["make", "-s", "integrate"], cwd=out, check=True, capture_output=True)
+    t_end = setup["t_end"] * 1.1  # a bit more than one orbit: one crossing of Sigma
+    res = subprocess.run(["./integrate", repr(t_end), "1e-12"], cwd=out, check=True,
+                         capture_output=True, text=True)  # fmt: skip
+    lines = res.stdout.splitlines()
+    end = lines[-1].split()
+    sigma = np.array([[float(v) for v in ln.split()[1:]] for ln in lines if ln.startswith("sigma")])
+    traj = integrator("full_g").run([v for _, v in setup["x0"]], dict(setup["params"]), t_end)
+    assert end[0] == "end" and int(end[5]) == 0  # done
+    assert int(end[2]) == traj.steps and int(end[4]) == len(traj.records) == len(sigma)
+    assert np.max(np.abs(np.array([float(v) for v in end[6:]]) - traj.y_end[:7])) < 1e-10
+    assert len(sigma) >= 1
+    assert np.max(np.abs(sigma - traj.records[:, :8])) < 1e-10

@@ -1,8 +1,9 @@
 """``lieavg export``: a self-contained C bundle of one model that builds and runs without Python.
 
 The bundle holds the model's source and header, an example ``main.c`` (fixed-step RK4 over the
-prepared-cache ABI, printing the trajectory), a ``Makefile``, a ``CMakeLists.txt`` and a
-README. The example's parameters are the paper's sail (alpha 45 deg by default, d = 0,
+prepared-cache ABI, printing the trajectory), the runtime's adaptive DOP853 integrator with its
+events (``lieavg_<model>_dop853.c``, one translation unit with the model inlined) and its
+driver ``integrate_main.c``, a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's parameters are the paper's sail (alpha 45 deg by default, d = 0,
 eta = 0.8, constants from `scaling.constants`); the initial orbit is circular at r = 1.
 Every file is written atomically; a non-empty folder that is not an earlier bundle is refused
 unless ``--force``.
@@ -98,6 +99,15 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     ctx_values["params"] = [(n, repr(float(v))) for n, v in setup["params"]]
     ctx_values["x0"] = [(n, repr(float(v))) for n, v in setup["x0"]]
     files["main.c"] = render("example_main.c.j2", **ctx_values).encode()
+    # the runtime's adaptive DOP853 with events: one translation unit with the model inlined
+    from lieavg.symbolic.emit_integrator import integrator_source
+
+    integ = integrator_source(model)
+    unit = f"lieavg_{model.name}_dop853.c"
+    files[unit] = integ.sources[unit].encode()
+    files["integrate_main.c"] = render(
+        "integrate_main.c.j2", **ctx_values, n_quad=len(integ.quad_names)
+    ).encode()
     files["Makefile"] = render("Makefile.j2", **ctx).encode()
     files["CMakeLists.txt"] = render("CMakeLists.txt.j2", **ctx).encode()
     files["README.md"] = render("README.md.j2", **ctx).encode()

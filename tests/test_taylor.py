@@ -1,0 +1,322 @@
+"""The generated Taylor integrator: coefficients against the series of the exact flow, events
+against the DOP853 path, accuracy against a long-double reference, batches against single runs.
+
+The reference series comes from an independent route: Picard iteration on the model's SymPy rhs
+with truncated power series in 40-digit mpmath arithmetic, where every elementary function is
+applied by composition with its own Taylor expansion (sin(a0 + d) = sum sin^(k)(a0) d^k / k!,
+atan2 through the complex logarithm), so it shares nothing with the recurrences under test.
+"""
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+from lieavg.runtime import experiment as xp
+from lieavg.runtime.integrate import integrator
+from lieavg.runtime.taylor import TaylorIntegrator, taylor_integrator
+from lieavg.symbolic import emit_taylor, model, taylor_decompose
+from lieavg.symbolic.model import OdeModel
+from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.scaling import constants
+
+mpmath.mp.dps = 40
+
+
+# ---- reference: Picard iteration with composed truncated series --------------------------------
+def _mul(a, b, n):
+    return [mpmath.fsum(a[j] * b[k - j] for j in range(k + 1)) for k in range(n + 1)]
+
+
+def _compose(derivs, a, n):
+    """f(a) for a series a, given f^(k)(a_0) / k! for k = 0..n."""
+    d = [mpmath.mpf(0)] + list(a[1 : n + 1])
+    out = [derivs[0]] + [mpmath.mpf(0)] * n
+    pw = [mpmath.mpf(1)] + [mpmath.mpf(0)] * n
+    for k in range(1, n + 1):
+        pw = _mul(pw, d, n)
+        out = [o + derivs[k] * q for o, q in zip(out, pw, strict=True)]
+    return out
+
+
+def _series(e, env, n, cache):
+    if e in cache:
+        return cache[e]
+    if e in env:
+        r = env[e]
+    elif e.is_Number or e.is_NumberSymbol:
+        r = [mpmath.mpf(sp.N(e, 45))] + [mpmath.mpf(0)] * n
+    elif isinstance(e, sp.Add):
+        parts = [_series(a, env, n, cache) for a in e.args]
+        r = [mpmath.fsum(p[k] for p in parts) for k in range(n + 1)]
+    elif isinstance(e, sp.Mul):
+        r = _series(e.args[0], env, n, cache)
+        for a in e.args[1:]:
+            r = _mul(r, _series(a, env, n, cache), n)
+    elif isinstance(e, sp.Pow):
+        b = _series(e.base, env, n, cache)
+        ex = mpmath.mpf(sp.N(e.exp, 45))
+        derivs = [mpmath.binomial(ex, k) * b[0] ** (ex - k) for k in range(n + 1)]
+        r = _compose(derivs, b, n)
+    elif isinstance(e, (sp.sin, sp.cos)):
+        a = _series(e.args[0], env, n, cache)
+        cyc = [mpmath.sin(a[0]), mpmath.cos(a[0])]
+        cyc += [-cyc[0], -cyc[1]]
+        off = 0 if isinstance(e, sp.sin) else 1
+        r = _compose([cyc[(k + off) % 4] / mpmath.factorial(k) for k in range(n + 1)], a, n)
+    elif isinstance(e, sp.exp):
+        a = _series(e.args[0], env, n, cache)
+        r = _compose([mpmath.exp(a[0]) / mpmath.factorial(k) for k in range(n + 1)], a, n)
+    elif isinstance(e, sp.atan2):
+        yy, xx = (_series(a, env, n, cache) for a in e.args)
+        z = [mpmath.mpc(u, v) for u, v in zip(xx, yy, strict=True)]
+        w = [zk / z[0] for zk in z]
+        w[0] = mpmath.mpc(0)
+        # arg(z) = arg(z0) + Im log(1 + w), log(1 + w) = sum (-1)^(k+1) w^k / k
+        logs = [mpmath.mpc(0)] + [(-1) ** (k + 1) / mpmath.mpf(k) for k in range(1, n + 1)]
+        lg = _compose(logs, [mpmath.mpc(0)] + w[1:], n)
+        r = [mpmath.atan2(yy[0], xx[0])] + [mpmath.im(v) for v in lg[1:]]
+    else:
+        raise NotImplementedError(type(e))
+    cache[e] = r
+    return r
+
+
+def flow_series(m: OdeModel, state, pars, order):
+    """Normalized Taylor coefficients of the exact flow through `state`: [order + 1][ns]."""
+    pmap = {s: sp.Float(pars[s.name], 45) for s in m.params}
+    rhs = [sp.sympify(e).xreplace(pmap) for e in m.rhs]
+    X = [[mpmath.mpf(v)] for v in state]
+    for n in range(1, order + 1):  # each Picard sweep fixes one more order
+        env = dict(zip(m.states, X, strict=True))  # orders 0..n-1 known: F to order n-1
+        cache: dict = {}
+        F = [_series(e, env, n - 1, cache) for e in rhs]
+        X = [x[:n] + [f[n - 1] / n] for x, f in zip(X, F, strict=True)]
+    return np.array([[float(X[i][k]) for i in range(len(X))] for k in range(order + 1)])
+
+
+def lie_series(m: OdeModel, state, pars, order):
+    """Low orders by repeated Lie derivatives in SymPy (anchors the Picard reference)."""
+    sub = {s: sp.Float(v, 30) for s, v in zip(m.states, state, strict=True)}
+    sub |= {s: sp.Float(pars[s.name], 30) for s in m.params}
+    rows = []
+    for i, s in enumerate(m.states):
+        col, f = [], s
+        for k in range(order + 1):
+            col.append(float(f.xreplace(sub).evalf(30)) / math.factorial(k))
+            f = sum(sp.diff(f, q) * m.rhs[j] for j, q in enumerate(m.states))
+        rows.append(col)
+        del i
+    return np.array(rows).T
+
+
+def _assert_coeffs(got, ref, rtol=1e-13, floor=1e-3):
+    # relative per component, with a floor of `floor` times the largest coefficient of that
+    # order (rounding in a convolution scales with its terms, not with a cancelled result)
+    for k in range(ref.shape[0]):
+        scale = np.abs(ref[k]).max()
+        err = np.abs(got[k] - ref[k])
+        assert np.all(err <= rtol * np.maximum(np.abs(ref[k]), floor * scale) + 1e-300), (
+            k,
+            err / np.maximum(np.abs(ref[k]), 1e-300),
+        )
+
+
+# ---- fixtures ----------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def setup45():
+    p = SailParameters.from_degrees(45)
+    c = constants(p)
+    return p, c, xp.model_parameters(p, c)
+
+
+@pytest.fixture(scope="module")
+def full_taylor():
+    return taylor_integrator("full_g")
+
+
+def _random_full_state(rng, p):
+    phi = rng.uniform(-0.8, 0.8) * p.alpha
+    r = rng.uniform(0.3, 0.6)
+    th = rng.uniform(-np.pi, np.pi)
+    v = rng.uniform(1.2, 1.9)
+    return np.array([phi, rng.uniform(-0.5, 0.5), r * np.cos(th), r * np.sin(th),
+                     -v * np.sin(th + 0.2), v * np.cos(th + 0.2), rng.uniform(0, 6)])  # fmt: skip
+
+
+# ---- coefficients ------------------------------------------------------------------------------
+def test_reference_series_agrees_with_lie_derivatives(setup45, rng):
+    p, c, pars = setup45
+    m = model.full_g()
+    y = _random_full_state(rng, p)
+    _assert_coeffs(flow_series(m, y, pars, 3), lie_series(m, y, pars, 3), rtol=1e-15)
+
+
+@pytest.mark.parametrize("deg, seed", [(45, 1), (30, 2), (60, 3)])
+def test_full_g_coefficients_match_flow_series_to_order_20(full_taylor, deg, seed):
+    p = SailParameters.from_degrees(deg)
+    c = constants(p)
+    pars = xp.model_parameters(p, c)
+    rng = np.random.default_rng(seed)
+    m = model.full_g()
+    y = _random_full_state(rng, p)
+    got = full_taylor.coefficients(y, pars, 20)[:, :7]
+    _assert_coeffs(got, flow_series(m, y, pars, 20))
+    # and the same with the quadratures: their series is the integral of the integrand's
+    a_u, a_perp = model.srp_factors_g()
+    quad = [m.observables["Phibar"], a_u, a_perp]
+    ext = OdeModel("ext", "", m.time, m.states + tuple(sp.symbols("q0:3")), m.params,
+                   m.rhs + tuple(quad))  # fmt: skip
+    ref = flow_series(ext, list(y) + [0, 0, 0], pars, 12)
+    _assert_coeffs(full_taylor.coefficients(y, pars, 12)[:, 7:], ref[:, 7:])
+
+
+def test_all_recurrences_on_a_toy_system(rng):
+    """sqrt, quotient, exp, real powers, atan2 and the sine-cosine pair, order 20."""
+    x, y, z = sp.symbols("x y z", real=True)
+    a, b = sp.symbols("a b", positive=True)
+    rhs = (
+        a * y / (1 + x**2) + sp.sqrt(2 + z**2),
+        -sp.sin(x) * b + sp.exp(-z / 3) * sp.cos(a),
+        sp.atan2(y, x + 3) * (x**2 + y**2 + 1) ** sp.Rational(-3, 2) + z**3 / 5 - (1 + y**2) ** 0.7,
+    )
+    m = OdeModel("toy", "toy system", sp.Symbol("t"), (x, y, z), (a, b), rhs)
+    d = taylor_decompose.decompose(m.states, m.params, m.rhs)
+    assert {"sqrt", "div", "exp", "pow", "atan2", "sin"} <= {nd.op for nd in d.nodes}
+    integ = TaylorIntegrator(emit_taylor.taylor_source(m), model=m)
+    for _ in range(2):
+        pars = {"a": rng.uniform(0.5, 2), "b": rng.uniform(0.5, 2)}
+        y0 = rng.uniform(-1, 1, 3)
+        # coefficients of all sizes here (radius of convergence ~1): relative to the order's
+        # largest coefficient
+        _assert_coeffs(integ.coefficients(y0, pars, 20), flow_series(m, y0, pars, 20), floor=1)
+
+
+def test_decomposition_hoists_parameters_and_shares_nodes():
+    m = model.full_g()
+    d = taylor_decompose.decompose(m.states, m.params, m.rhs)
+    # r^-3 (both accelerations and the gravity gradient) and r^-5: one node each
+    pows = sorted(nd.consts[0] for nd in d.nodes if nd.op == "pow")
+    assert pows == [sp.Rational(-5, 2), sp.Rational(-3, 2)]
+    assert d.count("atan2") == 1
+    # parameters only in constants: no node is a function of parameters alone
+    assert all(nd.op != "const" for nd in d.nodes)
+    assert any("alpha" in str(k) for k in d.constants())
+    # lam' is constant: lam is degree 1 and its sine-cosine pair costs O(1) per order
+    assert d.nodes[m.state_names.index("lam")].degree == 1
+
+
+def test_unsupported_function_is_a_clear_error():
+    x, y = sp.symbols("x y")
+    with pytest.raises(taylor_decompose.UnsupportedExpression, match="tan"):
+        taylor_decompose.decompose((x, y), (), (sp.tan(x), y))
+    m = model.full_piecewise()
+    with pytest.raises(NotImplementedError, match="dop853"):
+        emit_taylor.taylor_source(m)
+
+
+# ---- events and accuracy -----------------------------------------------------------------------
+def test_sigma_crossings_and_phi_upcrossings_match_dop853(setup45, full_taylor):
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(0, p.alpha))
+    T = 0.01 * xp.year_fast(c)
+    tt = full_taylor.run(y0, pars, T)
+    td = integrator("full_g").run(y0, pars, T, rtol=1e-13, atol=1e-13)
+    assert tt.stop_reason == "done" and tt.t_end == T
+    assert len(tt.records) == len(td.records) == 37
+    assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-9
+    assert np.abs(tt.records[:, 1:] - td.records[:, 1:]).max() < 1e-9
+    assert np.all(np.abs(tt.records[:, 3]) < 1e-12) and np.all(tt.records[:, 4] < 0)
+    assert tt.phi_upcrossings == td.phi_upcrossings > 100
+    # Phi upcrossing times: DOP853 itself is off by ~2e-9 at t ~ 2000 (against the long-double
+    # Taylor reference), the Taylor run by ~1e-11
+    ref = taylor_integrator("full_g", real="long double").run(y0, pars, T, rtol=1e-19, atol=1e-19)
+    assert abs(tt.t_first_up - td.t_first_up) < 1e-9
+    assert abs(tt.t_last_up - td.t_last_up) < 1e-8
+    assert abs(tt.t_last_up - ref.t_last_up) < 1e-10
+    assert np.abs(tt.records[:, 0] - ref.records[:, 0]).max() < 1e-10
+    assert tt.period_average("a_u") == pytest.approx(td.period_average("a_u"), rel=1e-9)
+    assert tt.omega_measured == pytest.approx(td.omega_measured, rel=1e-12)
+    # fewer steps than DOP853 at a tighter accuracy
+    assert tt.steps < td.steps / 2
+
+
+def test_guard_stop_matches_dop853(setup45, full_taylor):
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, 0.0, Phi0=1.2)
+    tt = full_taylor.run(y0, pars, 100.0)
+    td = integrator("full_g").run(y0, pars, 100.0, rtol=1e-13, atol=1e-13)
+    assert tt.stop_reason == td.stop_reason == "guard"
+    assert abs(tt.state("phi")) == pytest.approx(p.alpha, abs=1e-13)
+    assert abs(tt.t_end - td.t_end) < 1e-9
+
+
+def test_dense_output_matches_dop853(setup45, full_taylor):
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(100, p.alpha))
+    t_out = np.linspace(0.5, 199.5, 37)
+    tt = full_taylor.run(y0, pars, 200.0, t_out=t_out)
+    td = integrator("full_g").run(y0, pars, 200.0, t_out=t_out, rtol=1e-13, atol=1e-13)
+    assert np.abs(tt.samples - td.samples).max() < 1e-10
+
+
+def test_hundredth_of_a_year_matches_long_double_reference(setup45, full_taylor):
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(0, p.alpha))
+    T = 0.01 * xp.year_fast(c)
+    ld = taylor_integrator("full_g", real="long double")
+    assert ld.real_bytes > 8
+    ref = ld.run(y0, pars, T, rtol=1e-19, atol=1e-19)
+    tr = full_taylor.run(y0, pars, T, rtol=1e-15, atol=1e-15)
+    err = np.abs(tr.y_end[2:4] - ref.y_end[2:4]).max()
+    assert err <= 1e-11, err
+    assert len(tr.records) == len(ref.records)
+    # a loose tolerance is measurably worse, so the comparison can fail
+    loose = full_taylor.run(y0, pars, T, rtol=1e-6, atol=1e-6)
+    assert np.abs(loose.y_end[2:4] - ref.y_end[2:4]).max() > 10 * err
+
+
+def test_order_follows_the_tolerance(setup45, full_taylor):
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(0, p.alpha))
+    assert full_taylor.order_for(1e-12, 1e-12) == 15
+    assert full_taylor.run(y0, pars, 10.0, rtol=1e-15, atol=1e-15).extra["order"] == 19
+
+
+def test_batch_lanes_equal_single_runs(setup45, full_taylor):
+    """More trajectories than lanes (refills), lanes finishing at different times (guard)."""
+    p, c, pars = setup45
+    y0s = [xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha)) for j in range(0, 480, 40)]
+    y0s[3] = xp.full_initial_state(p, 0.0, Phi0=1.2)  # leaves G early
+    T = 300.0
+    batch = full_taylor.run_batch(y0s, pars, T, threads=1)
+    assert len(batch) == len(y0s) > 8
+    assert batch[3].stop_reason == "guard"
+    for y0, b in zip(y0s, batch, strict=True):
+        s = full_taylor.run(y0, pars, T)
+        assert b.stop_reason == s.stop_reason and b.steps == s.steps
+        assert np.abs(b.y_end - s.y_end).max() < 1e-12
+        assert len(b.records) == len(s.records) and b.phi_upcrossings == s.phi_upcrossings
+    two = full_taylor.run_batch(y0s, pars, T, threads=2)
+    assert all(np.array_equal(a.y_end, b.y_end) for a, b in zip(batch, two, strict=True))
+
+
+def test_averaged_model_matches_dop853(setup45):
+    p, c, pars = setup45
+    ap = dict(pars)
+    ap["J"] = 0.05
+    y0 = xp.full_initial_state(p, 0.0)
+    ya = np.array([*y0[2:6], y0[6]])
+    span = 0.05 * xp.year_slow(c)
+    tt = taylor_integrator("averaged", 4).run(ya, ap, span, rtol=1e-15, atol=1e-15)
+    td = integrator("averaged", 4).run(ya, ap, span, rtol=1e-14, atol=1e-14)
+    ref = taylor_integrator("averaged", 4, real="long double").run(ya, ap, span, rtol=1e-19,
+                                                                   atol=1e-19)  # fmt: skip
+    assert len(tt.records) == len(td.records) == len(ref.records) > 5
+    # slow time: positions are sensitive (DOP853 at 1e-14 is ~1.4e-8 off the reference)
+    assert np.abs(tt.y_end[:4] - ref.y_end[:4]).max() < 1e-9
+    assert np.abs(tt.y_end[:4] - td.y_end[:4]).max() < 1e-7
+    assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-7
+    assert tt.steps < td.steps / 2
