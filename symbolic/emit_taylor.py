@@ -124,7 +124,9 @@ class _Code:
             if op == "const":
                 out.append(f"{V(i)} = {self.weight(nd.consts[0], K)};")
             elif op == "lin":
-                terms = [f"{self.weight(w, K)} * {x}" for w, x in zip(nd.consts[:-1], a, strict=True)]
+                terms = [
+                    f"{self.weight(w, K)} * {x}" for w, x in zip(nd.consts[:-1], a, strict=True)
+                ]
                 off = nd.consts[-1]
                 if off != 0:
                     terms.append(self.weight(off, K))

@@ -32,7 +32,7 @@ INF = 1 << 30  # degree of a node that is not a polynomial in time
 OPS = ("var", "const", "lin", "mul", "sqr", "sqrt", "pow", "div", "sin", "cos", "atan2", "exp")
 
 
-class UnsupportedExpression(ValueError):
+class UnsupportedExpressionError(ValueError):
     """The rhs uses a function the Taylor decomposition has no recurrence for."""
 
 
@@ -176,7 +176,7 @@ class _Builder:
         if self.is_const(e):
             extra = e.free_symbols - self.params
             if extra:
-                raise UnsupportedExpression(
+                raise UnsupportedExpressionError(
                     f"{e} depends on {sorted(map(str, extra))}: neither a state nor a parameter"
                 )
             out = Operand(const=e)
@@ -209,7 +209,7 @@ class _Builder:
         elif isinstance(e, sp.exp):
             out = Operand(self._unary("exp", self.as_node(self.series(e.args[0]))))
         else:
-            raise UnsupportedExpression(
+            raise UnsupportedExpressionError(
                 f"no Taylor recurrence for {type(e).__name__} in {e}; supported: "
                 "+, *, real powers, sqrt, sin, cos, atan2, exp"
             )
@@ -227,7 +227,9 @@ class _Builder:
             if self.is_const(f):
                 coeff *= f
                 continue
-            base, ex = (f.base, f.exp) if isinstance(f, sp.Pow) and self.is_const(f.exp) else (f, sp.S.One)
+            base, ex = (
+                (f.base, f.exp) if isinstance(f, sp.Pow) and self.is_const(f.exp) else (f, sp.S.One)
+            )
             mono[base] = mono.get(base, sp.S.Zero) + ex
         return coeff, mono
 
@@ -321,7 +323,7 @@ class _Builder:
         elif ex.is_Number:
             out = Operand(self._unary("pow", b, (ex,)))
         else:
-            raise UnsupportedExpression(f"exponent {ex} of {base} must be a number")
+            raise UnsupportedExpressionError(f"exponent {ex} of {base} must be a number")
         self.memo[key] = out
         return out
 

@@ -210,7 +210,7 @@ def test_decomposition_hoists_parameters_and_shares_nodes():
 
 def test_unsupported_function_is_a_clear_error():
     x, y = sp.symbols("x y")
-    with pytest.raises(taylor_decompose.UnsupportedExpression, match="tan"):
+    with pytest.raises(taylor_decompose.UnsupportedExpressionError, match="tan"):
         taylor_decompose.decompose((x, y), (), (sp.tan(x), y))
     m = model.full_piecewise()
     with pytest.raises(NotImplementedError, match="dop853"):

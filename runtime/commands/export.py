@@ -3,10 +3,10 @@
 The bundle holds the model's source and header, an example ``main.c`` (fixed-step RK4 over the
 prepared-cache ABI, printing the trajectory), the runtime's adaptive DOP853 integrator with its
 events (``lieavg_<model>_dop853.c``, one translation unit with the model inlined) and its
-driver ``integrate_main.c``, a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's parameters are the paper's sail (alpha 45 deg by default, d = 0,
-eta = 0.8, constants from `scaling.constants`); the initial orbit is circular at r = 1.
-Every file is written atomically; a non-empty folder that is not an earlier bundle is refused
-unless ``--force``.
+driver ``integrate_main.c``, a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's
+parameters are the paper's sail (alpha 45 deg by default, d = 0, eta = 0.8, constants from
+`scaling.constants`); the initial orbit is circular at r = 1. Every file is written
+atomically; a non-empty folder that is not an earlier bundle is refused unless ``--force``.
 """
 
 from __future__ import annotations
