@@ -1,0 +1,259 @@
+"""Work-precision benchmark of lieavg's Taylor integrator against its DOP853 and heyoka.
+
+    python bench/taylor.py [--quick] [--out DIR]
+
+Same method as bench/integrate.py: seconds per trajectory-year and the position error after a
+fixed span of the full system (alpha = 45 deg, 16 initial conditions spread over j), against a
+reference run by lieavg's own Taylor integrator in long double at tol 1e-19 (its distance to the
+DOP853 reference at tol 3e-15 is reported too). Lines, all on one core:
+  lieavg_taylor_batch  generated Taylor, SIMD lanes (one call for the 16 trajectories)
+  lieavg_taylor        generated Taylor, one trajectory per call
+  lieavg_dop853        generated DOP853, one trajectory per call
+  heyoka               taylor_adaptive_batch on the model's rhs (heyoka.from_sympy), Sigma as a
+                       non-terminal event, one batch for the 16 trajectories
+ratio_vs_heyoka: best lieavg line's time at heyoka's error at tol 1e-12 / heyoka's time.
+averaged_speedup: full-system Taylor time / averaged-model (order 8) Taylor time per
+trajectory-year, the averaged one at the loosest tolerance whose error is <= 1/10 of the full
+run's. paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
+projected from a measured sample (16 initial conditions per aperture, both cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from lieavg.runtime import experiment as xp
+from lieavg.runtime.integrate import integrator
+from lieavg.runtime.taylor import DEFAULT_LANES, taylor_integrator
+from lieavg.symbolic import model
+from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.scaling import constants
+
+TOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15)
+APERTURES = (35, 40, 45, 60)
+AVG_ORDER = 8
+
+
+def _err(ends, ref):
+    return float(np.mean([np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)]))
+
+
+def _best_of(fn, reps):
+    best = None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = fn()
+        w = time.perf_counter() - t0
+        best = (w, out) if best is None or w < best[0] else best
+    return best
+
+
+def taylor_batch_point(integ, y0s, pars, span, tol, ref, reps):
+    w, trs = _best_of(lambda: integ.run_batch(y0s, pars, span, rtol=tol, atol=tol, threads=1), reps)
+    return w / len(y0s), _err([t.y_end for t in trs], ref), sum(t.steps for t in trs) / len(trs)
+
+
+def single_point(integ, y0s, pars, span, tol, ref, reps):
+    def go():
+        return [integ.run(y0, pars, span, rtol=tol, atol=tol) for y0 in y0s]
+
+    w, trs = _best_of(go, reps)
+    return w / len(y0s), _err([t.y_end for t in trs], ref), sum(t.steps for t in trs) / len(trs)
+
+
+def heyoka_system(pars):
+    import heyoka as hy
+
+    m = model.full_g()
+    hvars = hy.make_vars(*m.state_names)
+    smap = dict(zip(m.states, hvars, strict=True))
+    num = {s: sp.Float(pars[s.name], 30) for s in m.params}
+    return hy, hvars, [(smap[s], hy.from_sympy(e.subs(num), smap))
+                       for s, e in zip(m.states, m.rhs, strict=True)]  # fmt: skip
+
+
+def heyoka_point(hsys, y0s, span, tol, ref, reps):
+    hy, hvars, sys_ = hsys
+
+    def go():
+        ev = hy.nt_event_batch(hvars[2], lambda ta, t, d_sgn, bidx: None)
+        ta = hy.taylor_adaptive_batch(sys_, np.array(y0s).T.copy(), tol=tol, nt_events=[ev])
+        t0 = time.perf_counter()
+        ta.propagate_until(span)
+        return time.perf_counter() - t0, ta.state.T.copy()
+
+    best = min((go() for _ in range(reps)), key=lambda r: r[0])
+    return best[0] / len(y0s), _err(best[1], ref), float("nan")
+
+
+def interp_time(line, err):
+    """Seconds at a given error, read off a work-precision line (log-log interpolation)."""
+    pts = sorted((e, w) for w, e in line if e > 0)
+    le = [math.log(e) for e, _ in pts]
+    lw = [math.log(w) for _, w in pts]
+    x = math.log(err)
+    if x <= le[0]:
+        return math.exp(lw[0])
+    if x >= le[-1]:
+        return math.exp(lw[-1])
+    return math.exp(float(np.interp(x, le, lw)))
+
+
+def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
+    """Averaged model (Taylor, batch) per trajectory-year at an error <= full_err / 10."""
+    from lieavg.symbolic import averaged
+
+    integ = taylor_integrator("averaged", AVG_ORDER)
+    ld = taylor_integrator("averaged", AVG_ORDER, real="long double")
+    prm = []
+    for y0 in y0s:
+        ap = dict(pars)
+        ap["J"] = averaged.mean_action(float(y0[0]), 0.0, AVG_ORDER)
+        prm.append([ap[n] for n in integ.param_names])
+    prm = np.array(prm)
+    ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
+    span = span_fast * c.eps
+    ref = [ld.run(y, pr, span, rtol=1e-19, atol=1e-19).y_end for y, pr in zip(ya, prm, strict=True)]
+    per_year = xp.year_slow(c) / span
+    best = None
+    for tol in (1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
+        w, trs = _best_of(lambda t=tol: integ.run_batch(ya, prm, span, rtol=t, atol=t, threads=1),
+                          reps)  # fmt: skip
+        err = float(
+            np.mean([np.abs(t.y_end[:2] - r[:2]).max() for t, r in zip(trs, ref, strict=True)])
+        )
+        best = {"tol": tol, "s_per_traj_year": w / len(ya) * per_year, "pos_error": err}
+        if err <= full_err / 10:
+            break
+    best["full_s_per_traj_year"] = full_s
+    best["full_pos_error"] = full_err
+    best["speedup"] = full_s / best["s_per_traj_year"]
+    return best
+
+
+def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
+    """Seconds for 4 apertures x 480 ICs x 1 year (full + averaged) from a measured sample."""
+    from lieavg.symbolic import averaged
+
+    full = taylor_integrator("full_g")
+    avg = taylor_integrator("averaged", AVG_ORDER)
+    threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    out = {"threads": threads, "sample_span_years": span_years, "apertures_deg": APERTURES}
+    t_full = t_avg = 0.0
+    n_full = 0
+    stopped = 0
+    for deg in APERTURES:
+        p = SailParameters.from_degrees(deg)
+        c = constants(p)
+        pars = xp.model_parameters(p, c)
+        js = np.linspace(0, xp.N_PAPER_ICS - 1, n_per_aperture).astype(int)
+        y0s = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js]
+        t0 = time.perf_counter()
+        trs = full.run_batch(y0s, pars, span_years * xp.year_fast(c), rtol=tol_full,
+                             atol=tol_full, threads=threads)  # fmt: skip
+        t_full += (time.perf_counter() - t0) / span_years * (xp.N_PAPER_ICS / n_per_aperture)
+        n_full += len(trs)
+        stopped += sum(t.stop_reason != "done" for t in trs)
+        prm = []
+        for y0 in y0s:
+            ap = dict(pars)
+            ap["J"] = averaged.mean_action(float(y0[0]), 0.0, AVG_ORDER)
+            prm.append([ap[n] for n in avg.param_names])
+        ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
+        t0 = time.perf_counter()
+        avg.run_batch(ya, np.array(prm), xp.year_slow(c), rtol=tol_avg, atol=tol_avg,
+                      threads=threads)  # fmt: skip
+        t_avg += (time.perf_counter() - t0) * (xp.N_PAPER_ICS / n_per_aperture)
+    out |= {"measured_trajectories": n_full, "stopped_early_in_sample": stopped,
+            "tol_full": tol_full, "tol_averaged": tol_avg, "full_s": t_full,
+            "averaged_s": t_avg, "total_s": t_full + t_avg}  # fmt: skip
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="shorter span, fewer tolerances")
+    ap.add_argument("--out", default="bench/results", help="folder for the JSON")
+    args = ap.parse_args(argv)
+    p = SailParameters.from_degrees(45)
+    c = constants(p)
+    pars = xp.model_parameters(p, c)
+    year = xp.year_fast(c)
+    span = (0.002 if args.quick else 0.01) * year
+    reps = 1 if args.quick else 2
+    js = np.linspace(0, 400, 16).astype(int)
+    y0s = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js]
+    tay = taylor_integrator("full_g")
+    ld = taylor_integrator("full_g", real="long double")
+    dop = integrator("full_g")
+    ref = [ld.run(y0, pars, span, rtol=1e-19, atol=1e-19).y_end for y0 in y0s]
+    ref_dop = [dop.run(y0, pars, span, rtol=3e-15, atol=3e-15).y_end for y0 in y0s]
+    tols = TOLS[::2] if args.quick else TOLS
+    per_year = year / span
+    out: dict = {"span_years": span / year, "n_initial_conditions": len(y0s),
+                 "reference": "lieavg Taylor, long double, tol 1e-19",
+                 "reference_vs_dop853_3e-15": _err(ref_dop, ref),
+                 "lanes": DEFAULT_LANES,
+                 "machine_note": "shared 2-core machine; ratios are measured in the same run"}  # fmt: skip
+    fns = {
+        "lieavg_taylor_batch": lambda t: taylor_batch_point(tay, y0s, pars, span, t, ref, reps),
+        "lieavg_taylor": lambda t: single_point(tay, y0s, pars, span, t, ref, reps),
+        "lieavg_dop853": lambda t: single_point(dop, y0s, pars, span, t, ref, 1),
+    }
+    lines: dict[str, list] = {}
+    steps: dict[str, list] = {}
+    for name, fn in fns.items():
+        pts = [fn(t) for t in tols]
+        lines[name] = [(w * per_year, e) for w, e, _ in pts]
+        steps[name] = [s * per_year for _, _, s in pts]
+    heyoka_12 = None
+    try:
+        hsys = heyoka_system(pars)
+        pts = [heyoka_point(hsys, y0s, span, t, ref, reps) for t in tols]
+        lines["heyoka"] = [(w * per_year, e) for w, e, _ in pts]
+        steps["heyoka"] = [float("nan")] * len(tols)
+        h = heyoka_point(hsys, y0s, span, 1e-12, ref, max(reps, 2))
+        heyoka_12 = (h[0] * per_year, h[1])
+    except ImportError as exc:
+        out["heyoka"] = f"not available: {exc}"
+    out["work_precision"] = {
+        k: [{"tol": t, "s_per_traj_year": w, "pos_error": e, "steps_per_traj_year": s}
+            for t, (w, e), s in zip(tols, v, steps[k], strict=True)]
+        for k, v in lines.items()
+    }  # fmt: skip
+    lieavg_lines = [k for k in lines if k.startswith("lieavg")]
+    if heyoka_12 is not None:
+        h_s, h_err = heyoka_12
+        at = {k: interp_time(lines[k], h_err) for k in lieavg_lines}
+        best = min(at, key=at.get)
+        out["heyoka_tol_1e-12"] = {"s_per_traj_year": h_s, "pos_error": h_err}
+        out["lieavg_at_heyoka_error"] = at
+        out["best_lieavg_integrator"] = best
+        out["ratio_vs_heyoka"] = at[best] / h_s
+    # averaged: against the full Taylor batch at tol 1e-12
+    i12 = tols.index(1e-12) if 1e-12 in tols else len(tols) // 2
+    full_s, full_err = lines["lieavg_taylor_batch"][i12]
+    out["averaged"] = averaged_point(p, c, pars, y0s, span, full_s, full_err, reps)
+    out["averaged_speedup"] = out["averaged"]["speedup"]
+    out["paper_experiment"] = paper_experiment(
+        1e-12, out["averaged"]["tol"], 0.002 if args.quick else 0.01, 16
+    )
+    out["paper_experiment_s"] = out["paper_experiment"]["total_s"]
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    (Path(args.out) / "taylor.json").write_text(json.dumps(out, indent=2))
+    json.dump(out, sys.stdout, indent=2)
+    print()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
