@@ -11,7 +11,7 @@ def pyplot():
     except ImportError as exc:  # pragma: no cover - matplotlib is a listed extra
         from lieavg.runtime.errors import UsageError
 
-        raise UsageError("figures need matplotlib (a dependency of lieavg): pip install matplotlib") from exc
+        raise UsageError("figures need matplotlib: pip install matplotlib") from exc
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
