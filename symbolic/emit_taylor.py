@@ -245,7 +245,7 @@ def taylor_source(
     sfx = "" if real == "double" else "_ld"
 
     def vb(i: int) -> str:
-        return f"c[(size_t)({i}) * (PMAX + 1) * W + l]"
+        return f"c[(size_t)({i}) * P1 * W + l]"
 
     def kb(i: int) -> str:
         return f"K[{i} * W + l]"
