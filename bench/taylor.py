@@ -122,6 +122,7 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
     prm = np.array(prm)
     ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
     span = span_fast * c.eps
+    integ.run_batch(ya[:1], prm[:1], 1.0, threads=1)  # compile outside the timing
     ref = [ld.run(y, pr, span, rtol=1e-19, atol=1e-19).y_end for y, pr in zip(ya, prm, strict=True)]
     per_year = xp.year_slow(c) / span
     best = None
@@ -196,14 +197,18 @@ def main(argv=None) -> int:
     ld = taylor_integrator("full_g", real="long double")
     dop = integrator("full_g")
     ref = [ld.run(y0, pars, span, rtol=1e-19, atol=1e-19).y_end for y0 in y0s]
+    tay.run_batch(y0s[:1], pars, 1.0, threads=1)  # compile the batch library outside the timing
     ref_dop = [dop.run(y0, pars, span, rtol=3e-15, atol=3e-15).y_end for y0 in y0s]
     tols = TOLS[::2] if args.quick else TOLS
     per_year = year / span
-    out: dict = {"span_years": span / year, "n_initial_conditions": len(y0s),
-                 "reference": "lieavg Taylor, long double, tol 1e-19",
-                 "reference_vs_dop853_3e-15": _err(ref_dop, ref),
-                 "lanes": DEFAULT_LANES,
-                 "machine_note": "shared 2-core machine; ratios are measured in the same run"}  # fmt: skip
+    out: dict = {
+        "span_years": span / year,
+        "n_initial_conditions": len(y0s),
+        "reference": "lieavg Taylor, long double, tol 1e-19",
+        "reference_vs_dop853_3e-15": _err(ref_dop, ref),
+        "lanes": DEFAULT_LANES,
+        "machine_note": "shared 2-core machine; ratios measured in the same run",
+    }
     fns = {
         "lieavg_taylor_batch": lambda t: taylor_batch_point(tay, y0s, pars, span, t, ref, reps),
         "lieavg_taylor": lambda t: single_point(tay, y0s, pars, span, t, ref, reps),

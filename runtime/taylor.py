@@ -21,10 +21,12 @@ _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
 # -O3 lets the compiler vectorize the lane loops; -march=native picks the machine's SIMD width
 # (the library cache is per machine, keyed by the flags as well as the source).
-# -ffp-contract=fast: fused multiply-adds (ISO C mode turns them off by default).
-TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fopenmp-simd",
-                "-DLIEAVG_OMP_SIMD", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
-                "-pedantic")  # fmt: skip
+# -ffp-contract=fast: fused multiply-adds (ISO C mode turns them off by default);
+# -fno-math-errno: sqrt inline and sin/cos pairs as one sincos call (errno is never read);
+# -fopenmp-simd with LIEAVG_OMP_SIMD: every lane loop is an `omp simd` loop (no OpenMP runtime).
+TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fno-math-errno",
+                "-fopenmp-simd", "-DLIEAVG_OMP_SIMD", "-shared", "-fPIC", "-Wall", "-Wextra",
+                "-Werror", "-pedantic")  # fmt: skip
 DEFAULT_LANES = 8
 
 

@@ -8,17 +8,15 @@ and the SRP factors a_u, a_perp (so A_eff* = -<a_u>).
 
 from __future__ import annotations
 
-import importlib.resources
 from dataclasses import dataclass
 
-import jinja2
 import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
 from sympy.printing.c import C99CodePrinter
 
 from . import __version__, model
 from .codegen_common import sha256_text
-from .emit_c import emit_c
+from .emit_c import emit_c, render
 
 STOP_REASONS = {
     0: "done",
@@ -60,16 +58,6 @@ def _quadrature_code(m: model.OdeModel, exprs: list[sp.Expr]) -> list[str]:
     for i, e in enumerate(reduced):
         lines.append(f"dq[{i}] = {printer.doprint(e.xreplace(rename))};")
     return lines
-
-
-def _env() -> jinja2.Environment:
-    root = importlib.resources.files("lieavg.templates")
-    return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(root)),
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-        autoescape=False,
-    )
 
 
 def integrator_source(m: model.OdeModel) -> IntegratorSource:
@@ -122,7 +110,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "D": [[_lit(v) for v in row] for row in dp.D],
     }
     ctx["input_hash"] = sha256_text(sorted(model_sources.items()), sorted(ctx.items()))
-    text = _env().get_template("dop853.c.j2").render(**ctx)
+    text = render("dop853.c.j2", **ctx)
     header = f"lieavg_{m.name}.h"
     unit = f'#include "{header}"\n' + model_sources[f"lieavg_{m.name}.c"] + "\n" + text
     return IntegratorSource(
