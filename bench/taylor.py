@@ -39,6 +39,9 @@ from lieavg.symbolic.parameters import SailParameters
 from lieavg.symbolic.scaling import constants
 
 TOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15)
+# the Taylor integrator's steps hardly depend on the tolerance (they follow the radius of
+# convergence), its order does: its line reaches heyoka's accuracy at looser tolerances
+TAYLOR_TOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-15)
 APERTURES = (35, 40, 45, 60)
 AVG_ORDER = 8
 
@@ -77,8 +80,11 @@ def heyoka_system(pars):
     hvars = hy.make_vars(*m.state_names)
     smap = dict(zip(m.states, hvars, strict=True))
     num = {s: sp.Float(pars[s.name], 30) for s in m.params}
-    return hy, hvars, [(smap[s], hy.from_sympy(e.subs(num), smap))
-                       for s, e in zip(m.states, m.rhs, strict=True)]  # fmt: skip
+    return (
+        hy,
+        hvars,
+        [(smap[s], hy.from_sympy(e.subs(num), smap)) for s, e in zip(m.states, m.rhs, strict=True)],
+    )
 
 
 def heyoka_point(hsys, y0s, span, tol, ref, reps):
@@ -126,13 +132,15 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
     ref = [ld.run(y, pr, span, rtol=1e-19, atol=1e-19).y_end for y, pr in zip(ya, prm, strict=True)]
     per_year = xp.year_slow(c) / span
     best = None
-    for tol in (1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
-        w, trs = _best_of(lambda t=tol: integ.run_batch(ya, prm, span, rtol=t, atol=t, threads=1),
-                          reps)  # fmt: skip
+    for tol in (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
+        w, trs = _best_of(
+            lambda t=tol: integ.run_batch(ya, prm, span, rtol=t, atol=t, threads=1), reps
+        )
         err = float(
             np.mean([np.abs(t.y_end[:2] - r[:2]).max() for t, r in zip(trs, ref, strict=True)])
         )
         best = {"tol": tol, "s_per_traj_year": w / len(ya) * per_year, "pos_error": err}
+        best["meets_tenth_of_full_error"] = err <= full_err / 10
         if err <= full_err / 10:
             break
     best["full_s_per_traj_year"] = full_s
@@ -159,8 +167,9 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
         js = np.linspace(0, xp.N_PAPER_ICS - 1, n_per_aperture).astype(int)
         y0s = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js]
         t0 = time.perf_counter()
-        trs = full.run_batch(y0s, pars, span_years * xp.year_fast(c), rtol=tol_full,
-                             atol=tol_full, threads=threads)  # fmt: skip
+        trs = full.run_batch(
+            y0s, pars, span_years * xp.year_fast(c), rtol=tol_full, atol=tol_full, threads=threads
+        )
         t_full += (time.perf_counter() - t0) / span_years * (xp.N_PAPER_ICS / n_per_aperture)
         n_full += len(trs)
         stopped += sum(t.stop_reason != "done" for t in trs)
@@ -171,12 +180,19 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
             prm.append([ap[n] for n in avg.param_names])
         ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
         t0 = time.perf_counter()
-        avg.run_batch(ya, np.array(prm), xp.year_slow(c), rtol=tol_avg, atol=tol_avg,
-                      threads=threads)  # fmt: skip
+        avg.run_batch(
+            ya, np.array(prm), xp.year_slow(c), rtol=tol_avg, atol=tol_avg, threads=threads
+        )
         t_avg += (time.perf_counter() - t0) * (xp.N_PAPER_ICS / n_per_aperture)
-    out |= {"measured_trajectories": n_full, "stopped_early_in_sample": stopped,
-            "tol_full": tol_full, "tol_averaged": tol_avg, "full_s": t_full,
-            "averaged_s": t_avg, "total_s": t_full + t_avg}  # fmt: skip
+    out |= {
+        "measured_trajectories": n_full,
+        "stopped_early_in_sample": stopped,
+        "tol_full": tol_full,
+        "tol_averaged": tol_avg,
+        "full_s": t_full,
+        "averaged_s": t_avg,
+        "total_s": t_full + t_avg,
+    }
     return out
 
 
@@ -200,6 +216,7 @@ def main(argv=None) -> int:
     tay.run_batch(y0s[:1], pars, 1.0, threads=1)  # compile the batch library outside the timing
     ref_dop = [dop.run(y0, pars, span, rtol=3e-15, atol=3e-15).y_end for y0 in y0s]
     tols = TOLS[::2] if args.quick else TOLS
+    ttols = TAYLOR_TOLS[::2] if args.quick else TAYLOR_TOLS
     per_year = year / span
     out: dict = {
         "span_years": span / year,
@@ -207,35 +224,47 @@ def main(argv=None) -> int:
         "reference": "lieavg Taylor, long double, tol 1e-19",
         "reference_vs_dop853_3e-15": _err(ref_dop, ref),
         "lanes": DEFAULT_LANES,
-        "machine_note": "shared 2-core machine; ratios measured in the same run",
+        "machine_note": "shared 2-core machine; ratios measured in the same run, one core each",
     }
     fns = {
-        "lieavg_taylor_batch": lambda t: taylor_batch_point(tay, y0s, pars, span, t, ref, reps),
-        "lieavg_taylor": lambda t: single_point(tay, y0s, pars, span, t, ref, reps),
-        "lieavg_dop853": lambda t: single_point(dop, y0s, pars, span, t, ref, 1),
+        "lieavg_taylor_batch": (
+            ttols,
+            lambda t: taylor_batch_point(tay, y0s, pars, span, t, ref, reps),
+        ),
+        "lieavg_taylor": (ttols, lambda t: single_point(tay, y0s, pars, span, t, ref, reps)),
+        "lieavg_dop853": (tols, lambda t: single_point(dop, y0s, pars, span, t, ref, 1)),
     }
     lines: dict[str, list] = {}
-    steps: dict[str, list] = {}
-    for name, fn in fns.items():
-        pts = [fn(t) for t in tols]
+    wp: dict[str, list] = {}
+    for name, (tl, fn) in fns.items():
+        pts = [fn(t) for t in tl]
         lines[name] = [(w * per_year, e) for w, e, _ in pts]
-        steps[name] = [s * per_year for _, _, s in pts]
+        wp[name] = [
+            {
+                "tol": t,
+                "s_per_traj_year": w * per_year,
+                "pos_error": e,
+                "steps_per_traj_year": st * per_year,
+            }
+            for t, (w, e, st) in zip(tl, pts, strict=True)
+        ]
     heyoka_12 = None
     try:
         hsys = heyoka_system(pars)
         pts = [heyoka_point(hsys, y0s, span, t, ref, reps) for t in tols]
         lines["heyoka"] = [(w * per_year, e) for w, e, _ in pts]
-        steps["heyoka"] = [float("nan")] * len(tols)
+        wp["heyoka"] = [
+            {"tol": t, "s_per_traj_year": w * per_year, "pos_error": e}
+            for t, (w, e, _) in zip(tols, pts, strict=True)
+        ]
         h = heyoka_point(hsys, y0s, span, 1e-12, ref, max(reps, 2))
         heyoka_12 = (h[0] * per_year, h[1])
     except ImportError as exc:
         out["heyoka"] = f"not available: {exc}"
-    out["work_precision"] = {
-        k: [{"tol": t, "s_per_traj_year": w, "pos_error": e, "steps_per_traj_year": s}
-            for t, (w, e), s in zip(tols, v, steps[k], strict=True)]
-        for k, v in lines.items()
-    }  # fmt: skip
+    out["work_precision"] = wp
     lieavg_lines = [k for k in lines if k.startswith("lieavg")]
+    # the accuracy the comparisons are made at: heyoka's at tol 1e-12 (else DOP853's)
+    target = heyoka_12[1] if heyoka_12 else lines["lieavg_dop853"][tols.index(1e-12)][1]
     if heyoka_12 is not None:
         h_s, h_err = heyoka_12
         at = {k: interp_time(lines[k], h_err) for k in lieavg_lines}
@@ -244,13 +273,18 @@ def main(argv=None) -> int:
         out["lieavg_at_heyoka_error"] = at
         out["best_lieavg_integrator"] = best
         out["ratio_vs_heyoka"] = at[best] / h_s
-    # averaged: against the full Taylor batch at tol 1e-12
-    i12 = tols.index(1e-12) if 1e-12 in tols else len(tols) // 2
-    full_s, full_err = lines["lieavg_taylor_batch"][i12]
-    out["averaged"] = averaged_point(p, c, pars, y0s, span, full_s, full_err, reps)
+    # the loosest Taylor tolerance that reaches the target accuracy: used for the experiment
+    batch_pts = wp["lieavg_taylor_batch"]
+    ok = [q for q in batch_pts if q["pos_error"] <= target] or [batch_pts[-1]]
+    tol_full = max(q["tol"] for q in ok)
+    full = next(q for q in batch_pts if q["tol"] == tol_full)
+    out["full_tol_at_target_accuracy"] = {"target_pos_error": target, **full}
+    out["averaged"] = averaged_point(
+        p, c, pars, y0s, span, full["s_per_traj_year"], full["pos_error"], reps
+    )
     out["averaged_speedup"] = out["averaged"]["speedup"]
     out["paper_experiment"] = paper_experiment(
-        1e-12, out["averaged"]["tol"], 0.002 if args.quick else 0.01, 16
+        tol_full, out["averaged"]["tol"], 0.002 if args.quick else 0.01, 16
     )
     out["paper_experiment_s"] = out["paper_experiment"]["total_s"]
     Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -12,6 +12,9 @@ from lieavg.runtime import ccompile
 
 STOP_REASONS = ("done", "guard", "max_steps", "step_underflow", "records_full", "rhs_error",
                 "nonfinite")  # fmt: skip
+# -O3: the stage loops of the integrator gain ~15 % over -O2 (bench/integrate.py)
+INTEGRATOR_FLAGS = ("-std=c99", "-O3", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
+                    "-pedantic")  # fmt: skip
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
 
@@ -74,7 +77,7 @@ class Integrator:
         self.param_names = source.param_names
         self.quad_names = source.quad_names
         self.ns, self.nq = len(source.state_names), len(source.quad_names)
-        lib = ctypes.CDLL(str(ccompile.compile_shared(source.sources)))
+        lib = ctypes.CDLL(str(ccompile.compile_shared(source.sources, flags=INTEGRATOR_FLAGS)))
         fn = getattr(lib, f"lieavg_{self.model}_integrate")
         fn.restype = ctypes.c_int
         fn.argtypes = [_dptr, _dptr, _dptr, _dptr, _dptr, ctypes.c_long, _dptr, _lptr, _dptr]

@@ -8,11 +8,11 @@ and the SRP factors a_u, a_perp (so A_eff* = -<a_u>).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, replace
 
 import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
-from sympy.printing.c import C99CodePrinter
 
 from . import __version__, model
 from .codegen_common import sha256_text
@@ -46,18 +46,18 @@ def _lit(v: float) -> str:
     return repr(float(v))
 
 
-def _quadrature_code(m: model.OdeModel, exprs: list[sp.Expr]) -> list[str]:
-    names = {s: f"x[{i}]" for i, s in enumerate(m.states)}
-    names |= {s: f"p[{i}]" for i, s in enumerate(m.params)}
-    printer = C99CodePrinter({"math_macros": {}})
-    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("q"), order="canonical")
-    lines = []
-    rename = {s: sp.Symbol(n) for s, n in names.items()}
-    for sym, e in subs:
-        lines.append(f"const double {sym} = {printer.doprint(e.xreplace(rename))};")
-    for i, e in enumerate(reduced):
-        lines.append(f"dq[{i}] = {printer.doprint(e.xreplace(rename))};")
-    return lines
+def _augmented(m: model.OdeModel, quad: dict[str, sp.Expr], region_quad) -> model.OdeModel:
+    """The model with its quadrature integrands as extra states' right-hand sides."""
+    qsyms = tuple(sp.Symbol(f"q_{name}", real=True) for name in quad)
+    regions = tuple(replace(r, rhs=r.rhs + tuple(region_quad(r))) for r in m.regions)
+    return replace(
+        m,
+        name=f"{m.name}_q",
+        description=m.description + ", with quadratures of " + ", ".join(quad),
+        states=m.states + qsyms,
+        rhs=m.rhs + tuple(quad.values()),
+        regions=regions,
+    )
 
 
 def integrator_source(m: model.OdeModel) -> IntegratorSource:
@@ -65,32 +65,27 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
     names = m.state_names
     full = "phi" in names
     piecewise = bool(m.regions)
-    quad_code: list[str] = []
-    if piecewise:
-        # the SRP factor depends on the region: one block of integrands per region
-        quad = {"Phibar": None, "a_u": None, "a_perp": None}
-        quad_code.append("switch (region) {")
-        for r in m.regions:
-            quad_code.append(f"case {r.index}: {{  /* {r.name} */")
-            exprs = [m.observables["Phibar"], *r.srp]
-            quad_code += ["    " + line for line in _quadrature_code(m, exprs)]
-            quad_code += ["    break;", "}"]
-        quad_code.append("default: break;")
-        quad_code.append("}")
-    elif full:
+    if full:
         a_u, a_perp = model.srp_factors_g()
         quad = {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}
-        quad_code = _quadrature_code(m, list(quad.values()))
+        # in the piecewise model the SRP factor is that of the region's lit panels
+        aug = _augmented(m, quad, lambda r: (m.observables["Phibar"], *r.srp))
     else:
-        quad = {}
-    model_sources = emit_c(m)
+        quad, aug = {}, m
+    aug_sources = emit_c(aug)
+    header, csrc = f"lieavg_{aug.name}.h", f"lieavg_{aug.name}.c"
+    # the cache size, a compile-time constant here (the header exports it as a variable)
+    found = re.search(rf"const int lieavg_{aug.name}_n_cache = (\d+);", aug_sources[csrc])
+    if found is None:
+        raise RuntimeError(f"no n_cache in the generated source of {aug.name}")
     ctx = {
         "version": __version__,
         "model": m.name,
+        "amodel": aug.name,
         "ns": len(names),
         "nq": len(quad),
         "quad_names": list(quad) or ["none"],
-        "quad_code": quad_code,
+        "n_cache": max(1, int(found.group(1))),
         "piecewise": piecewise,
         "n_regions": len(m.regions),
         "region_lit": [[int(v) for v in r.lit] for r in m.regions],
@@ -109,16 +104,17 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "E5": [_lit(v) for v in dp.E5],
         "D": [[_lit(v) for v in row] for row in dp.D],
     }
-    ctx["input_hash"] = sha256_text(sorted(model_sources.items()), sorted(ctx.items()))
+    ctx["input_hash"] = sha256_text(sorted(aug_sources.items()), sorted(ctx.items()))
     text = render("dop853.c.j2", **ctx)
-    header = f"lieavg_{m.name}.h"
-    unit = f'#include "{header}"\n' + model_sources[f"lieavg_{m.name}.c"] + "\n" + text
+    # one self-contained translation unit: header, model (rhs inlinable), integrator
+    body = aug_sources[csrc].replace(f'#include "{header}"', f"/* {header}: above */")
+    unit = aug_sources[header] + "\n" + body + "\n" + text
     return IntegratorSource(
         model=m.name,
         state_names=names,
         param_names=m.param_names,
         quad_names=tuple(quad),
         guard=full and not piecewise,
-        sources={header: model_sources[header], f"lieavg_{m.name}_dop853.c": unit},
+        sources={f"lieavg_{m.name}_dop853.c": unit},
         input_hash=ctx["input_hash"],
     )

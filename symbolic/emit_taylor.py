@@ -11,18 +11,30 @@ reference runs); literals are printed through the ``RL()`` macro so they keep th
 
 from __future__ import annotations
 
+import importlib.resources
 from collections.abc import Callable
 
+import jinja2
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from . import __version__, model
 from .codegen_common import sha256_text
-from .emit_integrator import IntegratorSource, _env
+from .emit_integrator import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
 
 PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)
 REALS = ("double", "long double")
+
+
+def _env() -> jinja2.Environment:
+    root = importlib.resources.files("lieavg.templates")
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(root)),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
 
 
 def _literal(v: sp.Expr) -> str:
