@@ -140,10 +140,17 @@ def main(argv=None) -> int:
         h_s, h_err = heyoka_12[0] * per_year, heyoka_12[1]
         out["ratio_vs_heyoka"] = interp_time(lines["lieavg"], h_err) / h_s
         out["heyoka_tol_1e-12"] = {"s_per_traj_year": h_s, "pos_error": h_err}
-    lieavg_short = [lieavg_point(integ, y0s[:1], pars, short, t, [ref_short]) for t in tols]
-    lieavg_short_line = [(w * year / short, e) for w, e in lieavg_short]
-    s_time, s_err = lines["scipy_dop853"][-1]
-    out["ratio_vs_scipy"] = s_time / interp_time(lieavg_short_line, s_err)
+    # matched accuracy on scipy's short span: lieavg's error on that span, its cost per year
+    # from the long runs (cost per year does not depend on the span; timing a 1 ms run would
+    # measure call overhead instead)
+    short_tols = (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+    short_err = [lieavg_point(integ, y0s[:1], pars, short, t, [ref_short])[1] for t in short_tols]
+    cost = [lieavg_point(integ, y0s[:1], pars, span, t, ref[:1])[0] * per_year for t in short_tols]
+    lieavg_short_line = list(zip(cost, short_err, strict=True))
+    ratios = [s_time / interp_time(lieavg_short_line, s_err)
+              for s_time, s_err in lines["scipy_dop853"]]  # fmt: skip
+    out["ratio_vs_scipy"] = min(ratios)
+    out["ratio_vs_scipy_points"] = ratios
     try:
         out["averaged"] = averaged_point(p, c, pars, y0s[0], span, lines["lieavg_j0"])
         out["averaged_speedup"] = out["averaged"]["speedup"]

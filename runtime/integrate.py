@@ -143,10 +143,47 @@ class Integrator:
         )
 
 
+def cached_source(m):
+    """The integrator source of model ``m``, from the on-disk cache when its inputs match.
+
+    Emitting C for the large averaged models with gravity-gradient terms takes tens of seconds
+    of SymPy work; the key is the hash of everything the source depends on (model equations,
+    templates, generator version), so a changed input never reuses a stale file.
+    """
+    import dataclasses
+    import json
+
+    from lieavg.runtime.rundir import write_atomic
+    from lieavg.symbolic import emit_integrator
+    from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_text
+
+    key = sha256_text(
+        GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
+        [(r.name, r.index, r.lit, r.rhs, r.srp) for r in m.regions],
+        _template_texts(),
+    )  # fmt: skip
+    path = ccompile.cache_dir() / "sources" / f"{key}.json"
+    if path.exists():
+        try:
+            return emit_integrator.IntegratorSource(**json.loads(path.read_text()))
+        except (ValueError, TypeError):
+            pass  # unreadable or from another layout: rebuild below
+    src = emit_integrator.integrator_source(m)
+    write_atomic(path, json.dumps(dataclasses.asdict(src)).encode())
+    return src
+
+
+def _template_texts() -> dict[str, str]:
+    import importlib.resources
+
+    root = importlib.resources.files("lieavg.templates")
+    return {p.name: p.read_text() for p in root.iterdir() if p.name.endswith(".j2")}
+
+
 @cache
 def integrator(model_name: str, order: int | None = None, gg: bool = False) -> Integrator:
     """The compiled integrator of a named model (built once per process, cached on disk)."""
-    from lieavg.symbolic import emit_integrator, model
+    from lieavg.symbolic import model
 
     if model_name in ("full_g", "full_piecewise"):
         m = model.MODELS[model_name]()
@@ -160,4 +197,4 @@ def integrator(model_name: str, order: int | None = None, gg: bool = False) -> I
         m = constant_area_model()
     else:
         raise ValueError(f"no integrator for model {model_name!r}")
-    return Integrator(emit_integrator.integrator_source(m))
+    return Integrator(cached_source(m))

@@ -91,3 +91,22 @@ def test_crossings_per_year(setup45):
     tr = integ.run(y0, pars, xp.year_fast(c))
     assert tr.stop_reason == "done"
     assert len(tr.records) == 3724
+
+
+def test_integrator_source_cache_reuses_and_keys_on_inputs(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from lieavg.runtime import integrate
+    from lieavg.symbolic.averaged_model import averaged_model
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    m = averaged_model(1)
+    first = integrate.cached_source(m)
+    files = list((tmp_path / "lieavg" / "sources").glob("*.json"))
+    assert len(files) == 1
+    again = integrate.cached_source(m)
+    assert again == first
+    # another right-hand side is another key, never the stale source
+    other = replace(m, rhs=m.rhs[:4] + (2 * m.rhs[4],))
+    assert integrate.cached_source(other).sources != first.sources
+    assert len(list((tmp_path / "lieavg" / "sources").glob("*.json"))) == 2
