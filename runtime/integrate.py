@@ -165,7 +165,10 @@ def cached_source(m):
     path = ccompile.cache_dir() / "sources" / f"{key}.json"
     if path.exists():
         try:
-            return emit_integrator.IntegratorSource(**json.loads(path.read_text()))
+            fields = json.loads(path.read_text())
+            for name in ("state_names", "param_names", "quad_names"):
+                fields[name] = tuple(fields[name])
+            return emit_integrator.IntegratorSource(**fields)
         except (ValueError, TypeError):
             pass  # unreadable or from another layout: rebuild below
     src = emit_integrator.integrator_source(m)
