@@ -200,4 +200,11 @@ def integrator(model_name: str, order: int | None = None, gg: bool = False) -> I
         m = constant_area_model()
     else:
         raise ValueError(f"no integrator for model {model_name!r}")
-    return Integrator(cached_source(m))
+    try:
+        return Integrator(cached_source(m))
+    except ccompile.CompilerError as exc:
+        if "no C compiler" not in str(exc):
+            raise
+        from lieavg.runtime.fallback import FallbackIntegrator
+
+        return FallbackIntegrator(m, reason=str(exc))

@@ -60,18 +60,25 @@ def _augmented(m: model.OdeModel, quad: dict[str, sp.Expr], region_quad) -> mode
     )
 
 
+def with_quadratures(m: model.OdeModel) -> tuple[dict[str, sp.Expr], model.OdeModel]:
+    """The quadratures of a model ({name: integrand}) and the model augmented with them.
+
+    Full models carry Phibar and the SRP factors a_u, a_perp (so A_eff* = -<a_u>); in the
+    piecewise model the SRP factor is that of the region's lit panels. Averaged models: none.
+    """
+    if "phi" not in m.state_names:
+        return {}, m
+    a_u, a_perp = model.srp_factors_g()
+    quad = {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}
+    return quad, _augmented(m, quad, lambda r: (m.observables["Phibar"], *r.srp))
+
+
 def integrator_source(m: model.OdeModel) -> IntegratorSource:
     """Render the integrator for ``m`` (full_g, full_piecewise or an averaged model)."""
     names = m.state_names
     full = "phi" in names
     piecewise = bool(m.regions)
-    if full:
-        a_u, a_perp = model.srp_factors_g()
-        quad = {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}
-        # in the piecewise model the SRP factor is that of the region's lit panels
-        aug = _augmented(m, quad, lambda r: (m.observables["Phibar"], *r.srp))
-    else:
-        quad, aug = {}, m
+    quad, aug = with_quadratures(m)
     aug_sources = emit_c(aug)
     header, csrc = f"lieavg_{aug.name}.h", f"lieavg_{aug.name}.c"
     # the cache size, a compile-time constant here (the header exports it as a variable)

@@ -1,0 +1,99 @@
+"""Integration without a C compiler: the CasADi backend's rhs under scipy's DOP853.
+
+The same events as the generated integrator (Sigma crossings with the state and the quadrature
+integrands, the region-G guard, upward zero crossings of Phi) and the same ``Trajectory``, at a
+fraction of the speed. Used when no compiler is found; the piecewise model needs the compiler
+(its region switching is done in the generated C).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from lieavg.runtime.integrate import Trajectory
+
+
+class FallbackIntegrator:
+    def __init__(self, m, reason: str = ""):
+        from lieavg.symbolic.emit_casadi import casadi_functions
+        from lieavg.symbolic.emit_integrator import with_quadratures
+
+        if m.regions:
+            raise RuntimeError(f"{m.name} needs a C compiler ({reason})")
+        quad, aug = with_quadratures(m)
+        self.model = m.name
+        self.state_names = m.state_names
+        self.param_names = m.param_names
+        self.quad_names = tuple(quad)
+        self.ns, self.nq = len(m.states), len(quad)
+        self._rhs = casadi_functions(aug)[f"{aug.name}_rhs"]
+        self.guard = "phi" in m.state_names
+        if reason:
+            print(f"lieavg: {reason}; integrating {m.name} with the CasADi backend and scipy "
+                  "(slower)", file=sys.stderr)  # fmt: skip
+
+    def params_vector(self, values: dict[str, float]) -> np.ndarray:
+        return np.array([float(values[n]) for n in self.param_names])
+
+    def run(self, y0, params, t1, *, t0=0.0, rtol=1e-12, atol=1e-12, t_out=None, **_ignored):
+        p = params if isinstance(params, np.ndarray) else self.params_vector(params)
+        ny = self.ns + self.nq
+        y = np.zeros(ny)
+        y[: self.ns] = np.asarray(y0, dtype=float)
+        rhs = self._rhs
+
+        def f(t, yy):
+            return np.asarray(rhs(t, yy, p)).ravel()
+
+        ix, iy = self.state_names.index("x"), self.state_names.index("y")
+
+        def sigma(t, yy):
+            return yy[ix]
+
+        events = [sigma]
+        if self.guard:
+            alpha = p[self.param_names.index("alpha")]
+
+            def guard_hi(t, yy):
+                return alpha - yy[0]
+
+            def guard_lo(t, yy):
+                return alpha + yy[0]
+
+            def phi_up(t, yy):
+                return yy[1]
+
+            for g in (guard_hi, guard_lo):
+                g.terminal, g.direction = True, -1
+            phi_up.direction = 1
+            events += [guard_hi, guard_lo, phi_up]
+        sol = solve_ivp(f, (t0, t1), y, method="DOP853", rtol=max(rtol, 2.3e-14), atol=atol,
+                        events=events, t_eval=None if t_out is None else np.asarray(t_out),
+                        dense_output=False)  # fmt: skip
+        rows = []
+        for t, yy in zip(sol.t_events[0], sol.y_events[0], strict=True):
+            if yy[iy] < 0:
+                dq = f(t, yy)[self.ns :]
+                rows.append([t, *yy, *dq])
+        records = np.array(rows).reshape(-1, 1 + ny + self.nq)
+        stop = "guard" if self.guard and any(len(sol.t_events[k]) for k in (1, 2)) else "done"
+        ups = sol.t_events[3] if self.guard else []
+        extra = {
+            "quad_first_up": np.full(self.nq, np.nan),
+            "quad_last_up": np.full(self.nq, np.nan),
+        }
+        if len(ups):
+            extra["quad_first_up"] = sol.y_events[3][0][self.ns :]
+            extra["quad_last_up"] = sol.y_events[3][-1][self.ns :]
+        return Trajectory(
+            model=self.model, state_names=self.state_names, quad_names=self.quad_names,
+            t0=t0, t_end=float(sol.t[-1]), y_end=sol.y[:, -1].copy(), records=records,
+            samples=sol.y.T.copy() if t_out is not None else np.zeros((0, ny)),
+            stop_reason=stop if sol.status >= 0 else "rhs_error", steps=int(len(sol.t) - 1),
+            rejected=0, nfev=int(sol.nfev), phi_upcrossings=int(len(ups)),
+            t_first_up=float(ups[0]) if len(ups) else float("nan"),
+            t_last_up=float(ups[-1]) if len(ups) else float("nan"), extra=extra,
+        )  # fmt: skip
