@@ -187,6 +187,8 @@ def averaged_point(p, c, pars, y0, span_fast, full_line):
                 "pos_error": err}  # fmt: skip
         if err <= full_err / 10:
             break
+    # the criterion: the averaged run's own error at most 1/10 of the full run's
+    best["criterion_met"] = best["pos_error"] <= full_err / 10
     best["full_s_per_traj_year"] = full_s
     best["full_pos_error"] = full_err
     best["speedup"] = full_s / best["s_per_traj_year"]
