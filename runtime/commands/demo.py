@@ -121,6 +121,6 @@ def run(args: argparse.Namespace) -> int:
     fig.tight_layout()
     png = plots.save(fig, out / "demo.png")
     plt.close(fig)
-    print(f"\nwrote {out / 'demo.json'}, {png} and the runs under {out / 'runs'}")
+    print(f"\nwrote {out / 'demo.json'}, {png} and the runs under {study.rundir().path}")
     _say("done", start)
     return 0
