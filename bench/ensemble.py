@@ -61,8 +61,10 @@ def main(argv=None) -> int:
         out["files"] = len(files)
         out["bytes_on_disk"] = sum(f.stat().st_size for f in files)
     paper = 4 * 480
-    out["paper_experiment_s"] = paper * args.years * (
-        1 / out["full_g"]["trajectories_per_s"] + 1 / out["averaged"]["trajectories_per_s"]
+    out["paper_experiment_s"] = (
+        paper
+        * args.years
+        * (1 / out["full_g"]["trajectories_per_s"] + 1 / out["averaged"]["trajectories_per_s"])
     )
     out["note"] = ("apertures differ in cost (smaller alpha: fewer steps per year); alpha = 45 "
                    "deg stands for all four in the projection")  # fmt: skip
