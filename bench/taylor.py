@@ -15,7 +15,8 @@ ratio_vs_heyoka: best lieavg line's time at heyoka's error at tol 1e-12 / heyoka
 averaged_speedup: full-system Taylor time / averaged-model (order 8) Taylor time per
 trajectory-year, the averaged one at the loosest tolerance whose error is <= 1/10 of the full
 run's. paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
-projected from a measured sample (16 initial conditions per aperture, both cores).
+projected from a measured sample (32 initial conditions per aperture, both cores), at the
+loosest Taylor tolerance that reaches heyoka's accuracy at tol 1e-12.
 """
 
 from __future__ import annotations
@@ -50,14 +51,19 @@ def _err(ends, ref):
     return float(np.mean([np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)]))
 
 
-def _best_of(fn, reps):
+def _best_of(fn, reps, cpu=None):
+    """(wall seconds, result) of the fastest of ``reps`` calls; ``cpu`` (a list) gets the
+    process CPU seconds of that call (all threads)."""
     best = None
     for _ in range(reps):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
-        w = time.perf_counter() - t0
-        best = (w, out) if best is None or w < best[0] else best
-    return best
+        w, cw = time.perf_counter() - t0, time.process_time() - c0
+        if best is None or w < best[0]:
+            best = (w, out, cw)
+    if cpu is not None:
+        cpu.append(best[2])
+    return best[:2]
 
 
 def taylor_batch_point(integ, y0s, pars, span, tol, ref, reps):
@@ -130,16 +136,18 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
     span = span_fast * c.eps
     integ.run_batch(ya[:1], prm[:1], 1.0, threads=1)  # compile outside the timing
     ref = [ld.run(y, pr, span, rtol=1e-19, atol=1e-19).y_end for y, pr in zip(ya, prm, strict=True)]
-    per_year = xp.year_slow(c) / span
     best = None
+    year_s = xp.year_slow(c)
     for tol in (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
-        w, trs = _best_of(
-            lambda t=tol: integ.run_batch(ya, prm, span, rtol=t, atol=t, threads=1), reps
-        )
+        trs = integ.run_batch(ya, prm, span, rtol=tol, atol=tol, threads=1)
         err = float(
             np.mean([np.abs(t.y_end[:2] - r[:2]).max() for t, r in zip(trs, ref, strict=True)])
         )
-        best = {"tol": tol, "s_per_traj_year": w / len(ya) * per_year, "pos_error": err}
+        # timed over a whole year: the short span is too few steps to time fairly
+        w, _ = _best_of(
+            lambda t=tol: integ.run_batch(ya, prm, year_s, rtol=t, atol=t, threads=1), reps
+        )
+        best = {"tol": tol, "s_per_traj_year": w / len(ya), "pos_error": err}
         best["meets_tenth_of_full_error"] = err <= full_err / 10
         if err <= full_err / 10:
             break
@@ -149,15 +157,19 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
     return best
 
 
-def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
-    """Seconds for 4 apertures x 480 ICs x 1 year (full + averaged) from a measured sample."""
+def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture, reps=2):
+    """Seconds for 4 apertures x 480 ICs x 1 year (full + averaged) from a measured sample
+    (each aperture's sample timed ``reps`` times, the best kept: the machine is shared)."""
     from lieavg.symbolic import averaged
 
     full = taylor_integrator("full_g")
     avg = taylor_integrator("averaged", AVG_ORDER)
     threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    # one-time costs (loading the batch libraries, thread start-up) outside the timing
+    p45 = SailParameters.from_degrees(45)
+    full.run_batch([xp.full_initial_state(p45, 0.1)] * 2, xp.model_parameters(p45), 1.0)
     out = {"threads": threads, "sample_span_years": span_years, "apertures_deg": APERTURES}
-    t_full = t_avg = 0.0
+    t_full = t_avg = cpu_s = 0.0
     n_full = 0
     stopped = 0
     for deg in APERTURES:
@@ -166,11 +178,17 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
         pars = xp.model_parameters(p, c)
         js = np.linspace(0, xp.N_PAPER_ICS - 1, n_per_aperture).astype(int)
         y0s = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js]
-        t0 = time.perf_counter()
-        trs = full.run_batch(
-            y0s, pars, span_years * xp.year_fast(c), rtol=tol_full, atol=tol_full, threads=threads
+        t_span = span_years * xp.year_fast(c)
+        cpu: list[float] = []
+        w, trs = _best_of(
+            lambda y=y0s, pr=pars, t1=t_span: full.run_batch(
+                y, pr, t1, rtol=tol_full, atol=tol_full, threads=threads
+            ),
+            reps,
+            cpu,
         )
-        t_full += (time.perf_counter() - t0) / span_years * (xp.N_PAPER_ICS / n_per_aperture)
+        t_full += w / span_years * (xp.N_PAPER_ICS / n_per_aperture)
+        cpu_s += cpu[-1] / span_years * (xp.N_PAPER_ICS / n_per_aperture)
         n_full += len(trs)
         stopped += sum(t.stop_reason != "done" for t in trs)
         prm = []
@@ -179,11 +197,16 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
             ap["J"] = averaged.mean_action(float(y0[0]), 0.0, AVG_ORDER)
             prm.append([ap[n] for n in avg.param_names])
         ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
-        t0 = time.perf_counter()
-        avg.run_batch(
-            ya, np.array(prm), xp.year_slow(c), rtol=tol_avg, atol=tol_avg, threads=threads
+        pa, t_year = np.array(prm), xp.year_slow(c)
+        w, _ = _best_of(
+            lambda y=ya, pr=pa, t1=t_year: avg.run_batch(
+                y, pr, t1, rtol=tol_avg, atol=tol_avg, threads=threads
+            ),
+            reps,
+            cpu,
         )
-        t_avg += (time.perf_counter() - t0) * (xp.N_PAPER_ICS / n_per_aperture)
+        t_avg += w * (xp.N_PAPER_ICS / n_per_aperture)
+        cpu_s += cpu[-1] * (xp.N_PAPER_ICS / n_per_aperture)
     out |= {
         "measured_trajectories": n_full,
         "stopped_early_in_sample": stopped,
@@ -192,6 +215,8 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture):
         "full_s": t_full,
         "averaged_s": t_avg,
         "total_s": t_full + t_avg,
+        # CPU seconds over the cores: the wall time on an otherwise idle machine of this kind
+        "total_cpu_s_per_core": cpu_s / threads,
     }
     return out
 
@@ -284,7 +309,7 @@ def main(argv=None) -> int:
     )
     out["averaged_speedup"] = out["averaged"]["speedup"]
     out["paper_experiment"] = paper_experiment(
-        tol_full, out["averaged"]["tol"], 0.002 if args.quick else 0.01, 16
+        tol_full, out["averaged"]["tol"], 0.002 if args.quick else 0.0025, 16 if args.quick else 64
     )
     out["paper_experiment_s"] = out["paper_experiment"]["total_s"]
     Path(args.out).mkdir(parents=True, exist_ok=True)

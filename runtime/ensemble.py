@@ -28,6 +28,7 @@ class Task:
     gravity_gradient: bool = True
     A_eff: float | None = None  # averaged_const: the given area factor (the paper's way)
     averaged_gg: bool = False  # averaged model with the series' gravity-gradient terms
+    integrator: str = "auto"  # "auto", "dop853" or "taylor" (see simulate.resolve_integrator)
     key: str = ""
 
     def as_dict(self) -> dict:
@@ -39,6 +40,34 @@ def run_task(task: Task) -> tuple[dict, dict[str, np.ndarray]]:
     from lieavg.runtime.simulate import simulate
 
     return simulate(task)
+
+
+def run_batch(tasks: list[Task]) -> list[tuple[dict, dict[str, np.ndarray]]]:
+    """Integrate a batch of compatible tasks in SIMD lanes. Pure: safe on any worker."""
+    from lieavg.runtime.simulate import simulate_batch
+
+    return simulate_batch(tasks)
+
+
+BATCH_KEYS = ("model", "alpha_deg", "years", "tol", "order", "averaged_gg", "gravity_gradient")
+BATCH_SIZE = 16  # two 8-lane batches: both cores busy, a bounded number of results in memory
+
+
+def batches(tasks: list[Task]) -> tuple[list[list[Task]], list[Task]]:
+    """(batches for one lane-parallel Taylor call each, tasks to run one by one)."""
+    from lieavg.runtime.simulate import resolve_integrator
+
+    groups: dict[tuple, list[Task]] = {}
+    singles: list[Task] = []
+    for t in tasks:
+        if resolve_integrator(t.integrator, t.model, batch=True) != "taylor":
+            singles.append(t)
+            continue
+        groups.setdefault(tuple(getattr(t, k) for k in BATCH_KEYS), []).append(t)
+    out = []
+    for g in groups.values():
+        out += [g[i : i + BATCH_SIZE] for i in range(0, len(g), BATCH_SIZE)]
+    return out, singles
 
 
 class Progress:
@@ -83,21 +112,30 @@ def run_ensemble(
         if on_result:
             on_result(task, summary)
 
+    lane_batches, singles = batches(todo)
     if scheduler:
         from distributed import Client
         from distributed import as_completed as dask_completed
 
         with Client(scheduler) as client:
-            futures = {client.submit(run_task, t, pure=False): t for t in todo}
+            futures = {client.submit(run_batch, b, pure=False): b for b in lane_batches}
+            futures |= {client.submit(run_task, t, pure=False): [t] for t in singles}
             for fut in dask_completed(futures):
-                store(futures[fut], fut.result())
+                result = fut.result()
+                for t, r in zip(futures[fut], result if isinstance(result, list) else [result],
+                                strict=True):  # fmt: skip
+                    store(t, r)
                 fut.release()
         return finished
+    # lane batches use every core inside the C call; one at a time keeps memory bounded
+    for b in lane_batches:
+        for t, r in zip(b, run_batch(b), strict=True):
+            store(t, r)
     workers = workers or os.cpu_count() or 1
     with ThreadPoolExecutor(max_workers=workers) as pool:
         # bounded submission: at most 4 tasks per worker in flight, so memory stays flat
         pending: dict = {}
-        it = iter(todo)
+        it = iter(singles)
         for t in it:
             pending[pool.submit(run_task, t)] = t
             if len(pending) >= 4 * workers:

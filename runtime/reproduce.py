@@ -206,11 +206,11 @@ def make_fig11(study: Study, alphas, js, out: Path) -> list[Path]:
 
 
 def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=None,
-              scheduler=None) -> list[Path]:  # fmt: skip
+              scheduler=None, integrator: str = "auto") -> list[Path]:  # fmt: skip
     from lieavg.runtime.studies import spread_indices
 
     out.mkdir(parents=True, exist_ok=True)
-    study = Study(out, years=years, workers=workers, scheduler=scheduler)
+    study = Study(out, years=years, workers=workers, scheduler=scheduler, integrator=integrator)
     js = spread_indices(ics)
     todo = ["table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"] if what == "all" \
         else [what]  # fmt: skip

@@ -53,29 +53,90 @@ def averaged_initial_state(task, p: SailParameters, pars: dict) -> tuple[np.ndar
     return np.asarray(x_avg), pars
 
 
-def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
-    """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz)."""
+INTEGRATORS = ("auto", "dop853", "taylor")
+
+
+def resolve_integrator(choice: str, model: str, batch: bool) -> str:
+    """The integrator to use: ``auto`` picks the faster one, as bench/integrate.py and
+    bench/taylor.py measure it on this kind of machine: for one full-system trajectory the
+    generated DOP853 (a single-lane Taylor step costs more than its lower accuracy saves), for
+    ensembles the Taylor integrator in SIMD lanes, and for the averaged systems the Taylor
+    integrator always (large slow-time steps, where DOP853's global error is ~1e4 x tol)."""
+    if choice not in INTEGRATORS:
+        raise ValueError(f"integrator {choice!r}: allowed {', '.join(INTEGRATORS)}")
+    if choice != "auto":
+        return choice
+    if model in ("averaged", "averaged_const") or batch:
+        return "taylor"
+    return "dop853"
+
+
+def _integrator(kind: str, model: str, order: int | None, gg: bool):
+    if kind == "taylor":
+        from lieavg.runtime.taylor import taylor_integrator
+
+        return taylor_integrator(model, order, gg) if model == "averaged" else \
+            taylor_integrator(model)  # fmt: skip
+    return integrator(model, order, gg) if model == "averaged" else integrator(model)
+
+
+def prepare(task) -> dict:
+    """Initial state, parameters, span and time unit of a task."""
     p = SailParameters.from_degrees(task.alpha_deg)
     c = constants(p)
     pars = xp.model_parameters(p, c, gravity_gradient=task.gravity_gradient)
     if task.model in ("full_g", "full_piecewise"):
-        integ = integrator(task.model)
-        start = time.perf_counter()
         y0 = xp.full_initial_state(p, task.phi0)
-        t1 = task.years * xp.year_fast(c)
-        traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
-        time_unit = c.time_unit_s
-    elif task.model in ("averaged", "averaged_const"):
+        return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_fast(c),
+                "time_unit": c.time_unit_s}  # fmt: skip
+    if task.model in ("averaged", "averaged_const"):
         y0, pars = averaged_initial_state(task, p, pars)
-        integ = (integrator("averaged_const") if task.model == "averaged_const"
-                 else integrator("averaged", task.order or 1, task.averaged_gg))  # fmt: skip
-        start = time.perf_counter()
-        t1 = task.years * xp.year_slow(c)
-        traj = integ.run(y0, pars, t1, rtol=task.tol, atol=task.tol)
-        time_unit = c.T_s
-    else:
-        raise ValueError(f"unknown model {task.model!r}")
-    wall = time.perf_counter() - start
+        return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_slow(c),
+                "time_unit": c.T_s}  # fmt: skip
+    raise ValueError(f"unknown model {task.model!r}")
+
+
+def _model_args(task) -> tuple[str, int | None, bool]:
+    if task.model == "averaged":
+        return "averaged", task.order or 1, task.averaged_gg
+    return task.model, None, False
+
+
+def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
+    """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz)."""
+    kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch=False)
+    integ = _integrator(kind, *_model_args(task))
+    prep = prepare(task)
+    start = time.perf_counter()
+    traj = integ.run(prep["y0"], prep["pars"], prep["t1"], rtol=task.tol, atol=task.tol)
+    return summarize(task, traj, prep, time.perf_counter() - start, kind)
+
+
+def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
+    """Integrate tasks that share model, aperture, span and tolerance in SIMD lanes (Taylor);
+    per-task parameters (J, A_eff) ride in the rows of a parameter matrix."""
+    first = tasks[0]
+    same = ("model", "alpha_deg", "years", "tol", "order", "averaged_gg", "gravity_gradient")
+    if any(getattr(t, k) != getattr(first, k) for t in tasks for k in same):
+        raise ValueError("a batch must share model, aperture, span, tolerance and order")
+    from lieavg.runtime.taylor import taylor_integrator
+
+    name, order, gg = _model_args(first)
+    integ = taylor_integrator(name, order, gg) if name == "averaged" else taylor_integrator(name)
+    preps = [prepare(t) for t in tasks]
+    y0s = np.array([pr["y0"] for pr in preps])
+    pm = np.array([integ.params_vector(pr["pars"]) for pr in preps])
+    start = time.perf_counter()
+    trajs = integ.run_batch(y0s, pm, preps[0]["t1"], rtol=first.tol, atol=first.tol)
+    wall = (time.perf_counter() - start) / len(tasks)
+    return [
+        summarize(t, tr, pr, wall, "taylor") for t, tr, pr in zip(tasks, trajs, preps, strict=True)
+    ]
+
+
+def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dict]:
+    """The summary and arrays of one finished trajectory."""
+    p, pars, time_unit = prep["p"], prep["pars"], prep["time_unit"]
     ns = len(traj.state_names)
     rec = traj.records
     ix = 1 + traj.state_names.index("x")  # columns x, y, vx, vy of the records
@@ -92,6 +153,7 @@ def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
         "final_state": {n: float(v) for n, v in zip(traj.state_names, traj.y_end, strict=False)},
         "steps": traj.steps,
         "rejected": traj.rejected,
+        "integrator": kind,
         "wall_s": wall,
     }
     if task.model in ("full_g", "full_piecewise"):

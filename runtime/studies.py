@@ -42,14 +42,16 @@ class Study:
     years: float = 1.0
     tol: float = 1e-12
     gravity_gradient: bool = True
+    integrator: str = "auto"
     workers: int | None = None
     scheduler: str | None = None
     _cache: dict = field(default_factory=dict)
 
     def rundir(self) -> RunDir:
         identity = {"years": self.years, "tol": self.tol, "gravity_gradient":
-                    self.gravity_gradient}  # fmt: skip
-        tag = f"{self.years:g}y-tol{self.tol:g}-{'gg' if self.gravity_gradient else 'nogg'}"
+                    self.gravity_gradient, "integrator": self.integrator}  # fmt: skip
+        gg = "gg" if self.gravity_gradient else "nogg"
+        tag = f"{self.years:g}y-tol{self.tol:g}-{gg}-{self.integrator}"
         return RunDir(self.out / f"runs-{tag}", identity)
 
     def run(self, tasks: list[Task], label: str) -> dict[str, Run]:
@@ -68,7 +70,8 @@ class Study:
         tag = "_".join(f"{k}{v}" for k, v in sorted(kw.items()) if v not in (None, False))
         key = f"{model}_a{alpha_deg:g}_j{j:03d}" + (f"_{tag}" if tag else "")
         return Task(model=model, alpha_deg=alpha_deg, phi0=phi0, years=self.years, tol=self.tol,
-                    gravity_gradient=self.gravity_gradient, key=key, **kw)  # fmt: skip
+                    gravity_gradient=self.gravity_gradient, integrator=self.integrator, key=key,
+                    **kw)  # fmt: skip
 
     def full(self, alpha_deg: float, js: list[int], order: int = 8) -> dict[int, Run]:
         tasks = [self.task("full_g", alpha_deg, j, order=order) for j in js]

@@ -146,8 +146,8 @@ class TaylorIntegrator:
                 phi_upcrossings=int(counts[m, 5]),
                 t_first_up=float(times[m, 1]),
                 t_last_up=float(times[m, 2]),
-                region_switches=0,
-                final_region=0,
+                region_switches=int(counts[m, 6]),
+                final_region=int(counts[m, 7]),
                 extra={
                     "quad_first_up": times[m, 3 : 3 + self.nq].copy(),
                     "quad_last_up": times[m, 3 + self.nq :].copy(),
@@ -218,7 +218,8 @@ class TaylorIntegrator:
         if threads is None:
             threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
         threads = max(1, min(int(threads), n))
-        chunks = np.array_split(np.arange(n), threads)
+        # round-robin, so that each thread gets a similar mix of short and long trajectories
+        chunks = [np.arange(k, n, threads) for k in range(threads)]
 
         def work(idx):
             p = pm[idx] if stride else pm
@@ -229,7 +230,11 @@ class TaylorIntegrator:
             return work(chunks[0])
         with ThreadPoolExecutor(threads) as ex:
             parts = list(ex.map(work, chunks))
-        return [tr for part in parts for tr in part]
+        out: list[Trajectory] = [None] * n  # type: ignore[list-item]
+        for idx, part in zip(chunks, parts, strict=True):
+            for i, tr in zip(idx, part, strict=True):
+                out[i] = tr
+        return out
 
     def _batch_entry(self):
         if self._batch_fn is None:
@@ -252,6 +257,10 @@ def _model(model_name: str, order: int | None, gg: bool):
         from lieavg.symbolic.averaged_model import averaged_model
 
         return averaged_model(order, gg=gg)
+    if model_name == "averaged_const":
+        from lieavg.symbolic.baseline_model import constant_area_model
+
+        return constant_area_model()
     raise ValueError(f"no Taylor integrator for model {model_name!r}")
 
 

@@ -105,9 +105,15 @@ def _hi(d: int) -> str:
 class _Code:
     """C lines of one decomposition."""
 
-    def __init__(self, d: TaylorDecomposition, quad: tuple[Operand, ...]):
+    def __init__(
+        self,
+        d: TaylorDecomposition,
+        rhs_sets: list[tuple[Operand, ...]],
+        quad_sets: list[tuple[Operand, ...]],
+    ):
         self.d = d
-        self.quad = quad
+        self.rhs_sets = rhs_sets  # one per region (a single one for smooth models)
+        self.quad_sets = quad_sets
         consts = d.constants()
         self.kidx = {c: i for i, c in enumerate(consts)}
         self.consts = consts
@@ -126,7 +132,9 @@ class _Code:
         lines += [f"k[{i}] = {printer.doprint(e)};" for i, e in enumerate(reduced)]
         return lines
 
-    def order0(self, V, K, A) -> list[str]:
+    def order0(self, V, K, A, vector_trig: bool = False) -> list[str]:
+        """Order-0 lines; ``vector_trig``: sin/cos by the template's branch-free kernels."""
+        sin, cos = ("SIN0", "COS0") if vector_trig else ("sin", "cos")
         out = []
         for i, nd in enumerate(self.d.nodes):
             a = [V(j) for j in nd.args]
@@ -154,22 +162,43 @@ class _Code:
             elif op == "div":
                 out.append(f"{A(i)} = 1 / {a[1]}; {V(i)} = {a[0]} * {A(i)};")
             elif op == "sin":
-                out.append(f"{V(i)} = sin({a[0]}); {V(nd.partner)} = cos({a[0]});")
+                out.append(f"{V(i)} = {sin}({a[0]}); {V(nd.partner)} = {cos}({a[0]});")
             elif op == "exp":
                 out.append(f"{V(i)} = exp({a[0]});")
             elif op == "atan2":
-                out.append(f"{V(i)} = atan2({a[0]}, {a[1]}); {A(i)} = 1 / {a[2]};")
+                at = "ATAN20" if vector_trig else "atan2"
+                out.append(f"{V(i)} = {at}({a[0]}, {a[1]}); {A(i)} = 1 / {a[2]};")
             else:  # pragma: no cover - the decomposition's ops are closed
                 raise AssertionError(op)
         return out
 
+    def trig_fixup(self, V) -> list[str]:
+        """Lanes whose sine argument is beyond the kernels' range: redo them with libm."""
+        lines = []
+        for i, nd in enumerate(self.d.nodes):
+            if nd.op == "sin":
+                a = V(nd.args[0])
+                lines.append(
+                    f"for (l = 0; l < W; ++l) if (!(fabs({a}) < 1e6)) "
+                    f"{{ {V(i)} = sin({a}); {V(nd.partner)} = cos({a}); }}"
+                )
+        return lines
+
     def var_code(self) -> list[str]:
         lines = []
         d = self.d
-        slots = [(i, o) for i, o in enumerate(d.rhs)]
-        slots += [(len(d.nodes) + q, o) for q, o in enumerate(self.quad)]
-        for i, o in slots:
-            if o.is_const:
+        slots = [(i, [r[i] for r in self.rhs_sets]) for i in range(len(d.states))]
+        nq = len(self.quad_sets[0])
+        slots += [(len(d.nodes) + q, [r[q] for r in self.quad_sets]) for q in range(nq)]
+        for i, ops in slots:
+            o = ops[0]
+            if any(x != o for x in ops):  # region-dependent: the lane's region picks the node
+                src = ", ".join(str(x.node) for x in ops)
+                lines.append(
+                    f"{{ static const int SRC[] = {{ {src} }}; "
+                    f"LANELOOP CF({i})[n * W + l] = CF(SRC[reg[l]])[(n - 1) * W + l] * invn; }}"
+                )
+            elif o.is_const:
                 if o.const != 0:
                     w = self.weight(o.const, lambda k: f"K[{k} * W + l]")
                     lines.append(f"if (n == 1) LANELOOP CF({i})[W + l] = {w};")
@@ -219,13 +248,14 @@ class _Code:
 
 
 def model_for_taylor(m: model.OdeModel) -> tuple[dict[str, sp.Expr], bool]:
-    """Quadrature integrands (as the DOP853 path) and whether the model has the G guard."""
+    """Quadrature integrands (as the DOP853 path) and whether the model has the G guard.
+
+    For the piecewise model the integrands are region 0's (the others come from its regions).
+    """
     full = "phi" in m.state_names
     if m.regions:
-        raise NotImplementedError(
-            "the Taylor integrator does not handle the piecewise model's region switches yet; "
-            "use the dop853 integrator for full_piecewise"
-        )
+        r0 = m.regions[0]
+        return {"Phibar": m.observables["Phibar"], "a_u": r0.srp[0], "a_perp": r0.srp[1]}, False
     if full:
         a_u, a_perp = model.srp_factors_g()
         return {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}, True
@@ -235,7 +265,8 @@ def model_for_taylor(m: model.OdeModel) -> tuple[dict[str, sp.Expr], bool]:
 def taylor_source(
     m: model.OdeModel, *, real: str = "double", lanes: int = 1, with_coeffs: bool = True
 ) -> IntegratorSource:
-    """Render the Taylor integrator of ``m`` (full_g or an averaged model) with ``lanes`` lanes.
+    """Render the Taylor integrator of ``m`` (full_g, full_piecewise or an averaged model) with
+    ``lanes`` lanes.
 
     The entry point is ``lieavg_<model>_taylor``; with ``with_coeffs`` the source also exports
     ``_taylor_coeffs`` (coefficients at a state), ``_taylor_rhs`` and ``_taylor_info``.
@@ -248,9 +279,23 @@ def taylor_source(
     alpha_sym = next((s for s in m.params if s.name == "alpha"), None)
     # alpha itself is a constant of the decomposition when the guard needs it
     extra = {"guard": [alpha_sym]} if guard else {}
-    d = decompose(m.states, m.params, m.rhs, {"quad": list(quad.values()), **extra})
-    qops = d.outputs["quad"]
-    code = _Code(d, qops)
+    regions = sorted(m.regions, key=lambda r: r.index)
+    if regions:  # all regions in one decomposition; each lane follows its own region
+        outs = {"switch": list(m.switching)}
+        for r in regions:
+            outs[f"rhs{r.index}"] = list(r.rhs)
+            outs[f"quad{r.index}"] = [m.observables["Phibar"], *r.srp]
+        keys = [k for k in outs if k != "switch"]
+        d = decompose(m.states, m.params, regions[0].rhs, outs,
+                      alt_rhs=[r.rhs for r in regions], node_outputs=keys)  # fmt: skip
+        rhs_sets = [d.outputs[f"rhs{r.index}"] for r in regions]
+        quad_sets = [d.outputs[f"quad{r.index}"] for r in regions]
+        if any(o.is_const for o in d.outputs["switch"]):
+            raise ValueError("switching functions must depend on the state")
+    else:
+        d = decompose(m.states, m.params, m.rhs, {"quad": list(quad.values()), **extra})
+        rhs_sets, quad_sets = [d.rhs], [d.outputs["quad"]]
+    code = _Code(d, rhs_sets, quad_sets)
     names = m.state_names
     pnames = {s: f"((R)p[{i}])" for i, s in enumerate(m.params)}
     ns = len(names)
@@ -274,7 +319,18 @@ def taylor_source(
     def as_(i: int) -> str:
         return f"a[{i}]"
 
-    rhs0 = [f"out[{i}] = (double)({code.operand(o, vs, ks)});" for i, o in enumerate(d.rhs)]
+    def per_region(sets, fmt) -> list[str]:
+        if len(sets) == 1:
+            return [fmt(i, o) for i, o in enumerate(sets[0])]
+        lines = ["switch (region) {"]
+        for r, ops in enumerate(sets):  # the last region is the default (regions: 0..NREG-1)
+            lines.append(f"case {r}:" if r < len(sets) - 1 else "default:")
+            lines += ["    " + fmt(i, o) for i, o in enumerate(ops)] + ["    break;"]
+        return lines + ["}"]
+
+    rhs0 = per_region(rhs_sets, lambda i, o: f"out[{i}] = (double)({code.operand(o, vs, ks)});")
+    integrand = per_region(quad_sets, lambda q, o: f"dq[{q}] = {code.operand(o, vs, ks)};")
+    sw_nodes = [o.node for o in d.outputs["switch"]] if regions else []
     ctx = {
         "version": __version__,
         "model": m.name,
@@ -290,11 +346,16 @@ def taylor_source(
         "n_consts": len(code.consts),
         "n_consts_alloc": max(1, len(code.consts)),
         "const_code": code.const_code(_Printer(pnames)),
-        "order0_code": code.order0(vb, kb, ab),
+        "order0_code": code.order0(vb, kb, ab, vector_trig=True),
+        "order0_fixup": code.trig_fixup(vb),
         "order0_scalar": code.order0(vs, ks, as_),
         "var_code": code.var_code(),
         "ordern_code": code.ordern(),
-        "integrand_code": [f"dq[{q}] = {code.operand(o, vs, ks)};" for q, o in enumerate(qops)],
+        "integrand_code": integrand,
+        "piecewise": bool(regions),
+        "n_regions": max(1, len(regions)),
+        "region_lit": [[int(v) for v in r.lit] for r in regions] or [[1, 1]],
+        "sw_nodes": sw_nodes,
         "rhs0_code": rhs0,
         "with_coeffs": with_coeffs,
         "ops": sorted({nd.op for nd in d.nodes}),
@@ -308,7 +369,8 @@ def taylor_source(
         "guard_alpha_index": m.param_names.index("alpha") if guard else -1,
         # slots whose polynomials are checked for events: x, then phi and Phi (guard)
         "event_slots": [names.index("x")]
-        + ([names.index("phi"), names.index("Phi")] if guard else []),
+        + ([names.index("phi"), names.index("Phi")] if guard else [])
+        + sw_nodes,
         "alpha_const": code.kidx[alpha_sym] if guard else -1,
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))

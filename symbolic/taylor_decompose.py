@@ -91,18 +91,19 @@ class TaylorDecomposition:
 
 
 class _Builder:
-    def __init__(self, states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], rhs):
+    def __init__(self, states: Sequence[sp.Symbol], params: Sequence[sp.Symbol], rhs_sets):
         self.states = tuple(states)
         self.state_set = set(states)
         self.params = set(params)
         self.nodes: list[Node] = []
         self.index: dict[tuple, int] = {}
         self.memo: dict[sp.Expr, Operand] = {}
-        for i, (s, f) in enumerate(zip(states, rhs, strict=True)):
-            # x' = const makes x a polynomial of degree 1 (0 when the rhs is zero)
+        for i, s in enumerate(states):
+            # x' = const (in every rhs set) makes x a polynomial of degree 1 (0 if always zero)
+            fs = [sp.sympify(r[i]) for r in rhs_sets]
             deg = INF
-            if not (f.free_symbols & self.state_set):
-                deg = 0 if f == 0 else 1
+            if not any(f.free_symbols & self.state_set for f in fs):
+                deg = 0 if all(f == 0 for f in fs) else 1
             self.nodes.append(Node("var", degree=deg, state=i))
             self.memo[s] = Operand(i)
 
@@ -333,12 +334,23 @@ def decompose(
     params: Sequence[sp.Symbol],
     rhs: Sequence[sp.Expr],
     outputs: dict[str, Sequence[sp.Expr]] | None = None,
+    *,
+    alt_rhs: Sequence[Sequence[sp.Expr]] = (),
+    node_outputs: Sequence[str] = (),
 ) -> TaylorDecomposition:
-    """Decompose x' = rhs(x, p) (and extra outputs, e.g. quadrature integrands) into nodes."""
+    """Decompose x' = rhs(x, p) (and extra outputs, e.g. quadrature integrands) into nodes.
+
+    ``alt_rhs``: other right-hand sides the same states may follow (the regions of a piecewise
+    model; given as outputs too), so degree bounds hold for all of them. Outputs named in
+    ``node_outputs`` are nodes even where constant (a constant becomes a `const` node), so that
+    they can be selected per lane by node index.
+    """
     rhs = [sp.sympify(e) for e in rhs]
-    b = _Builder(states, params, rhs)
+    b = _Builder(states, params, [rhs, *alt_rhs])
     rhs_ops = tuple(b.series(e) for e in rhs)
     outs = {k: tuple(b.series(sp.sympify(e)) for e in v) for k, v in (outputs or {}).items()}
+    for k in node_outputs:
+        outs[k] = tuple(Operand(b.as_node(o)) for o in outs[k])
     return _prune(TaylorDecomposition(tuple(states), tuple(params), tuple(b.nodes), rhs_ops, outs))
 
 

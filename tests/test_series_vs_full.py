@@ -8,18 +8,21 @@ from lieavg.runtime.experiment import phi0_of_index
 from lieavg.runtime.simulate import simulate
 
 
-def _run(j, order):
+def _run(j, order, integrator="auto"):
     import math
 
     phi0 = phi0_of_index(j, math.radians(45))
     summary, _ = simulate(Task(model="full_g", alpha_deg=45.0, phi0=phi0, years=0.01,
-                               order=order, gravity_gradient=False))  # fmt: skip
+                               order=order, gravity_gradient=False,
+                               integrator=integrator))  # fmt: skip
     return summary
 
 
+@pytest.mark.parametrize("integrator", ["dop853", "taylor"])
 @pytest.mark.parametrize(("j", "tol"), [(0, 1e-10), (100, 1e-10), (300, 1e-8)])
-def test_order8_series_matches_full_run(j, tol):
-    s = _run(j, 8)
+def test_order8_series_matches_full_run(j, tol, integrator):
+    s = _run(j, 8, integrator)
+    assert s["integrator"] == integrator
     assert s["stop_reason"] == "done"
     # over whole attitude periods the time average has no windowing error
     assert s["A_eff_star_periods"] == pytest.approx(s["A_eff_series"], rel=tol)

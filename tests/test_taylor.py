@@ -173,6 +173,27 @@ def test_full_g_coefficients_match_flow_series_to_order_20(full_taylor, deg, see
     _assert_coeffs(full_taylor.coefficients(y, pars, 12)[:, 7:], ref[:, 7:])
 
 
+def test_averaged_gg_coefficients_match_flow_series(setup45):
+    """Averaged model with the gravity-gradient terms (r powers and atan2 in the area factors):
+    long double to 1e-15 (the recurrences are exact), double to 1e-13 on states of the orbit."""
+    p, c, pars = setup45
+    pars = dict(pars, J=0.07)
+    from lieavg.symbolic.averaged_model import averaged_model
+
+    m = averaged_model(3, gg=True)
+    dbl = taylor_integrator("averaged", 3, True)
+    ld = taylor_integrator("averaged", 3, True, real="long double")
+    on_orbit = [[0.3375, 1e-3, 0.01, 1.9245, 0.1], [0.01, -0.5625, 1.283, 0.01, 2.0],
+                [0.4, 0.3, -1.2, 1.1, 4.0]]  # fmt: skip
+    # off the orbit (fast, near the body): coefficients grow ~50x by order 14, and double
+    # round-off in the convolutions reaches ~3e-13 of the largest; long double is still exact
+    for y in [*on_orbit, [0.3, -0.2, 0.9, 1.4, 0.5]]:
+        ref = flow_series(m, np.array(y), pars, 20)
+        _assert_coeffs(ld.coefficients(y, pars, 20), ref, rtol=1e-15, floor=1)
+        if y in on_orbit:
+            _assert_coeffs(dbl.coefficients(y, pars, 20), ref, floor=1)
+
+
 def test_all_recurrences_on_a_toy_system(rng):
     """sqrt, quotient, exp, real powers, atan2 and the sine-cosine pair, order 20."""
     x, y, z = sp.symbols("x y z", real=True)
@@ -212,9 +233,8 @@ def test_unsupported_function_is_a_clear_error():
     x, y = sp.symbols("x y")
     with pytest.raises(taylor_decompose.UnsupportedExpressionError, match="tan"):
         taylor_decompose.decompose((x, y), (), (sp.tan(x), y))
-    m = model.full_piecewise()
-    with pytest.raises(NotImplementedError, match="dop853"):
-        emit_taylor.taylor_source(m)
+    with pytest.raises(ValueError, match="real must be"):
+        emit_taylor.taylor_source(model.full_g(), real="float128")
 
 
 # ---- events and accuracy -----------------------------------------------------------------------
@@ -320,3 +340,49 @@ def test_averaged_model_matches_dop853(setup45):
     assert np.abs(tt.y_end[:4] - td.y_end[:4]).max() < 1e-7
     assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-7
     assert tt.steps < td.steps / 2
+
+
+# ---- piecewise model ----------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def piecewise_taylor():
+    return taylor_integrator("full_piecewise")
+
+
+def test_piecewise_region_switches_match_dop853(setup45, piecewise_taylor):
+    """Oscillation through the one-panel regions: |phi| crosses alpha twice per period."""
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, 0.0, Phi0=1.2)
+    tt = piecewise_taylor.run(y0, pars, 300.0)
+    td = integrator("full_piecewise").run(y0, pars, 300.0, rtol=1e-13, atol=1e-13)
+    ld = taylor_integrator("full_piecewise", real="long double")
+    ref = ld.run(y0, pars, 300.0, rtol=1e-19, atol=1e-19)
+    assert tt.stop_reason == "done"
+    assert tt.region_switches == td.region_switches == ref.region_switches > 100
+    assert tt.final_region == td.final_region
+    assert len(tt.records) == len(td.records) > 0
+    assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-9
+    assert np.abs(tt.y_end[:7] - ref.y_end[:7]).max() < 1e-9
+    assert np.abs(tt.y_end - td.y_end).max() < 1e-7  # DOP853 is ~4e-9 off the reference here
+    assert tt.steps < td.steps / 2
+
+
+def test_piecewise_equals_full_g_inside_g(setup45, piecewise_taylor, full_taylor):
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(200, p.alpha))
+    a = piecewise_taylor.run(y0, pars, 500.0)
+    b = full_taylor.run(y0, pars, 500.0)
+    assert a.region_switches == 0 and a.final_region == 0
+    assert np.abs(a.y_end - b.y_end).max() < 1e-12
+    assert np.array_equal(a.records[:, 0], b.records[:, 0])
+
+
+def test_piecewise_batch_equals_single(setup45, piecewise_taylor):
+    p, c, pars = setup45
+    # oscillations (tumbling, Phi0 >~ 1.6, is chaotic: lanes and scalar runs round differently)
+    y0s = [xp.full_initial_state(p, 0.0, Phi0=v) for v in np.linspace(0.3, 1.45, 10)]
+    batch = piecewise_taylor.run_batch(y0s, pars, 200.0, threads=1)
+    for y0, b in zip(y0s, batch, strict=True):
+        s = piecewise_taylor.run(y0, pars, 200.0)
+        assert b.region_switches == s.region_switches and b.steps == s.steps
+        np.testing.assert_allclose(b.y_end, s.y_end, rtol=1e-13, atol=1e-12)
+    assert sum(b.region_switches > 0 for b in batch) >= 3

@@ -39,6 +39,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-gravity-gradient", action="store_true", help="c2 = 0 everywhere")
     p.add_argument("--out", default="lieavg-compare", help="output folder (lieavg-compare)")
     p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
+    p.add_argument(
+        "--integrator",
+        choices=["auto", "dop853", "taylor"],
+        default="auto",
+        help="auto (default): Taylor lanes for ensembles, as the benchmarks show",
+    )
     p.add_argument("--json", action="store_true", help="print the JSON result")
 
 
@@ -56,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     study = Study(out, years=args.years, tol=args.tol,
                   gravity_gradient=not args.no_gravity_gradient,
-                  scheduler=args.scheduler)  # fmt: skip
+                  scheduler=args.scheduler, integrator=args.integrator)  # fmt: skip
     result = compare_orders(study, args.alpha, args.orders, spread_indices(args.ics), args.gg)
     (out / "compare.json").write_text(json.dumps(result, indent=2))
     with open(out / "compare.csv", "w", newline="") as fh:

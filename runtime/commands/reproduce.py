@@ -43,6 +43,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="apertures in degrees (35,40,45,60)",
     )
     p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
+    p.add_argument(
+        "--integrator",
+        choices=["auto", "dop853", "taylor"],
+        default="auto",
+        help="auto (default): Taylor lanes for ensembles, as the benchmarks show",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.years <= 10:
         raise UsageError(f"--years {args.years} must be in (0, 10]")
     paths = reproduce(args.what, Path(args.out), ics=args.ics, years=args.years,
-                      alphas=args.alphas, scheduler=args.scheduler)  # fmt: skip
+                      alphas=args.alphas, scheduler=args.scheduler,
+                      integrator=args.integrator)  # fmt: skip
     for path in paths:
         print(path)
     return 0

@@ -28,6 +28,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--years", type=finite_float, default=1.0, help="span in years (default 1)")
     p.add_argument("--tol", type=finite_float, default=1e-12, help="rtol = atol (default 1e-12)")
     p.add_argument("--no-gravity-gradient", action="store_true", help="set c2 = 0")
+    p.add_argument(
+        "--integrator",
+        choices=["auto", "dop853", "taylor"],
+        default="auto",
+        help="auto (default): the faster one for this model, as the benchmarks show",
+    )
     p.add_argument("--out", help="write the trajectory (.npz) and a manifest into this folder")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -52,6 +58,7 @@ def task_from_args(args: argparse.Namespace):
     model = {"full": "full_g", "piecewise": "full_piecewise", "averaged": "averaged"}[args.model]
     return Task(model=model, alpha_deg=args.alpha, phi0=phi0, years=args.years, tol=args.tol,
                 order=args.order, gravity_gradient=not args.no_gravity_gradient,
+                integrator=args.integrator,
                 key=f"{model}_a{args.alpha:g}_phi{phi0:.12g}")  # fmt: skip
 
 
