@@ -41,6 +41,19 @@ def find_compiler(cc: str | None = None) -> str:
 
 
 @cache
+def _cpu_identity() -> str:
+    """The processor's model and feature flags (a shared cache may serve several machines)."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as fh:
+            lines = [ln for ln in fh if ln.startswith(("model name", "flags"))]
+        return "".join(sorted(set(lines)))
+    except OSError:
+        return platform.processor() + platform.machine()
+
+
+@cache
 def _compiler_identity(path: str) -> str:
     try:
         out = subprocess.run([path, "--version"], capture_output=True, text=True, check=False)
@@ -66,6 +79,8 @@ def compile_shared(
     h.update(_compiler_identity(compiler).encode())
     for f in list(flags) + list(libs):
         h.update(f.encode() + b"\0")
+    if any("native" in f for f in flags):  # code for this CPU: never reuse it on another one
+        h.update(_cpu_identity().encode())
     for name in sorted(sources):
         h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
     key = h.hexdigest()
