@@ -152,9 +152,10 @@ def main(argv=None) -> int:
     out["ratio_vs_scipy"] = min(ratios)
     out["ratio_vs_scipy_points"] = ratios
     try:
-        out["averaged"] = averaged_point(p, c, pars, y0s[0], span, lines["lieavg_j0"])
+        full_12 = lines["lieavg_j0"][list(tols).index(1e-12)]
+        out["averaged"] = averaged_point(p, c, pars, y0s[0], span, full_12)
         out["averaged_speedup"] = out["averaged"]["speedup"]
-    except (ImportError, AttributeError, NotImplementedError) as exc:
+    except (ImportError, NotImplementedError) as exc:
         out["averaged"] = f"not available: {exc}"
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "integrate.json").write_text(json.dumps(out, indent=2))
@@ -164,34 +165,41 @@ def main(argv=None) -> int:
     return 0
 
 
-def averaged_point(p, c, pars, y0, span_fast, full_line):
-    """Averaged model: seconds per year at a tolerance whose error is <= 1/10 of the full run's."""
+def averaged_point(p, c, pars, y0, span_fast, full_point):
+    """Averaged model (order 8): the fastest lieavg integrator (DOP853 or Taylor) at a tolerance
+    whose error is <= 1/10 of the full run's (tol 1e-12), against a long-double Taylor reference.
+    """
+    from lieavg.runtime.taylor import taylor_integrator
     from lieavg.symbolic import averaged
 
-    integ = integrator("averaged", 8, False)
     ap = dict(pars)
     ap["J"] = averaged.mean_action(float(y0[0]), 0.0, 8)
     ya = np.array([*y0[2:6], y0[6]])
     span = span_fast * c.eps
-    ref = integ.run(ya, ap, span, rtol=1e-15, atol=1e-15).y_end[:4]
-    full_s, full_err = next((w, e) for w, e in full_line[::-1] if True)
-    best = None
-    for tol in (1e-10, 1e-11, 1e-12, 1e-13, 1e-14):
-        t0 = time.perf_counter()
-        reps = 20
-        for _ in range(reps):
-            tr = integ.run(ya, ap, span, rtol=tol, atol=tol)
-        wall = (time.perf_counter() - t0) / reps
-        err = float(np.abs(tr.y_end[:2] - ref[:2]).max())
-        best = {"tol": tol, "s_per_traj_year": wall * (1 / (span / xp.year_slow(c))),
-                "pos_error": err}  # fmt: skip
-        if err <= full_err / 10:
-            break
-    # the criterion: the averaged run's own error at most 1/10 of the full run's
-    best["criterion_met"] = best["pos_error"] <= full_err / 10
+    ld = taylor_integrator("averaged", 8, real="long double")
+    ref = ld.run(ya, ap, span, rtol=1e-19, atol=1e-19).y_end[:4]
+    full_s, full_err = full_point
+    per_year = xp.year_slow(c) / span
+    candidates = []
+    for name, integ in (("dop853", integrator("averaged", 8)),
+                        ("taylor", taylor_integrator("averaged", 8))):  # fmt: skip
+        for tol in (1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
+            reps = 10
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                tr = integ.run(ya, ap, span, rtol=tol, atol=tol)
+            wall = (time.perf_counter() - t0) / reps
+            err = float(np.abs(tr.y_end[:2] - ref[:2]).max())
+            candidates.append({"integrator": name, "tol": tol, "s_per_traj_year": wall * per_year,
+                               "pos_error": err})  # fmt: skip
+    ok = [k for k in candidates if k["pos_error"] <= full_err / 10]
+    best = dict(min(ok, key=lambda k: k["s_per_traj_year"]) if ok else
+                min(candidates, key=lambda k: k["pos_error"]))  # fmt: skip
+    best["criterion_met"] = bool(ok)
     best["full_s_per_traj_year"] = full_s
     best["full_pos_error"] = full_err
     best["speedup"] = full_s / best["s_per_traj_year"]
+    best["candidates"] = candidates
     return best
 
 
