@@ -8,7 +8,7 @@ commands write as JSON/CSV and plot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,9 +29,23 @@ def spread_indices(n: int) -> list[int]:
 
 @dataclass
 class Run:
+    """A finished trajectory: its summary in memory, its arrays read from disk when asked
+    (a paper-size study holds thousands of them)."""
+
     summary: dict
-    records: np.ndarray
-    elements: np.ndarray
+    path: Path
+
+    def _array(self, name: str) -> np.ndarray:
+        with np.load(self.path) as z:
+            return z[name]
+
+    @property
+    def records(self) -> np.ndarray:
+        return self._array("records")
+
+    @property
+    def elements(self) -> np.ndarray:
+        return self._array("elements")
 
 
 @dataclass
@@ -45,7 +59,6 @@ class Study:
     integrator: str = "auto"
     workers: int | None = None
     scheduler: str | None = None
-    _cache: dict = field(default_factory=dict)
 
     def rundir(self) -> RunDir:
         identity = {"years": self.years, "tol": self.tol, "gravity_gradient":
@@ -57,13 +70,7 @@ class Study:
     def run(self, tasks: list[Task], label: str) -> dict[str, Run]:
         rd = self.rundir()
         run_ensemble(tasks, rd, workers=self.workers, scheduler=self.scheduler, label=label)
-        out = {}
-        for t in tasks:
-            with np.load(rd.file(t.key)) as z:
-                import json
-
-                out[t.key] = Run(json.loads(str(z["summary"])), z["records"], z["elements"])
-        return out
+        return {t.key: Run(rd.load_summary(t.key), rd.file(t.key)) for t in tasks}
 
     def task(self, model: str, alpha_deg: float, j: int, **kw) -> Task:
         phi0 = phi0_of_index(j, math.radians(alpha_deg))
@@ -85,14 +92,15 @@ def wrap(a: np.ndarray) -> np.ndarray:
 
 def sigma_differences(full: Run, avg: Run) -> dict[str, float | np.ndarray]:
     """|Delta a|, |Delta e|, |Delta gamma| iterate by iterate on Sigma, and their maxima."""
-    n = min(len(full.elements), len(avg.elements))
-    d = np.abs(full.elements[:n] - avg.elements[:n])
-    d[:, 2] = np.abs(wrap(full.elements[:n, 2] - avg.elements[:n, 2]))
+    fe, ae = full.elements, avg.elements
+    n = min(len(fe), len(ae))
+    d = np.abs(fe[:n] - ae[:n])
+    d[:, 2] = np.abs(wrap(fe[:n, 2] - ae[:n, 2]))
     return {"n": n, "da": d[:, 0], "de": d[:, 1], "dgamma": d[:, 2],
             "max_da": float(d[:, 0].max()) if n else math.nan,
             "max_de": float(d[:, 1].max()) if n else math.nan,
             "max_dgamma": float(d[:, 2].max()) if n else math.nan,
-            "crossings_full": len(full.elements), "crossings_avg": len(avg.elements)}  # fmt: skip
+            "crossings_full": len(fe), "crossings_avg": len(ae)}  # fmt: skip
 
 
 def compare_orders(
