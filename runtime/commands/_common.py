@@ -30,6 +30,18 @@ def nonnegative_int(text: str) -> int:
     return value
 
 
+def comma_list(text: str, convert, what: str) -> list:
+    """Parse "a,b,c" with ``convert``; a clear argparse error names ``what`` was expected."""
+    try:
+        values = [convert(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of {what}") \
+            from None  # fmt: skip
+    if not values:
+        raise argparse.ArgumentTypeError(f"{text!r}: give at least one of {what}")
+    return values
+
+
 def alpha_degrees(value: float) -> float:
     if not 0.0 < value < 90.0:
         raise UsageError(f"--alpha {value!r} deg is outside the allowed range (0, 90) deg")

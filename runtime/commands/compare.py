@@ -7,7 +7,12 @@ import csv
 import json
 from pathlib import Path
 
-from lieavg.runtime.commands._common import alpha_degrees, finite_float, print_json
+from lieavg.runtime.commands._common import (
+    alpha_degrees,
+    comma_list,
+    finite_float,
+    print_json,
+)
 from lieavg.runtime.errors import UsageError
 
 NAME = "compare"
@@ -16,13 +21,8 @@ ORDER = 60
 
 
 def order_list(text: str) -> list[int]:
-    try:
-        orders = [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not a comma-separated list of integers"
-        ) from None
-    if not orders or any(o < 1 or o > 40 for o in orders):
+    orders = comma_list(text, int, "integers")
+    if any(o < 1 or o > 40 for o in orders):
         raise argparse.ArgumentTypeError(f"orders {text!r} must be integers in 1..40")
     return sorted(set(orders))
 

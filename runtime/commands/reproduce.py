@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lieavg.runtime.commands._common import finite_float
+from lieavg.runtime.commands._common import comma_list, finite_float
 from lieavg.runtime.errors import UsageError
 
 NAME = "reproduce"
@@ -15,13 +15,8 @@ ITEMS = ("table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11", "all")
 
 
 def alpha_list(text: str) -> list[float]:
-    try:
-        vals = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not a comma-separated list of degrees"
-        ) from None
-    if not vals or any(not 0 < v < 90 for v in vals):
+    vals = comma_list(text, float, "degrees")
+    if any(not 0 < v < 90 for v in vals):
         raise argparse.ArgumentTypeError(f"apertures {text!r} must be in (0, 90) deg")
     return vals
 
