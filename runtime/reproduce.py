@@ -178,6 +178,7 @@ def make_fig10(study: Study, alphas, js, out: Path, order: int = 8) -> list[Path
 def make_fig11(study: Study, alphas, js, out: Path) -> list[Path]:
     plt = plots.pyplot()
     alphas = [a for a in alphas if a in (45.0, 60.0)] or list(alphas)[:2]
+    js = list(js)[:: max(1, len(js) // 19)]  # about 19 lines a panel, as the paper (j = 0:25:480)
     fig, axes = plt.subplots(3, len(alphas), figsize=(5 * len(alphas), 8), squeeze=False)
     rows = []
     for col, a in enumerate(alphas):
