@@ -3,10 +3,10 @@
     python bench/integrate.py [--quick] [--json] [--out DIR]
 
 All numbers come from one run on this machine: seconds per trajectory-year and the position
-error after a fixed span against a tighter reference (lieavg's own DOP853 at tol 3e-15, which
-agrees with scipy's DOP853 at rtol 2.3e-14 to ~1e-12, see tests/test_integrate.py).
-Integrators: lieavg (generated C DOP853), heyoka (taylor_adaptive_batch, Sigma as a
-non-terminal event; optional), scipy DOP853 with a Python rhs (short span, extrapolated).
+error after a fixed span against a tighter reference.
+Integrators: lieavg (generated C DOP853; the generated Taylor integrator in SIMD lanes), heyoka
+(taylor_adaptive_batch, Sigma as a non-terminal event; optional), scipy DOP853 with a Python
+rhs (short span, extrapolated). Reference: lieavg's Taylor integrator in long double.
 """
 
 from __future__ import annotations
@@ -107,16 +107,29 @@ def main(argv=None) -> int:
     js = np.linspace(0, 400, n_ics).astype(int)
     y0s = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js]
     integ = integrator("full_g")
-    ref = [integ.run(y0, pars, span, rtol=3e-15, atol=3e-15).y_end[:7] for y0 in y0s]
+    from lieavg.runtime.taylor import taylor_integrator
+
+    # reference: the Taylor integrator in long double at tol 1e-19
+    ld = taylor_integrator("full_g", real="long double")
+    ref = [ld.run(y0, pars, span, rtol=1e-19, atol=1e-19).y_end[:7] for y0 in y0s]
     tols = TOLS[1::2] if args.quick else TOLS
     per_year = year / span
     out: dict = {"span_years": span / year, "n_initial_conditions": n_ics, "machine_note":
-                 "shared 2-core machine; ratios are measured in the same run"}  # fmt: skip
+                 "shared 2-core machine; ratios are measured in the same run",
+                 "reference": "lieavg Taylor, long double, tol 1e-19"}  # fmt: skip
     lines: dict[str, list] = {}
     for name, fn in (("lieavg", lambda tol: lieavg_point(integ, y0s, pars, span, tol, ref)),
                      ("lieavg_j0", lambda tol: lieavg_point(integ, y0s[:1], pars, span, tol,
                                                              ref[:1]))):  # fmt: skip
         lines[name] = [(w * per_year, e) for w, e in (fn(t) for t in tols)]
+    # lanes want >= 8 trajectories per thread: the batch line always uses 16 initial conditions
+    taylor = taylor_integrator("full_g")
+    y0b = [xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha))
+           for j in np.linspace(0, 400, 16).astype(int)]  # fmt: skip
+    refb = [ld.run(y0, pars, span, rtol=1e-19, atol=1e-19).y_end[:7] for y0 in y0b]
+    batch_tols = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-12)
+    batch_line = [batch_point(taylor, y0b, pars, span, t, refb) for t in batch_tols]
+    lines["lieavg_taylor_batch"] = [(w * per_year, e) for w, e in batch_line]
     try:
         lines["heyoka"] = [
             (w * per_year, e) for w, e in (heyoka_point(y0s, pars, span, t, ref) for t in tols)
@@ -126,19 +139,22 @@ def main(argv=None) -> int:
         lines["heyoka"], heyoka_12 = [], None
         out["heyoka"] = f"not available: {exc}"
     short = span / 20
-    ref_short = integ.run(y0s[0], pars, short, rtol=3e-15, atol=3e-15).y_end[:7]
+    ref_short = ld.run(y0s[0], pars, short, rtol=1e-19, atol=1e-19).y_end[:7]
     lines["scipy_dop853"] = [
         (w * year / short, e)
         for w, e in (scipy_point(y0s[0], pars, short, t, ref_short) for t in (1e-8, 1e-10))
     ]
+    line_tols = {"scipy_dop853": (1e-8, 1e-10), "lieavg_taylor_batch": batch_tols}
     out["work_precision"] = {
         k: [{"tol": t, "s_per_traj_year": w, "pos_error": e} for t, (w, e) in zip(
-            tols if k != "scipy_dop853" else (1e-8, 1e-10), v, strict=True)]
+            line_tols.get(k, tols), v, strict=True)]
         for k, v in lines.items()
     }  # fmt: skip
     if heyoka_12 is not None:
         h_s, h_err = heyoka_12[0] * per_year, heyoka_12[1]
         out["ratio_vs_heyoka"] = interp_time(lines["lieavg"], h_err) / h_s
+        out["ratio_vs_heyoka_taylor_batch"] = interp_time(lines["lieavg_taylor_batch"],
+                                                          h_err) / h_s  # fmt: skip
         out["heyoka_tol_1e-12"] = {"s_per_traj_year": h_s, "pos_error": h_err}
     # matched accuracy on scipy's short span: lieavg's error on that span, its cost per year
     # from the long runs (cost per year does not depend on the span; timing a 1 ms run would
@@ -151,18 +167,73 @@ def main(argv=None) -> int:
               for s_time, s_err in lines["scipy_dop853"]]  # fmt: skip
     out["ratio_vs_scipy"] = min(ratios)
     out["ratio_vs_scipy_points"] = ratios
-    try:
-        full_12 = lines["lieavg_j0"][list(tols).index(1e-12)]
-        out["averaged"] = averaged_point(p, c, pars, y0s[0], span, full_12)
-        out["averaged_speedup"] = out["averaged"]["speedup"]
-    except (ImportError, NotImplementedError) as exc:
-        out["averaged"] = f"not available: {exc}"
+    i12 = list(tols).index(1e-12)
+    out["averaged"] = averaged_point(p, c, pars, y0s[0], span, lines["lieavg_j0"][i12])
+    # ensemble configuration: the full system in lanes at the loosest tolerance that is as
+    # accurate as DOP853 at its default tolerance (1e-12), the averaged one in lanes too
+    target = lines["lieavg_j0"][i12][1]
+    full_b = next(((w * per_year, e) for w, e in batch_line if e <= target),
+                  (batch_line[-1][0] * per_year, batch_line[-1][1]))  # fmt: skip
+    out["averaged_batch"] = averaged_batch_point(p, c, pars, y0b, span, full_b)
+    met = [a for a in (out["averaged"], out["averaged_batch"]) if a["criterion_met"]]
+    # the best lieavg configuration that meets the accuracy criterion (both are reported)
+    out["averaged_speedup"] = max((a["speedup"] for a in met), default=float("nan"))
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "integrate.json").write_text(json.dumps(out, indent=2))
     plot(lines, Path(args.out) / "integrate_work_precision.png")
     json.dump(out, sys.stdout, indent=2)
     print()
     return 0
+
+
+def batch_point(taylor, y0s, pars, span, tol, ref):
+    """Taylor integrator in SIMD lanes over all the initial conditions: seconds per trajectory."""
+    t0 = time.perf_counter()
+    trs = taylor.run_batch(np.array(y0s), pars, span, rtol=tol, atol=tol)
+    wall = (time.perf_counter() - t0) / len(y0s)
+    err = float(
+        np.mean([np.abs(t.y_end[2:4] - r[2:4]).max() for t, r in zip(trs, ref, strict=True)])
+    )
+    return wall, err
+
+
+def averaged_batch_point(p, c, pars, y0s, span_fast, full_point):
+    """Ensemble configuration: full and averaged both in Taylor lanes (as sweeps run); the
+    averaged run at the loosest tolerance whose mean error is <= 1/10 of the full run's."""
+    from lieavg.runtime.taylor import taylor_integrator
+    from lieavg.symbolic import averaged
+
+    integ = taylor_integrator("averaged", 8)
+    ld = taylor_integrator("averaged", 8, real="long double")
+    yas = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
+    pm = []
+    for y0 in y0s:
+        ap = dict(pars)
+        ap["J"] = averaged.mean_action(float(y0[0]), 0.0, 8)
+        pm.append(integ.params_vector(ap))
+    pm = np.array(pm)
+    span = span_fast * c.eps
+    refs = [ld.run(ya, pp, span, rtol=1e-19, atol=1e-19).y_end[:2] for ya, pp in zip(
+        yas, pm, strict=True)]  # fmt: skip
+    full_s, full_err = full_point
+    per_year = xp.year_slow(c) / span
+    best = None
+    for tol in (1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
+        t0 = time.perf_counter()
+        trs = integ.run_batch(yas, pm, span, rtol=tol, atol=tol)
+        wall = (time.perf_counter() - t0) / len(yas)
+        err = float(
+            np.mean([np.abs(t.y_end[:2] - r).max() for t, r in zip(trs, refs, strict=True)])
+        )
+        best = {"integrator": "taylor lanes", "tol": tol, "s_per_traj_year": wall * per_year,
+                "pos_error": err}  # fmt: skip
+        if err <= full_err / 10:
+            break
+    best["criterion_met"] = best["pos_error"] <= full_err / 10
+    best["full_s_per_traj_year"] = full_s
+    best["full_pos_error"] = full_err
+    best["speedup"] = full_s / best["s_per_traj_year"]
+    return best
 
 
 def averaged_point(p, c, pars, y0, span_fast, full_point):
