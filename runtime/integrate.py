@@ -143,8 +143,9 @@ class Integrator:
         )
 
 
-def cached_source(m):
-    """The integrator source of model ``m``, from the on-disk cache when its inputs match.
+def cached_source(m, kind: str = "dop853", build=None):
+    """The integrator source of model ``m`` (``kind`` names the generator, ``build`` makes it;
+    default: the DOP853 integrator), from the on-disk cache when its inputs match.
 
     Emitting C for the large averaged models with gravity-gradient terms takes tens of seconds
     of SymPy work; the key is the hash of everything the source depends on (model equations,
@@ -158,7 +159,7 @@ def cached_source(m):
     from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_text
 
     key = sha256_text(
-        GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
+        kind, GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
         [(r.name, r.index, r.lit, r.rhs, r.srp) for r in m.regions],
         _template_texts(),
     )  # fmt: skip
@@ -171,7 +172,7 @@ def cached_source(m):
             return emit_integrator.IntegratorSource(**fields)
         except (ValueError, TypeError):
             pass  # unreadable or from another layout: rebuild below
-    src = emit_integrator.integrator_source(m)
+    src = (build or emit_integrator.integrator_source)(m)
     write_atomic(path, json.dumps(dataclasses.asdict(src)).encode())
     return src
 

@@ -275,9 +275,13 @@ def taylor_integrator(
 ) -> TaylorIntegrator:
     """The compiled Taylor integrator of a named model (built once per process, cached on
     disk). ``order`` is the averaging order of the averaged model, not the Taylor order."""
+    from lieavg.runtime.integrate import cached_source
     from lieavg.symbolic import emit_taylor
 
     m = _model(model_name, order, gg)
-    single = emit_taylor.taylor_source(m, real=real, lanes=1)
-    batch = emit_taylor.taylor_source(m, real=real, lanes=lanes, with_coeffs=False)
+    # the SymPy emission takes seconds (tens for the gravity-gradient averaged models): cached
+    single = cached_source(m, f"taylor-{real}-1", lambda mm: emit_taylor.taylor_source(
+        mm, real=real, lanes=1))  # fmt: skip
+    batch = cached_source(m, f"taylor-{real}-{lanes}-nocoeffs", lambda mm: (
+        emit_taylor.taylor_source(mm, real=real, lanes=lanes, with_coeffs=False)))  # fmt: skip
     return TaylorIntegrator(single, batch, model=m, real=real)
