@@ -59,13 +59,20 @@ INTEGRATORS = ("auto", "dop853", "taylor")
 def resolve_integrator(choice: str, model: str, batch: bool) -> str:
     """The integrator to use: ``auto`` picks the faster one, as bench/integrate.py and
     bench/taylor.py measure it on this kind of machine: for one full-system trajectory the
-    generated DOP853 (a single-lane Taylor step costs more than its lower accuracy saves), for
-    ensembles the Taylor integrator in SIMD lanes, and for the averaged systems the Taylor
-    integrator always (large slow-time steps, where DOP853's global error is ~1e4 x tol)."""
+    generated DOP853 (a single-lane Taylor run costs more at equal tolerance), for ensembles
+    the Taylor integrator in SIMD lanes, and for the averaged systems the Taylor integrator
+    always (large slow-time steps, where DOP853's global error is ~1e4 x tol). Without a C
+    compiler: DOP853, whose runtime falls back to the CasADi backend."""
     if choice not in INTEGRATORS:
         raise ValueError(f"integrator {choice!r}: allowed {', '.join(INTEGRATORS)}")
     if choice != "auto":
         return choice
+    from lieavg.runtime import ccompile
+
+    try:
+        ccompile.find_compiler()
+    except ccompile.CompilerError:
+        return "dop853"
     if model in ("averaged", "averaged_const") or batch:
         return "taylor"
     return "dop853"

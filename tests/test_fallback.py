@@ -45,3 +45,12 @@ def test_fallback_guard_stop(monkeypatch, tmp_path):
     tr = fb.run(xp.full_initial_state(p, 0.0, Phi0=1.2), xp.model_parameters(p, c), 100.0)
     assert tr.stop_reason == "guard"
     assert abs(tr.y_end[0]) == pytest.approx(p.alpha, abs=1e-9)
+
+
+def test_auto_integrator_without_compiler_is_the_casadi_fallback(monkeypatch):
+    from lieavg.runtime.simulate import resolve_integrator
+
+    assert resolve_integrator("auto", "full_g", batch=True) == "taylor"
+    monkeypatch.setattr(ccompile, "find_compiler", _no_compiler)
+    assert resolve_integrator("auto", "full_g", batch=True) == "dop853"
+    assert resolve_integrator("auto", "averaged", batch=False) == "dop853"
