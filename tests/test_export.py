@@ -128,3 +128,28 @@ def test_bundle_dop853_integrator_matches_the_runtime(tmp_path) -> None:
     assert np.max(np.abs(np.array([float(v) for v in end[6:]]) - traj.y_end[:7])) < 1e-10
     assert len(sigma) >= 1
     assert np.max(np.abs(sigma - traj.records[:, :8])) < 1e-10
+
+
+def test_bundle_taylor_integrator_matches_the_runtime(tmp_path) -> None:
+    """The exported Taylor lane integrator (no Python) gives the runtime's end states."""
+    from lieavg.runtime.taylor import DEFAULT_LANES, taylor_integrator
+    from lieavg.symbolic.model import full_g
+
+    model = full_g()
+    setup = example_setup(model)
+    out = tmp_path / "bundle"
+    export_bundle(model, out, setup)
+    subprocess.run(["make", "-s", "taylor"], cwd=out, check=True, capture_output=True)
+    t_end = setup["t_end"] * 0.3
+    res = subprocess.run(["./taylor", repr(t_end), "1e-12"], cwd=out, check=True,
+                         capture_output=True, text=True)  # fmt: skip
+    rows = [ln.split() for ln in res.stdout.splitlines()]
+    assert len(rows) == DEFAULT_LANES
+    x0 = np.array([v for _, v in setup["x0"]])
+    y0s = np.array([np.r_[x0[0] * (k + 1) / DEFAULT_LANES, x0[1:]] for k in range(len(rows))])
+    trs = taylor_integrator("full_g").run_batch(y0s, dict(setup["params"]), t_end, rtol=1e-12,
+                                                atol=1e-12, threads=1)  # fmt: skip
+    for row, tr in zip(rows, trs, strict=True):
+        assert row[0] == "end" and int(row[5]) == 0
+        assert int(row[3]) == tr.steps
+        assert np.max(np.abs(np.array([float(v) for v in row[6:]]) - tr.y_end[:7])) < 1e-9

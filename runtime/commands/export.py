@@ -3,7 +3,8 @@
 The bundle holds the model's source and header, an example ``main.c`` (fixed-step RK4 over the
 prepared-cache ABI, printing the trajectory), the runtime's adaptive DOP853 integrator with its
 events (``lieavg_<model>_dop853.c``, one translation unit with the model inlined) and its
-driver ``integrate_main.c``, a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's
+driver ``integrate_main.c``, the Taylor integrator in SIMD lanes (``lieavg_<model>_taylor.c``)
+and its driver ``taylor_main.c``, a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's
 parameters are the paper's sail (alpha 45 deg by default, d = 0, eta = 0.8, constants from
 `scaling.constants`); the initial orbit is circular at r = 1. Every file is written
 atomically; a non-empty folder that is not an earlier bundle is refused unless ``--force``.
@@ -107,6 +108,16 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     files[unit] = integ.sources[unit].encode()
     files["integrate_main.c"] = render(
         "integrate_main.c.j2", **ctx_values, n_quad=len(integ.quad_names)
+    ).encode()
+    # the Taylor integrator in SIMD lanes, with its driver
+    from lieavg.runtime.taylor import DEFAULT_LANES
+    from lieavg.symbolic.emit_taylor import taylor_source
+
+    taylor = taylor_source(model, lanes=DEFAULT_LANES, with_coeffs=False)
+    (taylor_text,) = taylor.sources.values()
+    files[f"lieavg_{model.name}_taylor.c"] = taylor_text.encode()
+    files["taylor_main.c"] = render(
+        "taylor_main.c.j2", **ctx_values, n_quad=len(taylor.quad_names), lanes=DEFAULT_LANES
     ).encode()
     files["Makefile"] = render("Makefile.j2", **ctx).encode()
     files["CMakeLists.txt"] = render("CMakeLists.txt.j2", **ctx).encode()
