@@ -57,3 +57,16 @@ def test_piecewise_equals_region_g_model_inside_g(sail):
     b = integrator("full_g").run(y0, pars, 300.0)
     assert a.region_switches == 0 and a.final_region == 0
     assert np.array_equal(a.y_end, b.y_end)
+
+
+def test_switching_located_in_steps_that_also_have_other_events(sail):
+    """Dense output requested at many times (an event in almost every step) must not hide a
+    switching manifold crossed in the same step."""
+    p, c = sail
+    pars = xp.model_parameters(p, c)
+    y0 = xp.full_initial_state(p, 0.0, Phi0=1.2)
+    integ = integrator("full_piecewise")
+    plain = integ.run(y0, pars, 200.0)
+    sampled = integ.run(y0, pars, 200.0, t_out=np.linspace(0.01, 199.99, 40000))
+    assert sampled.region_switches == plain.region_switches > 50
+    assert np.abs(sampled.y_end[:7] - plain.y_end[:7]).max() < 1e-12
