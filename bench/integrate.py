@@ -43,7 +43,6 @@ def heyoka_point(y0s, pars, span, tol, ref):
     import heyoka as hy
 
     m = model.full_g()
-    hv = {s: hy.make_vars(s.name)[0] if False else None for s in m.states}
     names = [s.name for s in m.states]
     hvars = hy.make_vars(*names)
     smap = {s: v for s, v in zip(m.states, hvars, strict=True)}
@@ -51,7 +50,6 @@ def heyoka_point(y0s, pars, span, tol, ref):
     sys_ = []
     for s, e in zip(m.states, m.rhs, strict=True):
         sys_.append((smap[s], hy.from_sympy(e.subs(num), smap)))
-    del hv
     batch = len(y0s)
     counter = [0]
 

@@ -12,9 +12,8 @@ from lieavg.runtime import ccompile
 
 STOP_REASONS = ("done", "guard", "max_steps", "step_underflow", "records_full", "rhs_error",
                 "nonfinite")  # fmt: skip
-# -O3: the stage loops of the integrator gain ~15 % over -O2 (bench/integrate.py)
-INTEGRATOR_FLAGS = ("-std=c99", "-O3", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
-                    "-pedantic")  # fmt: skip
+# the default flags with -O3: the stage loops of the integrator gain ~15 % over -O2
+INTEGRATOR_FLAGS = tuple("-O3" if f == "-O2" else f for f in ccompile.DEFAULT_FLAGS)
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
 
@@ -157,11 +156,12 @@ def cached_source(m, kind: str = "dop853", build=None):
     from lieavg.runtime.rundir import write_atomic
     from lieavg.symbolic import emit_integrator
     from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_text
+    from lieavg.symbolic.emit_c import template_sources
 
     key = sha256_text(
         kind, GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
         [(r.name, r.index, r.lit, r.rhs, r.srp) for r in m.regions],
-        _template_texts(),
+        template_sources(None),
     )  # fmt: skip
     path = ccompile.cache_dir() / "sources" / f"{key}.json"
     if path.exists():
@@ -175,13 +175,6 @@ def cached_source(m, kind: str = "dop853", build=None):
     src = (build or emit_integrator.integrator_source)(m)
     write_atomic(path, json.dumps(dataclasses.asdict(src)).encode())
     return src
-
-
-def _template_texts() -> dict[str, str]:
-    import importlib.resources
-
-    root = importlib.resources.files("lieavg.templates")
-    return {p.name: p.read_text() for p in root.iterdir() if p.name.endswith(".j2")}
 
 
 @cache

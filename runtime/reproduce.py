@@ -114,8 +114,9 @@ def make_fig9(out: Path, order: int = 8) -> list[Path]:
         ar = math.radians(a)
         Jmax = averaged.libration_action_limit(ar)
         Js = np.linspace(0, 0.98 * Jmax, 60)
-        series = [averaged.area_factors_numeric(J, ar, 0.8, order)[0] for J in Js]
-        paper = [averaged.area_factor_paper(J, ar, 0.8) for J in Js]
+        eta = SailParameters.from_degrees(a).eta
+        series = [averaged.area_factors_numeric(J, ar, eta, order)[0] for J in Js]
+        paper = [averaged.area_factor_paper(J, ar, eta) for J in Js]
         (line,) = ax.plot(Js, series, label=f"{a:g} deg")
         ax.plot(Js, paper, ls="--", color=line.get_color(), lw=0.8)
         rows += [[a, J, s, pp] for J, s, pp in zip(Js, series, paper, strict=True)]
@@ -143,7 +144,8 @@ def make_fig10(study: Study, alphas, js, out: Path, order: int = 8) -> list[Path
         ar = math.radians(a)
         mp = np.array([runs[j].summary["mean_Phibar"] for j in js])
         star = np.array([runs[j].summary["A_eff_star"] for j in js])
-        eq34 = np.array([averaged.area_factor_paper(v, ar, 0.8) for v in mp])
+        eta = SailParameters.from_degrees(a).eta
+        eq34 = np.array([averaged.area_factor_paper(v, ar, eta) for v in mp])
         ser = np.array([runs[j].summary["A_eff_series_at_J_star"] for j in js])
         ok = np.array([runs[j].summary["stop_reason"] == "done" for j in js])
         (line,) = top.plot(js, mp, "o-", ms=3, label=f"alpha = {a:g} deg")

@@ -87,6 +87,12 @@ def _integrator(kind: str, model: str, order: int | None, gg: bool):
     return integrator(model, order, gg) if model == "averaged" else integrator(model)
 
 
+def integrator_for(task, batch: bool):
+    """(kind, compiled integrator) that runs ``task`` alone (batch=False) or in an ensemble."""
+    kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch)
+    return kind, _integrator(kind, *_model_args(task))
+
+
 def prepare(task) -> dict:
     """Initial state, parameters, span and time unit of a task."""
     p = SailParameters.from_degrees(task.alpha_deg)
@@ -111,8 +117,7 @@ def _model_args(task) -> tuple[str, int | None, bool]:
 
 def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
     """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz)."""
-    kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch=False)
-    integ = _integrator(kind, *_model_args(task))
+    kind, integ = integrator_for(task, batch=False)
     prep = prepare(task)
     start = time.perf_counter()
     traj = integ.run(prep["y0"], prep["pars"], prep["t1"], rtol=task.tol, atol=task.tol)
@@ -126,10 +131,7 @@ def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
     same = ("model", "alpha_deg", "years", "tol", "order", "averaged_gg", "gravity_gradient")
     if any(getattr(t, k) != getattr(first, k) for t in tasks for k in same):
         raise ValueError("a batch must share model, aperture, span, tolerance and order")
-    from lieavg.runtime.taylor import taylor_integrator
-
-    name, order, gg = _model_args(first)
-    integ = taylor_integrator(name, order, gg) if name == "averaged" else taylor_integrator(name)
+    integ = _integrator("taylor", *_model_args(first))
     preps = [prepare(t) for t in tasks]
     y0s = np.array([pr["y0"] for pr in preps])
     pm = np.array([integ.params_vector(pr["pars"]) for pr in preps])

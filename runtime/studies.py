@@ -16,6 +16,7 @@ import numpy as np
 from lieavg.runtime.ensemble import Task, run_ensemble
 from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 from lieavg.runtime.rundir import RunDir
+from lieavg.symbolic.parameters import SailParameters
 
 PAPER_ALPHAS = (35.0, 40.0, 45.0, 60.0)
 
@@ -111,8 +112,8 @@ def compare_orders(
     from lieavg.symbolic import averaged
 
     full = study.full(alpha_deg, js)
-    alpha = math.radians(alpha_deg)
-    eta = 0.8
+    sail = SailParameters.from_degrees(alpha_deg)  # the sail the runs integrate
+    alpha, eta = sail.alpha, sail.eta
     rows = []
     for order in orders:
         tasks = [study.task("averaged", alpha_deg, j, order=order, averaged_gg=gg_terms)

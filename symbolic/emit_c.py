@@ -137,14 +137,16 @@ def _cache_body(prep: Prepared) -> list[str]:
     return lines
 
 
-def _env() -> jinja2.Environment:
+def environment(trim_blocks: bool = True) -> jinja2.Environment:
+    """The strict Jinja2 environment of the templates (trim_blocks=False for templates that lay
+    out their own whitespace, as the Taylor integrator's)."""
     root = importlib.resources.files("lieavg.templates")
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(root)),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
+        trim_blocks=trim_blocks,
+        lstrip_blocks=trim_blocks,
         autoescape=False,
     )
 
@@ -152,14 +154,17 @@ def _env() -> jinja2.Environment:
 MODEL_TEMPLATES = ("model.c.j2", "model.h.j2")
 
 
-def template_sources(names: tuple[str, ...] = MODEL_TEMPLATES) -> dict[str, str]:
-    """Text of the templates a model's files come from (part of their input hash)."""
+def template_sources(names: tuple[str, ...] | None = MODEL_TEMPLATES) -> dict[str, str]:
+    """Text of the templates a model's files come from (part of their input hash); names=None:
+    every template."""
     root = importlib.resources.files("lieavg.templates")
+    if names is None:
+        names = tuple(sorted(p.name for p in root.iterdir() if p.name.endswith(".j2")))
     return {name: root.joinpath(name).read_text() for name in names}
 
 
 def render(template: str, **ctx: object) -> str:
-    return _env().get_template(template).render(**ctx)
+    return environment().get_template(template).render(**ctx)
 
 
 def model_input_hash(model: OdeModel, extra: object = None) -> str:

@@ -18,16 +18,6 @@ from . import __version__, model
 from .codegen_common import sha256_text
 from .emit_c import emit_c, render
 
-STOP_REASONS = {
-    0: "done",
-    1: "guard",
-    2: "max_steps",
-    3: "step_underflow",
-    4: "records_full",
-    5: "rhs_error",
-    6: "nonfinite",
-}
-
 
 @dataclass(frozen=True)
 class IntegratorSource:

@@ -11,30 +11,19 @@ reference runs); literals are printed through the ``RL()`` macro so they keep th
 
 from __future__ import annotations
 
-import importlib.resources
 from collections.abc import Callable
 
-import jinja2
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from . import __version__, model
 from .codegen_common import sha256_text
+from .emit_c import environment
 from .emit_integrator import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
 
 PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)
 REALS = ("double", "long double")
-
-
-def _env() -> jinja2.Environment:
-    root = importlib.resources.files("lieavg.templates")
-    return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(root)),
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-        autoescape=False,
-    )
 
 
 def _literal(v: sp.Expr) -> str:
@@ -374,7 +363,7 @@ def taylor_source(
         "alpha_const": code.kidx[alpha_sym] if guard else -1,
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))
-    text = _env().get_template("taylor.c.j2").render(**ctx)
+    text = environment(trim_blocks=False).get_template("taylor.c.j2").render(**ctx)
     fname = f"lieavg_{m.name}_taylor{sfx}_w{lanes}.c"
     return IntegratorSource(
         model=m.name,

@@ -35,7 +35,7 @@ def _say(msg: str, start: float) -> None:
 def run(args: argparse.Namespace) -> int:
     from lieavg.runtime import plots
     from lieavg.runtime.errors import UsageError
-    from lieavg.runtime.integrate import integrator
+    from lieavg.runtime.simulate import integrator_for
     from lieavg.runtime.studies import Study, sigma_differences
     from lieavg.symbolic import averaged, model
     from lieavg.symbolic.derivation import torque_coefficients
@@ -59,13 +59,16 @@ def run(args: argparse.Namespace) -> int:
          f"params {', '.join(g.param_names)}", start)  # fmt: skip
     _say(f"alpha = {args.alpha:g} deg: c1 = {c.c1:.12g}, eps = {c.eps:.12g}, "
          f"time unit = {c.time_unit_s:.10g} s", start)  # fmt: skip
-    for name, order in (("full_g", None), ("averaged", 1), ("averaged", 8)):
-        integrator(name, order) if order else integrator(name)
-    integrator("averaged_const")
-    _say("generated and compiled the C of full_g, averaged_n1, averaged_n8 (cached)", start)
-
     # gravity gradient off: the attitude is then exactly the pendulum the series describes
     study = Study(out, years=args.years, gravity_gradient=False)
+    built = []
+    for model_name, order in (("full_g", 8), ("averaged", 1), ("averaged", 8),
+                              ("averaged_const", None)):  # fmt: skip
+        task = study.task(model_name, args.alpha, args.j, order=order, A_eff=1.0)
+        kind, _ = integrator_for(task, batch=True)  # what the study's ensemble runs
+        label = f"averaged_n{order}" if model_name == "averaged" else model_name
+        built.append(f"{label} ({kind})")
+    _say("generated and compiled the C of " + ", ".join(built) + " (cached)", start)
     full = study.full(args.alpha, [args.j])[args.j]
     s = full.summary
     _say(f"full system: {s['steps']} steps, {s['crossings']} crossings of Sigma, "

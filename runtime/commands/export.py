@@ -39,24 +39,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def example_setup(model, alpha_deg: float = 45.0, J: float = 0.05) -> dict:
     """Parameter values, initial state and span of the example driver for a model."""
+    from lieavg.runtime.experiment import model_parameters
     from lieavg.symbolic.parameters import SailParameters
     from lieavg.symbolic.scaling import constants
 
-    c = constants(SailParameters.from_degrees(alpha_deg))
+    p = SailParameters.from_degrees(alpha_deg)
+    c = constants(p)
     if not c.stable:
         raise UsageError(f"--alpha {alpha_deg}: that sail is not helio-stable (k11 <= 0)")
-    values = {
-        "alpha": math.radians(alpha_deg),
-        "eta": c.eta,
-        "eps": c.eps,
-        "c2": c.c2,
-        "c3": c.c3,
-        "c4": c.c4,
-        "nsun": c.nsun,
-        "k20_k11": c.k20 / c.k11,
-        "k02_k11": c.k02 / c.k11,
-        "J": J,
-    }
+    values = model_parameters(p, c) | {"J": J}
     x0 = {"phi": 0.1, "Phi": 0.0, "x": 1.0, "y": 0.0, "vx": 0.0, "vy": 1.0, "lam": 0.0}
     slow = model.time.name == "tau"
     # One orbit (2 pi in slow time); the full models run in fast time t = tau / eps.
