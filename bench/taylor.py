@@ -6,8 +6,10 @@ Same method as bench/integrate.py: seconds per trajectory-year and the position 
 fixed span of the full system (alpha = 45 deg, 16 initial conditions spread over j), against a
 reference run by lieavg's own Taylor integrator in long double at tol 1e-19 (its distance to the
 DOP853 reference at tol 3e-15 is reported too). Lines, all on one core:
-  lieavg_taylor_batch  generated Taylor, SIMD lanes (one call for the 16 trajectories)
-  lieavg_taylor        generated Taylor, one trajectory per call
+  lieavg_taylor_batch  generated Taylor, SIMD lanes (one call for the 16 trajectories), on the
+                       kernel compiled for the order (-DLIEAVG_FIXED_ORDER: unrolled recurrences)
+  lieavg_taylor_batch_any_order  the same on the any-order kernel (loops over orders and terms)
+  lieavg_taylor        generated Taylor, one trajectory per call (any-order kernel)
   lieavg_dop853        generated DOP853, one trajectory per call
   heyoka               taylor_adaptive_batch on the model's rhs (heyoka.from_sympy), Sigma as a
                        non-terminal event, one batch for the 16 trajectories
@@ -16,7 +18,9 @@ averaged_speedup: full-system Taylor time / averaged-model (order 8) Taylor time
 trajectory-year, the averaged one at the loosest tolerance whose error is <= 1/10 of the full
 run's. paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
 projected from a measured sample (32 initial conditions per aperture, both cores), at the
-loosest Taylor tolerance that reaches heyoka's accuracy at tol 1e-12.
+loosest Taylor tolerance that reaches heyoka's accuracy at tol 1e-12, on the order-specialized
+kernels (what `run_batch` picks for jobs of this size). fixed_order_speedup: any-order /
+order-specialized batch time at that tolerance, same run.
 """
 
 from __future__ import annotations
@@ -66,8 +70,13 @@ def _best_of(fn, reps, cpu=None):
     return best[:2]
 
 
-def taylor_batch_point(integ, y0s, pars, span, tol, ref, reps):
-    w, trs = _best_of(lambda: integ.run_batch(y0s, pars, span, rtol=tol, atol=tol, threads=1), reps)
+def taylor_batch_point(integ, y0s, pars, span, tol, ref, reps, specialize=True):
+    def go():
+        return integ.run_batch(y0s, pars, span, rtol=tol, atol=tol, threads=1,
+                               specialize=specialize)  # fmt: skip
+
+    go()  # builds the kernel for this order outside the timing
+    w, trs = _best_of(go, reps)
     return w / len(y0s), _err([t.y_end for t in trs], ref), sum(t.steps for t in trs) / len(trs)
 
 
@@ -134,18 +143,21 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
     prm = np.array(prm)
     ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
     span = span_fast * c.eps
-    integ.run_batch(ya[:1], prm[:1], 1.0, threads=1)  # compile outside the timing
+    integ.run_batch(ya[:1], prm[:1], 1.0, threads=1, specialize=False)  # compile outside timing
     ref = [ld.run(y, pr, span, rtol=1e-19, atol=1e-19).y_end for y, pr in zip(ya, prm, strict=True)]
     best = None
     year_s = xp.year_slow(c)
     for tol in (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
-        trs = integ.run_batch(ya, prm, span, rtol=tol, atol=tol, threads=1)
+        trs = integ.run_batch(ya, prm, span, rtol=tol, atol=tol, threads=1, specialize=True)
         err = float(
             np.mean([np.abs(t.y_end[:2] - r[:2]).max() for t, r in zip(trs, ref, strict=True)])
         )
         # timed over a whole year: the short span is too few steps to time fairly
         w, _ = _best_of(
-            lambda t=tol: integ.run_batch(ya, prm, year_s, rtol=t, atol=t, threads=1), reps
+            lambda t=tol: integ.run_batch(
+                ya, prm, year_s, rtol=t, atol=t, threads=1, specialize=True
+            ),
+            reps,
         )
         best = {"tol": tol, "s_per_traj_year": w / len(ya), "pos_error": err}
         best["meets_tenth_of_full_error"] = err <= full_err / 10
@@ -157,17 +169,28 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
     return best
 
 
+def avg_params(avg, pars, y0):
+    """The averaged model's parameter vector for the full initial state y0 (J from phi0)."""
+    from lieavg.symbolic import averaged
+
+    ap = dict(pars)
+    ap["J"] = averaged.mean_action(float(y0[0]), 0.0, AVG_ORDER)
+    return [ap[n] for n in avg.param_names]
+
+
 def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture, reps=2):
     """Seconds for 4 apertures x 480 ICs x 1 year (full + averaged) from a measured sample
     (each aperture's sample timed ``reps`` times, the best kept: the machine is shared)."""
-    from lieavg.symbolic import averaged
-
     full = taylor_integrator("full_g")
     avg = taylor_integrator("averaged", AVG_ORDER)
     threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     # one-time costs (loading the batch libraries, thread start-up) outside the timing
     p45 = SailParameters.from_degrees(45)
-    full.run_batch([xp.full_initial_state(p45, 0.1)] * 2, xp.model_parameters(p45), 1.0)
+    y2, pars45 = [xp.full_initial_state(p45, 0.1)] * 2, xp.model_parameters(p45)
+    full.run_batch(y2, pars45, 1.0, rtol=tol_full, atol=tol_full, specialize=True)
+    avg.run_batch(np.array([[*y2[0][2:6], y2[0][6]]] * 2),
+                  np.array([avg_params(avg, pars45, y2[0])] * 2), 1.0, rtol=tol_avg,
+                  atol=tol_avg, specialize=True)  # fmt: skip
     out = {"threads": threads, "sample_span_years": span_years, "apertures_deg": APERTURES}
     t_full = t_avg = cpu_s = 0.0
     n_full = 0
@@ -182,7 +205,7 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture, reps=2):
         cpu: list[float] = []
         w, trs = _best_of(
             lambda y=y0s, pr=pars, t1=t_span: full.run_batch(
-                y, pr, t1, rtol=tol_full, atol=tol_full, threads=threads
+                y, pr, t1, rtol=tol_full, atol=tol_full, threads=threads, specialize=True
             ),
             reps,
             cpu,
@@ -191,16 +214,11 @@ def paper_experiment(tol_full, tol_avg, span_years, n_per_aperture, reps=2):
         cpu_s += cpu[-1] / span_years * (xp.N_PAPER_ICS / n_per_aperture)
         n_full += len(trs)
         stopped += sum(t.stop_reason != "done" for t in trs)
-        prm = []
-        for y0 in y0s:
-            ap = dict(pars)
-            ap["J"] = averaged.mean_action(float(y0[0]), 0.0, AVG_ORDER)
-            prm.append([ap[n] for n in avg.param_names])
         ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
-        pa, t_year = np.array(prm), xp.year_slow(c)
+        pa, t_year = np.array([avg_params(avg, pars, y0) for y0 in y0s]), xp.year_slow(c)
         w, _ = _best_of(
             lambda y=ya, pr=pa, t1=t_year: avg.run_batch(
-                y, pr, t1, rtol=tol_avg, atol=tol_avg, threads=threads
+                y, pr, t1, rtol=tol_avg, atol=tol_avg, threads=threads, specialize=True
             ),
             reps,
             cpu,
@@ -256,6 +274,10 @@ def main(argv=None) -> int:
             ttols,
             lambda t: taylor_batch_point(tay, y0s, pars, span, t, ref, reps),
         ),
+        "lieavg_taylor_batch_any_order": (
+            ttols,
+            lambda t: taylor_batch_point(tay, y0s, pars, span, t, ref, reps, specialize=False),
+        ),
         "lieavg_taylor": (ttols, lambda t: single_point(tay, y0s, pars, span, t, ref, reps)),
         "lieavg_dop853": (tols, lambda t: single_point(dop, y0s, pars, span, t, ref, 1)),
     }
@@ -304,6 +326,8 @@ def main(argv=None) -> int:
     tol_full = max(q["tol"] for q in ok)
     full = next(q for q in batch_pts if q["tol"] == tol_full)
     out["full_tol_at_target_accuracy"] = {"target_pos_error": target, **full}
+    anyo = next(q for q in wp["lieavg_taylor_batch_any_order"] if q["tol"] == tol_full)
+    out["fixed_order_speedup"] = anyo["s_per_traj_year"] / full["s_per_traj_year"]
     out["averaged"] = averaged_point(
         p, c, pars, y0s, span, full["s_per_traj_year"], full["pos_error"], reps
     )

@@ -8,7 +8,9 @@ sizes, lanes refilled as trajectories finish), split over threads.
 from __future__ import annotations
 
 import ctypes
+import math
 import os
+import platform
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 
@@ -24,10 +26,24 @@ _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
 # -ffp-contract=fast: fused multiply-adds (ISO C mode turns them off by default);
 # -fno-math-errno: sqrt inline and sin/cos pairs as one sincos call (errno is never read);
 # -fopenmp-simd with LIEAVG_OMP_SIMD: every lane loop is an `omp simd` loop (no OpenMP runtime).
+# -mprefer-vector-width=512 (x86-64): 8 lanes of doubles in one AVX-512 register where the CPU
+# has them (GCC's default is 256 bits); measured 15 % faster per step here, same results.
 TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fno-math-errno",
                 "-fopenmp-simd", "-DLIEAVG_OMP_SIMD", "-shared", "-fPIC", "-Wall", "-Wextra",
                 "-Werror", "-pedantic")  # fmt: skip
+if platform.machine().lower() in ("x86_64", "amd64"):
+    TAYLOR_FLAGS += ("-mprefer-vector-width=512",)
 DEFAULT_LANES = 8
+# A batch whose estimated work is at least this many lane-steps runs on a kernel compiled for
+# its Taylor order (-DLIEAVG_FIXED_ORDER: constant loop bounds, recurrences fully unrolled,
+# about 2x faster per step); smaller ones use the any-order kernel rather than wait for the
+# compiler (about 10 s per order, once: the library is cached). Both give the same results to
+# rounding (the sums are associated differently), not bit for bit.
+SPECIALIZE_MIN_LANE_STEPS = 5e6
+
+
+def _fixed_flags(order: int) -> tuple[str, ...]:
+    return (*TAYLOR_FLAGS, f"-DLIEAVG_FIXED_ORDER={order}")
 
 
 def _load(source, flags=TAYLOR_FLAGS):
@@ -53,6 +69,7 @@ class TaylorIntegrator:
         self._model_obj = model
         self._batch_source = batch_source
         self._batch_fn = None
+        self._fixed_fns: dict[int, object] = {}
         self._lib = _load(source)
         self._fn = self._entry(self._lib)
         coeffs = getattr(self._lib, f"lieavg_{self.model}_taylor_coeffs")
@@ -90,8 +107,6 @@ class TaylorIntegrator:
     @staticmethod
     def order_for(rtol: float, atol: float) -> int:
         """The Taylor order the integrator uses at this tolerance: ceil(-ln(tol) / 2 + 1)."""
-        import math
-
         return max(2, math.ceil(-math.log(min(rtol, atol)) / 2 + 1))
 
     def coefficients(self, y, params, order: int) -> np.ndarray:
@@ -126,6 +141,8 @@ class TaylorIntegrator:
                          float(order or 0)])  # fmt: skip
         rc = fn(opts, n, p, p_stride, y, records, t_out, len(t_out),
                 samples, counts, times)  # fmt: skip
+        if rc == -2:
+            raise ValueError(f"this kernel was compiled for another Taylor order than {order}")
         if rc != 0:
             raise MemoryError("the Taylor integrator could not allocate its workspace")
         p_order = order or self.order_for(rtol, atol)
@@ -199,11 +216,13 @@ class TaylorIntegrator:
         t_out=None,
         order: int | None = None,
         threads: int | None = None,
+        specialize: bool | None = None,
     ) -> list[Trajectory]:
         """Integrate many initial conditions (rows of y0s) in SIMD lanes on ``threads`` threads
         (default: the CPUs available). ``params``: one set for all, or an array with one row
-        per trajectory."""
-        fn = self._batch_entry()
+        per trajectory. ``specialize``: run on a kernel compiled for this Taylor order (True),
+        on the any-order one (False), or decide from the estimated work (None, see
+        `SPECIALIZE_MIN_LANE_STEPS`)."""
         y0s = np.ascontiguousarray(np.atleast_2d(np.asarray(y0s, dtype=float))[:, : self.ns])
         n = len(y0s)
         if max_records is None:
@@ -215,6 +234,15 @@ class TaylorIntegrator:
             stride = pm.shape[1]
         else:
             pm, stride = self._pvec(params), 0
+        p_order = min(max(2, order or self.order_for(rtol, atol)), self.max_order)
+        if specialize is None:
+            specialize = self._worth_specializing(
+                p_order, y0s[0], pm[0] if stride else pm, n * abs(t1 - t0), rtol, atol
+            )
+        if specialize:
+            fn, order = self._fixed_entry(p_order), p_order
+        else:
+            fn = self._batch_entry()
         if threads is None:
             threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
         threads = max(1, min(int(threads), n))
@@ -236,15 +264,38 @@ class TaylorIntegrator:
                 out[i] = tr
         return out
 
+    def step_estimate(self, y, params, order: int, rtol: float, atol: float) -> float:
+        """The integrator's first step from y (the Jorba-Zou rule of the C driver)."""
+        cf = self.coefficients(y, params, order)[:, : self.ns]
+        xinf = float(np.abs(cf[0]).max())
+        sc = 1.0 if rtol * xinf <= atol else xinf
+        m1 = float(np.abs(cf[order - 1]).max()) or 1e-300
+        m2 = float(np.abs(cf[order]).max()) or 1e-300
+        rho = min((sc / m1) ** (1 / (order - 1)), (sc / m2) ** (1 / order))
+        return rho * math.exp(-0.7 / (order - 1)) / math.e**2
+
+    def _worth_specializing(self, order, y, params, lane_time, rtol, atol) -> bool:
+        # from the job alone (not from what is in the cache), so a run repeats bit for bit
+        h = self.step_estimate(y, params, order, rtol, atol)
+        return h > 0 and lane_time / h >= SPECIALIZE_MIN_LANE_STEPS
+
+    def _fixed_entry(self, order: int):
+        if order not in self._fixed_fns:
+            self._fixed_fns[order] = self._entry(_load(self._batch_src(), _fixed_flags(order)))
+        return self._fixed_fns[order]
+
+    def _batch_src(self):
+        if self._batch_source is None:
+            from lieavg.symbolic import emit_taylor
+
+            self._batch_source = emit_taylor.taylor_source(
+                self._model_obj, real=self.real, lanes=DEFAULT_LANES, with_coeffs=False
+            )
+        return self._batch_source
+
     def _batch_entry(self):
         if self._batch_fn is None:
-            if self._batch_source is None:
-                from lieavg.symbolic import emit_taylor
-
-                self._batch_source = emit_taylor.taylor_source(
-                    self._model_obj, real=self.real, lanes=DEFAULT_LANES, with_coeffs=False
-                )
-            self._batch_fn = self._entry(_load(self._batch_source))
+            self._batch_fn = self._entry(_load(self._batch_src()))
         return self._batch_fn
 
 

@@ -386,3 +386,53 @@ def test_piecewise_batch_equals_single(setup45, piecewise_taylor):
         assert b.region_switches == s.region_switches and b.steps == s.steps
         np.testing.assert_allclose(b.y_end, s.y_end, rtol=1e-13, atol=1e-12)
     assert sum(b.region_switches > 0 for b in batch) >= 3
+
+
+# ---- kernels compiled for one order --------------------------------------------------------------
+def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
+    """-DLIEAVG_FIXED_ORDER (recurrences unrolled) against the any-order kernel: the same steps,
+    events and stops, end states equal to rounding; a call at another order is refused."""
+    p, c, pars = setup45
+    y0s = [xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha)) for j in (0, 150, 300, 450)]
+    y0s.append(xp.full_initial_state(p, 0.0, Phi0=1.2))  # leaves G: guard stop
+    kw = dict(rtol=1e-8, atol=1e-8, threads=1)  # order 11
+    gen = full_taylor.run_batch(y0s, pars, 300.0, specialize=False, **kw)
+    fix = full_taylor.run_batch(y0s, pars, 300.0, specialize=True, **kw)
+    assert 11 in full_taylor._fixed_fns
+    assert fix[-1].stop_reason == "guard"
+    for a, b in zip(gen, fix, strict=True):
+        assert a.stop_reason == b.stop_reason and a.steps == b.steps
+        assert a.phi_upcrossings == b.phi_upcrossings and len(a.records) == len(b.records)
+        assert np.abs(a.y_end - b.y_end).max() < 1e-12
+        np.testing.assert_allclose(a.records, b.records, rtol=0, atol=1e-11)
+    with pytest.raises(ValueError, match="another Taylor order"):
+        y1 = np.array(y0s[:1])[:, : full_taylor.ns]
+        full_taylor._call(full_taylor._fixed_entry(11), y1, full_taylor._pvec(pars), 0, 10.0, 0.0,
+                          1e-8, 1e-8, 0.0, 1000, 10, None, 12)  # fmt: skip
+
+
+def test_specialization_follows_the_estimated_work(setup45, full_taylor, monkeypatch):
+    """Small jobs stay on the any-order kernel; the step estimate is the driver's first step."""
+    from lieavg.runtime import taylor
+
+    p, c, pars = setup45
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(100, p.alpha))
+    used = []
+
+    class ReachedError(Exception):
+        pass
+
+    def fixed_entry(order):
+        used.append(order)
+        raise ReachedError
+
+    monkeypatch.setattr(full_taylor, "_fixed_entry", fixed_entry)
+    full_taylor.run_batch([y0] * 2, pars, 50.0, rtol=1e-7, atol=1e-7, threads=1)
+    assert used == []
+    one = full_taylor.run(y0, pars, 2000.0, rtol=1e-7, atol=1e-7)
+    h = full_taylor.step_estimate(y0, pars, 10, 1e-7, 1e-7)
+    assert 0.5 < one.steps * h / 2000.0 < 2.0  # the estimate predicts the step count
+    monkeypatch.setattr(taylor, "SPECIALIZE_MIN_LANE_STEPS", 0.99 * 2 * 50.0 / h)
+    with pytest.raises(ReachedError):
+        full_taylor.run_batch([y0] * 2, pars, 50.0, rtol=1e-7, atol=1e-7, threads=1)
+    assert used == [10]
