@@ -360,6 +360,8 @@ def taylor_source(
         "event_slots": [names.index("x")]
         + ([names.index("phi"), names.index("Phi")] if guard else [])
         + sw_nodes,
+        # 0 for the guard's slot (its events are at phi = +-alpha), 1 for events at zero
+        "event_at_zero": [1] + ([0, 1] if guard else []) + [1] * len(sw_nodes),
         "alpha_const": code.kidx[alpha_sym] if guard else -1,
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))
