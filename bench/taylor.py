@@ -51,6 +51,15 @@ APERTURES = (35, 40, 45, 60)
 AVG_ORDER = 8
 
 
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            return next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")),
+                        "unknown")  # fmt: skip
+    except OSError:
+        return "unknown"
+
+
 def _err(ends, ref):
     return float(np.mean([np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)]))
 
@@ -268,6 +277,8 @@ def main(argv=None) -> int:
         "reference_vs_dop853_3e-15": _err(ref_dop, ref),
         "lanes": DEFAULT_LANES,
         "machine_note": "shared 2-core machine; ratios measured in the same run, one core each",
+        # absolute seconds depend on the processor (the same code has run 3-4x apart here)
+        "cpu": cpu_model(),
     }
     fns = {
         "lieavg_taylor_batch": (
