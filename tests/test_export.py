@@ -153,3 +153,31 @@ def test_bundle_taylor_integrator_matches_the_runtime(tmp_path) -> None:
         assert row[0] == "end" and int(row[5]) == 0
         assert int(row[3]) == tr.steps
         assert np.max(np.abs(np.array([float(v) for v in row[6:]]) - tr.y_end[:7])) < 1e-9
+
+
+def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
+    """The README's fixed-order build: the same steps and end states as the any-order build at
+    that order's tolerance, and a clear refusal at another one."""
+    from lieavg.symbolic.model import full_g
+
+    model = full_g()
+    setup = example_setup(model)
+    out = tmp_path / "bundle"
+    export_bundle(model, out, setup)
+    t_end = repr(setup["t_end"] * 0.3)
+
+    def build_and_run(cflags, tol):
+        subprocess.run(["make", "-s", "-B", "taylor", f"CFLAGS=-std=c99 -O2 {cflags}"], cwd=out,
+                       check=True, capture_output=True)  # fmt: skip
+        return subprocess.run(["./taylor", t_end, tol], cwd=out, capture_output=True, text=True)
+
+    anyo = build_and_run("", "1e-3")  # order ceil(6.9 / 2 + 1) = 5
+    fixed = build_and_run("-DLIEAVG_FIXED_ORDER=5", "1e-3")
+    assert anyo.returncode == fixed.returncode == 0
+    a = [ln.split() for ln in anyo.stdout.splitlines()]
+    b = [ln.split() for ln in fixed.stdout.splitlines()]
+    assert [r[:6] for r in a] == [r[:6] for r in b]  # stop reasons, steps, records
+    diff = np.array([[float(x) for x in r[6:]] for r in a]) - [[float(x) for x in r[6:]] for r in b]
+    assert np.abs(diff).max() < 1e-12
+    other = subprocess.run(["./taylor", t_end, "1e-12"], cwd=out, capture_output=True, text=True)
+    assert other.returncode == 1 and "LIEAVG_FIXED_ORDER" in other.stderr
