@@ -16,7 +16,7 @@ DOP853 reference at tol 3e-15 is reported too). Lines, all on one core:
 ratio_vs_heyoka: best lieavg line's time at heyoka's error at tol 1e-12 / heyoka's time.
 averaged_speedup: full-system Taylor time / averaged-model (order 8) Taylor time per
 trajectory-year, the averaged one at the loosest tolerance whose error is <= 1/10 of the full
-run's. paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
+run's, the two timed alternately (best of 3 each). paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
 projected from a measured sample (32 initial conditions per aperture, both cores), at the
 loosest Taylor tolerance that reaches heyoka's accuracy at tol 1e-12, on the order-specialized
 kernels (what `run_batch` picks for jobs of this size). fixed_order_speedup: any-order /
@@ -138,8 +138,12 @@ def interp_time(line, err):
     return math.exp(float(np.interp(x, le, lw)))
 
 
-def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
-    """Averaged model (Taylor, batch) per trajectory-year at an error <= full_err / 10."""
+def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps, full_timer=None):
+    """Averaged model (Taylor, batch) per trajectory-year at an error <= full_err / 10.
+
+    ``full_timer()`` (seconds per trajectory-year of the full run at its tolerance) is timed
+    alternately with the averaged run, best of 3 each, for the speedup: the machine's speed
+    drifts over a run, and both sides of the ratio should see the same."""
     from lieavg.symbolic import averaged
 
     integ = taylor_integrator("averaged", AVG_ORDER)
@@ -172,8 +176,22 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps):
         best["meets_tenth_of_full_error"] = err <= full_err / 10
         if err <= full_err / 10:
             break
-    best["full_s_per_traj_year"] = full_s
     best["full_pos_error"] = full_err
+    best["full_s_per_traj_year_work_precision_line"] = full_s
+    if full_timer is not None:
+        t = best["tol"]
+        full_s, avg_s = math.inf, math.inf
+        for _ in range(3):
+            full_s = min(full_s, full_timer())
+            w, _ = _best_of(
+                lambda: integ.run_batch(
+                    ya, prm, year_s, rtol=t, atol=t, threads=1, specialize=True
+                ),  # fmt: skip
+                1,
+            )
+            avg_s = min(avg_s, w / len(ya))
+        best["s_per_traj_year"] = avg_s
+    best["full_s_per_traj_year"] = full_s
     best["speedup"] = full_s / best["s_per_traj_year"]
     return best
 
@@ -340,8 +358,17 @@ def main(argv=None) -> int:
     anyo = next(q for q in wp["lieavg_taylor_batch_any_order"] if q["tol"] == tol_full)
     out["fixed_order_speedup"] = anyo["s_per_traj_year"] / full["s_per_traj_year"]
     out["averaged"] = averaged_point(
-        p, c, pars, y0s, span, full["s_per_traj_year"], full["pos_error"], reps
+        p,
+        c,
+        pars,
+        y0s,
+        span,
+        full["s_per_traj_year"],
+        full["pos_error"],
+        reps,
+        full_timer=lambda: taylor_batch_point(tay, y0s, pars, span, tol_full, ref, 1)[0] * per_year,
     )
+
     out["averaged_speedup"] = out["averaged"]["speedup"]
     out["paper_experiment"] = paper_experiment(
         tol_full, out["averaged"]["tol"], 0.002 if args.quick else 0.0025, 16 if args.quick else 64
