@@ -16,11 +16,13 @@ DOP853 reference at tol 3e-15 is reported too). Lines, all on one core:
 ratio_vs_heyoka: best lieavg line's time at heyoka's error at tol 1e-12 / heyoka's time.
 averaged_speedup: full-system Taylor time / averaged-model (order 8) Taylor time per
 trajectory-year, the averaged one at the loosest tolerance whose error is <= 1/10 of the full
-run's, the two timed alternately (best of 3 each). paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
-projected from a measured sample (32 initial conditions per aperture, both cores), at the
-loosest Taylor tolerance that reaches heyoka's accuracy at tol 1e-12, on the order-specialized
-kernels (what `run_batch` picks for jobs of this size). fixed_order_speedup: any-order /
-order-specialized batch time at that tolerance, same run.
+run's, the two timed alternately (best of 3 each).
+paper_experiment_s: 4 apertures x 480 initial conditions x 1 year, full and averaged,
+projected from a measured sample (32 initial conditions per aperture evenly over j, each
+integrated over the whole year, both cores; --quick: 16 over 0.002 year), at the loosest
+Taylor tolerance that reaches heyoka's accuracy at tol 1e-12, on the order-specialized kernels
+(what `run_batch` picks for jobs of this size).
+fixed_order_speedup: any-order / order-specialized batch time at that tolerance, same run.
 """
 
 from __future__ import annotations
@@ -370,9 +372,13 @@ def main(argv=None) -> int:
     )
 
     out["averaged_speedup"] = out["averaged"]["speedup"]
-    out["paper_experiment"] = paper_experiment(
-        tol_full, out["averaged"]["tol"], 0.002 if args.quick else 0.0025, 16 if args.quick else 64
-    )
+    # whole years in the full run: the steps lengthen over a year (the secular angle nu enters
+    # the relative step scale; 6033 against 7135 steps per 0.01 year at the end and the start),
+    # so a sample from the year's start overstates the cost; --quick keeps a short sample
+    if args.quick:
+        out["paper_experiment"] = paper_experiment(tol_full, out["averaged"]["tol"], 0.002, 16)
+    else:
+        out["paper_experiment"] = paper_experiment(tol_full, out["averaged"]["tol"], 1.0, 32, 1)
     out["paper_experiment_s"] = out["paper_experiment"]["total_s"]
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "taylor.json").write_text(json.dumps(out, indent=2))
