@@ -173,13 +173,36 @@ class _Code:
                 )
         return lines
 
-    def var_code(self) -> list[str]:
-        lines = []
+    def var_slots(self) -> list[tuple[int, list[Operand]]]:
+        """(slot, its derivative's operand in each region) for the states and quadratures."""
         d = self.d
         slots = [(i, [r[i] for r in self.rhs_sets]) for i in range(len(d.states))]
         nq = len(self.quad_sets[0])
-        slots += [(len(d.nodes) + q, [r[q] for r in self.quad_sets]) for q in range(nq)]
-        for i, ops in slots:
+        return slots + [(len(d.nodes) + q, [r[q] for r in self.quad_sets]) for q in range(nq)]
+
+    def _fused(self) -> set[int]:
+        """Linear combinations used only as the derivative of states or quadratures (the same
+        in every region): the state update computes them from their operands, so their slots
+        are never written or read (a smaller cache footprint, one pass less per order)."""
+        d = self.d
+        blocked = {j for nd in d.nodes for j in nd.args}
+        var_sets = [*self.rhs_sets, *self.quad_sets]
+        for ops in d.outputs.values():
+            if ops not in var_sets:  # switching functions and other outputs
+                blocked |= {o.node for o in ops if not o.is_const}
+        cand = set()
+        for _, ops in self.var_slots():
+            if any(x != ops[0] for x in ops):
+                blocked |= {x.node for x in ops if not x.is_const}
+            elif not ops[0].is_const:
+                cand.add(ops[0].node)
+        return {j for j in cand if d.nodes[j].op == "lin" and j not in blocked}
+
+    def var_code(self) -> list[str]:
+        lines = []
+        d = self.d
+        fused = self._fused()
+        for i, ops in self.var_slots():
             o = ops[0]
             if any(x != o for x in ops):  # region-dependent: the lane's region picks the node
                 src = ", ".join(str(x.node) for x in ops)
@@ -191,6 +214,14 @@ class _Code:
                 if o.const != 0:
                     w = self.weight(o.const, lambda k: f"K[{k} * W + l]")
                     lines.append(f"if (n == 1) LANELOOP CF({i})[W + l] = {w};")
+            elif o.node in fused:
+                nd = d.nodes[o.node]
+                w = [self.weight(c, lambda k: f"K[{k} * W + l]") for c in nd.consts]
+                terms = zip(w[:-1], nd.args, strict=True)
+                expr = " + ".join(f"{wk} * CF({a})[(n - 1) * W + l]" for wk, a in terms)
+                if nd.consts[-1] != 0:  # the offset enters at order 0 only
+                    expr += f" + (n == 1 ? {w[-1]} : RL(0.0))"
+                lines.append(f"LANELOOP CF({i})[n * W + l] = ({expr}) * invn;")
             else:
                 lines.append(f"LANELOOP CF({i})[n * W + l] = CF({o.node})[(n - 1) * W + l] * invn;")
         return lines
@@ -198,9 +229,10 @@ class _Code:
     def ordern(self) -> list[str]:
         out = []
         nodes = self.d.nodes
+        fused = self._fused()
         for i, nd in enumerate(nodes):
             op, a = nd.op, nd.args
-            if op in ("var", "cos", "const"):
+            if op in ("var", "cos", "const") or i in fused:
                 continue
             deg = [nodes[j].degree for j in a]
             if op == "lin":
