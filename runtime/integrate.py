@@ -142,13 +142,25 @@ class Integrator:
         )
 
 
+@cache
+def _generator_code() -> dict[str, str]:
+    """The symbolic package's modules: an emitter changed in place (a checkout, an upgrade
+    without a version bump) must not be served its predecessor's cached output."""
+    import importlib.resources
+
+    root = importlib.resources.files("lieavg.symbolic")
+    return {p.name: p.read_text() for p in sorted(root.iterdir(), key=lambda q: q.name)
+            if p.name.endswith(".py")}  # fmt: skip
+
+
 def cached_source(m, kind: str = "dop853", build=None):
     """The integrator source of model ``m`` (``kind`` names the generator, ``build`` makes it;
     default: the DOP853 integrator), from the on-disk cache when its inputs match.
 
     Emitting C for the large averaged models with gravity-gradient terms takes tens of seconds
     of SymPy work; the key is the hash of everything the source depends on (model equations,
-    templates, generator version), so a changed input never reuses a stale file.
+    templates, the code of the symbolic package that emits it), so a changed input never
+    reuses a stale file.
     """
     import dataclasses
     import json
@@ -161,7 +173,7 @@ def cached_source(m, kind: str = "dop853", build=None):
     key = sha256_text(
         kind, GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
         [(r.name, r.index, r.lit, r.rhs, r.srp) for r in m.regions],
-        template_sources(None),
+        template_sources(None), _generator_code(),
     )  # fmt: skip
     path = ccompile.cache_dir() / "sources" / f"{key}.json"
     if path.exists():

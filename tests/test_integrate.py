@@ -110,3 +110,11 @@ def test_integrator_source_cache_reuses_and_keys_on_inputs(tmp_path, monkeypatch
     other = replace(m, rhs=m.rhs[:4] + (2 * m.rhs[4],))
     assert integrate.cached_source(other).sources != first.sources
     assert len(list((tmp_path / "lieavg" / "sources").glob("*.json"))) == 2
+    # an emitter changed in place is another key too (its output may differ)
+    code = dict(integrate._generator_code())
+    code["emit_taylor.py"] += "\n# changed\n"
+    monkeypatch.setattr(integrate, "_generator_code", lambda: code)
+    built = []
+    integrate.cached_source(m, build=lambda mm: built.append(1) or first)
+    assert built == [1]
+    assert len(list((tmp_path / "lieavg" / "sources").glob("*.json"))) == 3
