@@ -146,16 +146,9 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps, full_time
     ``full_timer()`` (seconds per trajectory-year of the full run at its tolerance) is timed
     alternately with the averaged run, best of 3 each, for the speedup: the machine's speed
     drifts over a run, and both sides of the ratio should see the same."""
-    from lieavg.symbolic import averaged
-
     integ = taylor_integrator("averaged", AVG_ORDER)
     ld = taylor_integrator("averaged", AVG_ORDER, real="long double")
-    prm = []
-    for y0 in y0s:
-        ap = dict(pars)
-        ap["J"] = averaged.mean_action(float(y0[0]), 0.0, AVG_ORDER)
-        prm.append([ap[n] for n in integ.param_names])
-    prm = np.array(prm)
+    prm = np.array([avg_params(integ, pars, y0) for y0 in y0s])
     ya = np.array([[*y0[2:6], y0[6]] for y0 in y0s])
     span = span_fast * c.eps
     integ.run_batch(ya[:1], prm[:1], 1.0, threads=1, specialize=False)  # compile outside timing

@@ -106,6 +106,7 @@ class _Code:
         consts = d.constants()
         self.kidx = {c: i for i, c in enumerate(consts)}
         self.consts = consts
+        self.fused = self._fused()
 
     def weight(self, w: sp.Expr, K: Callable[[int], str]) -> str:
         return _literal(w) if w.is_Number else K(self.kidx[w])
@@ -201,7 +202,6 @@ class _Code:
     def var_code(self) -> list[str]:
         lines = []
         d = self.d
-        fused = self._fused()
         for i, ops in self.var_slots():
             o = ops[0]
             if any(x != o for x in ops):  # region-dependent: the lane's region picks the node
@@ -214,7 +214,7 @@ class _Code:
                 if o.const != 0:
                     w = self.weight(o.const, lambda k: f"K[{k} * W + l]")
                     lines.append(f"if (n == 1) LANELOOP CF({i})[W + l] = {w};")
-            elif o.node in fused:
+            elif o.node in self.fused:
                 nd = d.nodes[o.node]
                 w = [self.weight(c, lambda k: f"K[{k} * W + l]") for c in nd.consts]
                 terms = zip(w[:-1], nd.args, strict=True)
@@ -229,10 +229,9 @@ class _Code:
     def ordern(self) -> list[str]:
         out = []
         nodes = self.d.nodes
-        fused = self._fused()
         for i, nd in enumerate(nodes):
             op, a = nd.op, nd.args
-            if op in ("var", "cos", "const") or i in fused:
+            if op in ("var", "cos", "const") or i in self.fused:
                 continue
             deg = [nodes[j].degree for j in a]
             if op == "lin":
