@@ -48,7 +48,8 @@ from lieavg.symbolic.scaling import constants
 TOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15)
 # the Taylor integrator's steps hardly depend on the tolerance (they follow the radius of
 # convergence), its order does: its line reaches heyoka's accuracy at looser tolerances
-TAYLOR_TOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-15)
+# (half decades where the target accuracy lies: the experiment runs at the loosest that meets it)
+TAYLOR_TOLS = (1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-15)
 APERTURES = (35, 40, 45, 60)
 AVG_ORDER = 8
 

@@ -34,11 +34,11 @@ TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fno-
 if platform.machine().lower() in ("x86_64", "amd64"):
     TAYLOR_FLAGS += ("-mprefer-vector-width=512",)
 DEFAULT_LANES = 8
-# A batch whose estimated work is at least this many lane-steps runs on a kernel compiled for
-# its Taylor order (-DLIEAVG_FIXED_ORDER: constant loop bounds, recurrences fully unrolled,
-# about 2x faster per step); smaller ones use the any-order kernel rather than wait for the
-# compiler (about 10 s per order, once: the library is cached). Both give the same results to
-# rounding (the sums are associated differently), not bit for bit.
+# A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)
+# runs on a kernel compiled for its Taylor order (-DLIEAVG_FIXED_ORDER: constant loop bounds,
+# recurrences fully unrolled, about 2x faster per step); smaller ones use the any-order kernel
+# rather than wait for the compiler (about 10 s at order 10 and 40 s at 24, once: the library
+# is cached). Both give the same results to rounding (the sums are associated differently).
 SPECIALIZE_MIN_LANE_STEPS = 5e6
 
 
@@ -80,11 +80,12 @@ class TaylorIntegrator:
         rhs.restype = ctypes.c_int
         rhs.argtypes = [_dptr, _dptr, _dptr]
         self._rhs = rhs
-        info = np.zeros(5, dtype=np.int64)
+        info = np.zeros(6, dtype=np.int64)
         fn = getattr(self._lib, f"lieavg_{self.model}_taylor_info")
         fn.argtypes = [_lptr]
         fn(info)
-        self.n_nodes, self.n_consts, _, self.max_order, self.real_bytes = map(int, info)
+        self.n_nodes, self.n_consts, _, self.max_order, self.real_bytes = map(int, info[:5])
+        self.order_gain = int(info[5]) / 1000  # of the default order (emit_taylor.order_gain)
 
     def _entry(self, lib):
         fn = getattr(lib, f"lieavg_{self.model}_taylor{self._sfx}")
@@ -104,10 +105,12 @@ class TaylorIntegrator:
         p = params if isinstance(params, np.ndarray) else self.params_vector(params)
         return np.ascontiguousarray(p, dtype=np.float64)
 
-    @staticmethod
-    def order_for(rtol: float, atol: float) -> int:
-        """The Taylor order the integrator uses at this tolerance: ceil(-ln(tol) / 2 + 1)."""
-        return max(2, math.ceil(-math.log(min(rtol, atol)) / 2 + 1))
+    def order_for(self, rtol: float, atol: float) -> int:
+        """The Taylor order the integrator uses at this tolerance by default (see
+        `emit_taylor.taylor_order`), within 2..max_order."""
+        from lieavg.symbolic.emit_taylor import taylor_order
+
+        return min(max(2, taylor_order(min(rtol, atol), self.order_gain)), self.max_order)
 
     def coefficients(self, y, params, order: int) -> np.ndarray:
         """Normalized Taylor coefficients (order + 1, ns + nq) of the solution through y."""
@@ -234,50 +237,66 @@ class TaylorIntegrator:
             stride = pm.shape[1]
         else:
             pm, stride = self._pvec(params), 0
-        p_order = min(max(2, order or self.order_for(rtol, atol)), self.max_order)
+        p_order = min(max(2, order), self.max_order) if order else self.order_for(rtol, atol)
+        if threads is None:
+            threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+        threads = max(1, min(int(threads), n))
+        est = None  # estimated steps per trajectory, when a decision needs them
+        if specialize is None or n > DEFAULT_LANES:
+            est = self._steps_estimate(y0s, pm, stride, p_order, abs(t1 - t0), rtol, atol)
         if specialize is None:
-            specialize = self._worth_specializing(
-                p_order, y0s[0], pm[0] if stride else pm, n * abs(t1 - t0), rtol, atol
-            )
+            # from the job alone (not from what is in the cache), so a run repeats bit for bit;
+            # compiling the unrolled kernel takes ~p^2 (10 s at order 10, 40 s at 24, full_g)
+            need = SPECIALIZE_MIN_LANE_STEPS * max(1.0, (p_order / 10) ** 2)
+            specialize = bool(est.sum() >= need)
         if specialize:
             fn, order = self._fixed_entry(p_order), p_order
         else:
             fn = self._batch_entry()
-        if threads is None:
-            threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-        threads = max(1, min(int(threads), n))
-        # round-robin, so that each thread gets a similar mix of short and long trajectories
-        chunks = [np.arange(k, n, threads) for k in range(threads)]
+        if n > DEFAULT_LANES:  # lanes are refilled: the order of the trajectories matters
+            chunks = _longest_first(est, threads)
+        else:
+            chunks = [np.arange(k, n, threads) for k in range(threads)]
 
         def work(idx):
             p = pm[idx] if stride else pm
             return self._call(fn, y0s[idx], np.ascontiguousarray(p), stride, t1, t0, rtol, atol,
                               hmax, max_steps, max_records, t_out, order)  # fmt: skip
 
-        if threads == 1:
-            return work(chunks[0])
-        with ThreadPoolExecutor(threads) as ex:
-            parts = list(ex.map(work, chunks))
+        if len(chunks) == 1:
+            parts = [work(chunks[0])]
+        else:
+            with ThreadPoolExecutor(len(chunks)) as ex:
+                parts = list(ex.map(work, chunks))
         out: list[Trajectory] = [None] * n  # type: ignore[list-item]
         for idx, part in zip(chunks, parts, strict=True):
             for i, tr in zip(idx, part, strict=True):
                 out[i] = tr
         return out
 
+    def _steps_estimate(self, y0s, pm, stride, order, span, rtol, atol) -> np.ndarray:
+        """span / first step of each trajectory (`step_estimate`): within ~30 % of the steps
+        a trajectory of full_g takes (more where the libration nears the separatrix)."""
+        h = np.array([self.step_estimate(y, pm[i] if stride else pm, order, rtol, atol)
+                      for i, y in enumerate(y0s)])  # fmt: skip
+        ok = np.isfinite(h) & (h > 0)
+        return np.where(ok, span / np.where(ok, h, 1.0), 0.0)
+
     def step_estimate(self, y, params, order: int, rtol: float, atol: float) -> float:
-        """The integrator's first step from y (the Jorba-Zou rule of the C driver)."""
+        """The integrator's first step from y at this order (the rule of the C driver:
+        rho E^(1/order), rho from the last RHO_ORDERS coefficients)."""
+        from lieavg.symbolic.emit_taylor import RHO_ORDERS, jz_order, local_error_log
+
         cf = self.coefficients(y, params, order)[:, : self.ns]
         xinf = float(np.abs(cf[0]).max())
         sc = 1.0 if rtol * xinf <= atol else xinf
-        m1 = float(np.abs(cf[order - 1]).max()) or 1e-300
-        m2 = float(np.abs(cf[order]).max()) or 1e-300
-        rho = min((sc / m1) ** (1 / (order - 1)), (sc / m2) ** (1 / order))
-        return rho * math.exp(-0.7 / (order - 1)) / math.e**2
-
-    def _worth_specializing(self, order, y, params, lane_time, rtol, atol) -> bool:
-        # from the job alone (not from what is in the cache), so a run repeats bit for bit
-        h = self.step_estimate(y, params, order, rtol, atol)
-        return h > 0 and lane_time / h >= SPECIALIZE_MIN_LANE_STEPS
+        rho = math.inf
+        for k in range(min(RHO_ORDERS, order)):
+            m = float(np.abs(cf[order - k]).max()) or 1e-300
+            rho = min(rho, (sc / m) ** (1 / (order - k)))
+        if order == jz_order(min(rtol, atol)):
+            return rho * math.exp(-0.7 / (order - 1)) / math.e**2
+        return rho * math.exp(local_error_log(min(rtol, atol)) / order)
 
     def _fixed_entry(self, order: int):
         if order not in self._fixed_fns:
@@ -297,6 +316,20 @@ class TaylorIntegrator:
         if self._batch_fn is None:
             self._batch_fn = self._entry(_load(self._batch_src()))
         return self._batch_fn
+
+
+def _longest_first(est: np.ndarray, threads: int) -> list[np.ndarray]:
+    """Trajectory indices per thread: each, longest estimated first, to the thread with the
+    least estimated work so far, so that the lanes' last refills are short ones and the threads
+    finish together (a batch costs its longest lane: with the plain order, 15-30 % more for 16
+    trajectories per thread, whose steps span 3x)."""
+    load = [0.0] * threads
+    parts: list[list[int]] = [[] for _ in range(threads)]
+    for i in np.argsort(-est, kind="stable"):
+        k = load.index(min(load))
+        parts[k].append(int(i))
+        load[k] += float(est[i])
+    return [np.array(q, dtype=int) for q in parts if q]
 
 
 def _model(model_name: str, order: int | None, gg: bool):

@@ -11,6 +11,7 @@ reference runs); literals are printed through the ``RL()`` macro so they keep th
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import sympy as sp
@@ -23,6 +24,44 @@ from .emit_integrator import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
 
 PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)
+# Default order of the models with the attitude (see `order_gain`): ceil(ORDER_GAIN ln(1/E)).
+ORDER_GAIN = 0.65
+# the radius of convergence is estimated from this many trailing orders (Jorba and Zou: 2)
+RHO_ORDERS = 4
+
+
+def jz_order(tol: float) -> int:
+    """Jorba and Zou's Taylor order for a tolerance: ceil(-ln(tol) / 2 + 1), at least 2."""
+    return max(2, math.ceil(-math.log(tol) / 2 + 1))
+
+
+def local_error_log(tol: float) -> float:
+    """ln E, the local error target at tolerance tol: what Jorba and Zou's step
+    rho e^-2 e^(-0.7/(q-1)) allows at their order q, E = exp(-q (2 + 0.7/(q-1)))."""
+    q = jz_order(tol)
+    return -q * (2 + 0.7 / (q - 1))
+
+
+def order_gain(m: model.OdeModel) -> float:
+    """The default order's gain for a model: ORDER_GAIN where the attitude is a state, else 0
+    (Jorba and Zou's order). Their p ~ ln(1/E) / 2 is the optimum when a step costs ~p^2. With
+    the attitude, every step samples three event functions and a Phi upcrossing falls in every
+    few: the step costs about linearly in p (0.44 us per lane-step at order 10, 0.69 at 14, in
+    the order-specialized kernel), whose optimum is higher. Measured on full_g at equal
+    accuracy: orders 13-16 are 1.25x faster than q; on the averaged model q was the fastest at
+    the error it needs (docs/taylor.md)."""
+    return ORDER_GAIN if "Phi" in m.state_names else 0.0
+
+
+def taylor_order(tol: float, gain: float) -> int:
+    """The generated integrator's default order at tolerance tol (before clamping to 2..PMAX):
+    ceil(gain ln(1/E)), at least Jorba and Zou's q (gain 0: q). The step is rho E^(1/p) at any
+    order p, so the order is the cost choice and E the accuracy one. Same formula, in the same
+    double arithmetic, as the C driver."""
+    q = jz_order(tol)
+    return max(q, math.ceil(-gain * local_error_log(tol))) if gain > 0 else q
+
+
 REALS = ("double", "long double")
 
 
@@ -359,6 +398,8 @@ def taylor_source(
         "literal_macro": "x" if real == "double" else "x##L",
         "lanes": lanes,
         "pmax": PMAX,
+        "order_gain": repr(order_gain(m)),
+        "rho_orders": RHO_ORDERS,
         "ns": ns,
         "nq": len(quad),
         "quad_names": list(quad) or ["none"],

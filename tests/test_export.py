@@ -158,6 +158,7 @@ def test_bundle_taylor_integrator_matches_the_runtime(tmp_path) -> None:
 def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
     """The README's fixed-order build: the same steps and end states as the any-order build at
     that order's tolerance, and a clear refusal at another one."""
+    from lieavg.symbolic.emit_taylor import order_gain, taylor_order
     from lieavg.symbolic.model import full_g
 
     model = full_g()
@@ -171,8 +172,13 @@ def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
                        check=True, capture_output=True)  # fmt: skip
         return subprocess.run(["./taylor", t_end, tol], cwd=out, capture_output=True, text=True)
 
-    anyo = build_and_run("", "1e-3")  # order ceil(6.9 / 2 + 1) = 5
-    fixed = build_and_run("-DLIEAVG_FIXED_ORDER=5", "1e-3")
+    order = taylor_order(1e-3, order_gain(model))  # 8
+    assert (
+        f"-DLIEAVG_FIXED_ORDER={taylor_order(1e-7, order_gain(model))}"
+        in (out / "README.md").read_text()
+    )
+    anyo = build_and_run("", "1e-3")
+    fixed = build_and_run(f"-DLIEAVG_FIXED_ORDER={order}", "1e-3")
     assert anyo.returncode == fixed.returncode == 0
     a = [ln.split() for ln in anyo.stdout.splitlines()]
     b = [ln.split() for ln in fixed.stdout.splitlines()]

@@ -301,8 +301,53 @@ def test_hundredth_of_a_year_matches_long_double_reference(setup45, full_taylor)
 def test_order_follows_the_tolerance(setup45, full_taylor):
     p, c, pars = setup45
     y0 = xp.full_initial_state(p, xp.phi0_of_index(0, p.alpha))
-    assert full_taylor.order_for(1e-12, 1e-12) == 15
-    assert full_taylor.run(y0, pars, 10.0, rtol=1e-15, atol=1e-15).extra["order"] == 19
+    # Jorba and Zou's order q sets the local error target; the default order is above it
+    assert emit_taylor.jz_order(1e-12) == 15 and emit_taylor.jz_order(1e-15) == 19
+    assert full_taylor.order_for(1e-12, 1e-12) == 20
+    assert full_taylor.order_for(1e-15, 1e-3) == 26
+    assert full_taylor.order_for(1e-30, 1e-30) == full_taylor.max_order
+    # the C driver's default order is the one the runtime reports: the same steps bit for bit
+    # as with that order asked for, other steps with the next one
+    for tol in (1e-6, 1e-9, 1e-12):
+        q = full_taylor.order_for(tol, tol)
+        dflt = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol)
+        same = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol, order=q)
+        other = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol, order=q + 1)
+        assert dflt.extra["order"] == q
+        assert dflt.steps == same.steps and np.array_equal(dflt.y_end, same.y_end)
+        assert other.steps != dflt.steps
+
+
+def test_accuracy_follows_the_tolerance_not_the_order(setup45, full_taylor):
+    """The step is rho E^(1/p) for the tolerance's local error target E at every order p: higher
+    orders take fewer, longer steps and are no less accurate (measured: 0.1-0.8x the error of
+    Jorba and Zou's order q); at q itself it is their step, rho e^-2 e^(-0.7/(q-1))."""
+    p, c, pars = setup45
+    T, tol = 0.002 * xp.year_fast(c), 1e-6
+    ld = taylor_integrator("full_g", real="long double")
+    q = emit_taylor.jz_order(tol)
+    steps, errs = {}, {}
+    for j in (0, 300):
+        y0 = xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha))
+        ref = ld.run(y0, pars, T, rtol=1e-19, atol=1e-19)
+        for k in (q, 14, 20):
+            r = full_taylor.run(y0, pars, T, rtol=tol, atol=tol, order=k)
+            steps[j, k] = r.steps
+            errs.setdefault(k, []).append(np.abs(r.y_end[2:4] - ref.y_end[2:4]).max())
+        assert steps[j, q] > 2 * steps[j, 14] > 2 * 1.25 * steps[j, 20], steps
+    mean = {k: float(np.mean(e)) for k, e in errs.items()}
+    assert mean[q] < 3e-9 and mean[14] <= mean[q] and mean[20] <= mean[q], mean
+    # the first step, against the runtime's restatement of the rule
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(100, p.alpha))
+    for k in (q, 20):
+        first = full_taylor.run(y0, pars, 1e3, rtol=tol, atol=tol, order=k, max_steps=1)
+        assert first.steps == 1
+        assert first.t_end == pytest.approx(full_taylor.step_estimate(y0, pars, k, tol, tol),
+                                            rel=1e-5)  # fmt: skip
+    # E is the local error Jorba and Zou's step allows at their order
+    assert math.exp(emit_taylor.local_error_log(tol)) == pytest.approx(
+        math.exp(-2 - 0.7 / (q - 1)) ** q, rel=1e-12
+    )
 
 
 def test_batch_lanes_equal_single_runs(setup45, full_taylor):
@@ -321,6 +366,20 @@ def test_batch_lanes_equal_single_runs(setup45, full_taylor):
         assert len(b.records) == len(s.records) and b.phi_upcrossings == s.phi_upcrossings
     two = full_taylor.run_batch(y0s, pars, T, threads=2)
     assert all(np.array_equal(a.y_end, b.y_end) for a, b in zip(batch, two, strict=True))
+
+
+def test_longest_trajectories_go_first_and_threads_share_the_work():
+    from lieavg.runtime.taylor import _longest_first
+
+    est = np.array([3.0, 10.0, 1.0, 7.0, 7.0, 2.0, 9.0, 0.0, 5.0])
+    parts = _longest_first(est, 2)
+    assert sorted(np.concatenate(parts).tolist()) == list(range(len(est)))
+    for q in parts:  # each thread's lanes are filled longest first
+        assert all(est[q[:-1]] >= est[q[1:]])
+    loads = [est[q].sum() for q in parts]
+    assert max(loads) - min(loads) <= est.max()  # greedy (LPT) balance
+    one = _longest_first(est, 1)
+    assert len(one) == 1 and one[0].tolist() == np.argsort(-est, kind="stable").tolist()
 
 
 def test_averaged_model_matches_dop853(setup45):
@@ -395,10 +454,11 @@ def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
     p, c, pars = setup45
     y0s = [xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha)) for j in (0, 150, 300, 450)]
     y0s.append(xp.full_initial_state(p, 0.0, Phi0=1.2))  # leaves G: guard stop
-    kw = dict(rtol=1e-8, atol=1e-8, threads=1)  # order 11
+    kw = dict(rtol=1e-8, atol=1e-8, threads=1)
+    q = full_taylor.order_for(1e-8, 1e-8)  # 15
     gen = full_taylor.run_batch(y0s, pars, 300.0, specialize=False, **kw)
     fix = full_taylor.run_batch(y0s, pars, 300.0, specialize=True, **kw)
-    assert 11 in full_taylor._fixed_fns
+    assert q in full_taylor._fixed_fns
     assert fix[-1].stop_reason == "guard"
     for a, b in zip(gen, fix, strict=True):
         assert a.stop_reason == b.stop_reason and a.steps == b.steps
@@ -407,8 +467,8 @@ def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
         np.testing.assert_allclose(a.records, b.records, rtol=0, atol=1e-11)
     with pytest.raises(ValueError, match="another Taylor order"):
         y1 = np.array(y0s[:1])[:, : full_taylor.ns]
-        full_taylor._call(full_taylor._fixed_entry(11), y1, full_taylor._pvec(pars), 0, 10.0, 0.0,
-                          1e-8, 1e-8, 0.0, 1000, 10, None, 12)  # fmt: skip
+        full_taylor._call(full_taylor._fixed_entry(q), y1, full_taylor._pvec(pars), 0, 10.0, 0.0,
+                          1e-8, 1e-8, 0.0, 1000, 10, None, q + 1)  # fmt: skip
 
 
 def test_specialization_follows_the_estimated_work(setup45, full_taylor, monkeypatch):
@@ -430,9 +490,11 @@ def test_specialization_follows_the_estimated_work(setup45, full_taylor, monkeyp
     full_taylor.run_batch([y0] * 2, pars, 50.0, rtol=1e-7, atol=1e-7, threads=1)
     assert used == []
     one = full_taylor.run(y0, pars, 2000.0, rtol=1e-7, atol=1e-7)
-    h = full_taylor.step_estimate(y0, pars, 10, 1e-7, 1e-7)
+    q = full_taylor.order_for(1e-7, 1e-7)  # 14
+    h = full_taylor.step_estimate(y0, pars, q, 1e-7, 1e-7)
     assert 0.5 < one.steps * h / 2000.0 < 2.0  # the estimate predicts the step count
-    monkeypatch.setattr(taylor, "SPECIALIZE_MIN_LANE_STEPS", 0.99 * 2 * 50.0 / h)
+    # the threshold grows as the compile time, ~p^2
+    monkeypatch.setattr(taylor, "SPECIALIZE_MIN_LANE_STEPS", 0.99 * 2 * 50.0 / h / (q / 10) ** 2)
     with pytest.raises(ReachedError):
         full_taylor.run_batch([y0] * 2, pars, 50.0, rtol=1e-7, atol=1e-7, threads=1)
-    assert used == [10]
+    assert used == [q]

@@ -112,7 +112,12 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     ).encode()
     files["Makefile"] = render("Makefile.j2", **ctx).encode()
     files["CMakeLists.txt"] = render("CMakeLists.txt.j2", **ctx).encode()
-    files["README.md"] = render("README.md.j2", **ctx).encode()
+    from lieavg.symbolic.emit_taylor import order_gain, taylor_order
+
+    files["README.md"] = render(
+        "README.md.j2", **ctx, taylor_gain=order_gain(model),
+        taylor_order_1e7=taylor_order(1e-7, order_gain(model)),
+    ).encode()  # fmt: skip
     marker = {
         "generator": GENERATOR_VERSION,
         "model": model.name,
