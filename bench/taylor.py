@@ -40,7 +40,7 @@ import sympy as sp
 
 from lieavg.runtime import experiment as xp
 from lieavg.runtime.integrate import integrator
-from lieavg.runtime.taylor import DEFAULT_LANES, taylor_integrator
+from lieavg.runtime.taylor import taylor_integrator
 from lieavg.symbolic import model
 from lieavg.symbolic.parameters import SailParameters
 from lieavg.symbolic.scaling import constants
@@ -289,7 +289,8 @@ def main(argv=None) -> int:
         "n_initial_conditions": len(y0s),
         "reference": "lieavg Taylor, long double, tol 1e-19",
         "reference_vs_dop853_3e-15": _err(ref_dop, ref),
-        "lanes": DEFAULT_LANES,
+        "lanes": tay.lanes,
+        "averaged_lanes": taylor_integrator("averaged", AVG_ORDER).lanes,
         "machine_note": "shared 2-core machine; ratios measured in the same run, one core each",
         # absolute seconds depend on the processor (the same code has run 3-4x apart here)
         "cpu": cpu_model(),

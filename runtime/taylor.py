@@ -34,6 +34,18 @@ TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fno-
 if platform.machine().lower() in ("x86_64", "amd64"):
     TAYLOR_FLAGS += ("-mprefer-vector-width=512",)
 DEFAULT_LANES = 8
+# Models without the attitude (the averaged ones: ~17 nodes) leave the FMA pipeline idle on the
+# dependency chains of one 8-lane register; 16 lanes, two independent registers per operation,
+# measured 0.81x the time per lane-step at order 16 (32 lanes: 1.4x). full_g at 8 lanes already
+# fills it, and 16 lanes double its workspace past the L1 cache: 1.14x.
+SMALL_MODEL_LANES = 16
+
+
+def default_lanes(m) -> int:
+    """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES)."""
+    return DEFAULT_LANES if "Phi" in m.state_names else SMALL_MODEL_LANES
+
+
 # A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)
 # runs on a kernel compiled for its Taylor order (-DLIEAVG_FIXED_ORDER: constant loop bounds,
 # recurrences fully unrolled, about 2x faster per step); smaller ones use the any-order kernel
@@ -57,8 +69,10 @@ class TaylorIntegrator:
     the multi-lane one for `run_batch` (built lazily from ``model`` when not given).
     """
 
-    def __init__(self, source, batch_source=None, model=None, real: str = "double"):
+    def __init__(self, source, batch_source=None, model=None, real: str = "double",
+                 lanes: int = DEFAULT_LANES):  # fmt: skip
         self.source = source
+        self.lanes = lanes  # of the batch kernel
         self.model = source.model
         self.state_names = source.state_names
         self.param_names = source.param_names
@@ -242,7 +256,7 @@ class TaylorIntegrator:
             threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
         threads = max(1, min(int(threads), n))
         est = None  # estimated steps per trajectory, when a decision needs them
-        if specialize is None or n > DEFAULT_LANES:
+        if specialize is None or n > self.lanes:
             est = self._steps_estimate(y0s, pm, stride, p_order, abs(t1 - t0), rtol, atol)
         if specialize is None:
             # from the job alone (not from what is in the cache), so a run repeats bit for bit;
@@ -253,7 +267,7 @@ class TaylorIntegrator:
             fn, order = self._fixed_entry(p_order), p_order
         else:
             fn = self._batch_entry()
-        if n > DEFAULT_LANES:  # lanes are refilled: the order of the trajectories matters
+        if n > self.lanes:  # lanes are refilled: the order of the trajectories matters
             chunks = _longest_first(est, threads)
         else:
             chunks = [np.arange(k, n, threads) for k in range(threads)]
@@ -308,7 +322,7 @@ class TaylorIntegrator:
             from lieavg.symbolic import emit_taylor
 
             self._batch_source = emit_taylor.taylor_source(
-                self._model_obj, real=self.real, lanes=DEFAULT_LANES, with_coeffs=False
+                self._model_obj, real=self.real, lanes=self.lanes, with_coeffs=False
             )
         return self._batch_source
 
@@ -355,17 +369,19 @@ def taylor_integrator(
     gg: bool = False,
     *,
     real: str = "double",
-    lanes: int = DEFAULT_LANES,
+    lanes: int | None = None,
 ) -> TaylorIntegrator:
     """The compiled Taylor integrator of a named model (built once per process, cached on
-    disk). ``order`` is the averaging order of the averaged model, not the Taylor order."""
+    disk). ``order`` is the averaging order of the averaged model, not the Taylor order;
+    ``lanes`` those of the batch kernel (default: `default_lanes`)."""
     from lieavg.runtime.integrate import cached_source
     from lieavg.symbolic import emit_taylor
 
     m = _model(model_name, order, gg)
+    lanes = default_lanes(m) if lanes is None else lanes
     # the SymPy emission takes seconds (tens for the gravity-gradient averaged models): cached
     single = cached_source(m, f"taylor-{real}-1", lambda mm: emit_taylor.taylor_source(
         mm, real=real, lanes=1))  # fmt: skip
     batch = cached_source(m, f"taylor-{real}-{lanes}-nocoeffs", lambda mm: (
         emit_taylor.taylor_source(mm, real=real, lanes=lanes, with_coeffs=False)))  # fmt: skip
-    return TaylorIntegrator(single, batch, model=m, real=real)
+    return TaylorIntegrator(single, batch, model=m, real=real, lanes=lanes)

@@ -401,6 +401,33 @@ def test_averaged_model_matches_dop853(setup45):
     assert tt.steps < td.steps / 2
 
 
+def test_averaged_batch_on_sixteen_lanes_equals_single_runs(setup45, full_taylor):
+    """The averaged models' batch kernel has 16 lanes (full_g 8); with refills, the same results
+    bit for bit as on 8 lanes, and the same steps as one trajectory at a time."""
+    p, c, pars = setup45
+    avg = taylor_integrator("averaged", 4)
+    assert (avg.lanes, full_taylor.lanes) == (16, 8)
+    ap = dict(pars)
+    rows, ya = [], []
+    for k in range(20):
+        ap["J"] = 0.01 + 0.004 * k
+        y0 = xp.full_initial_state(p, 0.0)
+        rows.append([ap[n] for n in avg.param_names])
+        ya.append([*y0[2:6], y0[6]])
+    span = 0.01 * xp.year_slow(c)
+    kw = dict(rtol=1e-12, atol=1e-12, threads=1)
+    batch = avg.run_batch(np.array(ya), np.array(rows), span, **kw)
+    eight = taylor_integrator("averaged", 4, lanes=8).run_batch(np.array(ya), np.array(rows),
+                                                                 span, **kw)  # fmt: skip
+    for y, pr, b, e in zip(ya, rows, batch, eight, strict=True):
+        assert b.steps == e.steps and np.array_equal(b.y_end, e.y_end)
+        s = avg.run(np.array(y), np.array(pr), span, rtol=1e-12, atol=1e-12)
+        assert b.steps == s.steps and len(b.records) == len(s.records)
+        # the one-lane kernel rounds differently; the orbit's shear grows it over ~1000 steps
+        # (measured: at most 1.05e-12, median 3.6e-13, on 8 and on 16 lanes alike)
+        assert np.abs(b.y_end - s.y_end).max() < 3e-12
+
+
 # ---- piecewise model ----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def piecewise_taylor():
