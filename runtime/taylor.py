@@ -340,7 +340,7 @@ def _longest_first(est: np.ndarray, threads: int) -> list[np.ndarray]:
     load = [0.0] * threads
     parts: list[list[int]] = [[] for _ in range(threads)]
     for i in np.argsort(-est, kind="stable"):
-        k = load.index(min(load))
+        k = min(range(threads), key=lambda t: (load[t], len(parts[t])))  # ties: fewer first
         parts[k].append(int(i))
         load[k] += float(est[i])
     return [np.array(q, dtype=int) for q in parts if q]

@@ -378,6 +378,8 @@ def test_longest_trajectories_go_first_and_threads_share_the_work():
         assert all(est[q[:-1]] >= est[q[1:]])
     loads = [est[q].sum() for q in parts]
     assert max(loads) - min(loads) <= est.max()  # greedy (LPT) balance
+    # no estimate (zero norms: no step limit) still spreads the work
+    assert [len(q) for q in _longest_first(np.zeros(5), 2)] == [3, 2]
     one = _longest_first(est, 1)
     assert len(one) == 1 and one[0].tolist() == np.argsort(-est, kind="stable").tolist()
 
