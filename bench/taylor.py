@@ -161,14 +161,16 @@ def averaged_point(p, c, pars, y0s, span_fast, full_s, full_err, reps, full_time
         err = float(
             np.mean([np.abs(t.y_end[:2] - r[:2]).max() for t, r in zip(trs, ref, strict=True)])
         )
-        # timed over a whole year: the short span is too few steps to time fairly
-        w, _ = _best_of(
-            lambda t=tol: integ.run_batch(
-                ya, prm, year_s, rtol=t, atol=t, threads=1, specialize=True
-            ),
-            reps,
-        )
-        best = {"tol": tol, "s_per_traj_year": w / len(ya), "pos_error": err}
+        best = {"tol": tol, "pos_error": err}
+        if full_timer is None:  # else the chosen tolerance is timed below, alternately
+            # timed over a whole year: the short span is too few steps to time fairly
+            w, _ = _best_of(
+                lambda t=tol: integ.run_batch(
+                    ya, prm, year_s, rtol=t, atol=t, threads=1, specialize=True
+                ),
+                reps,
+            )
+            best["s_per_traj_year"] = w / len(ya)
         best["meets_tenth_of_full_error"] = err <= full_err / 10
         if err <= full_err / 10:
             break

@@ -43,7 +43,9 @@ SMALL_MODEL_LANES = 16
 
 def default_lanes(m) -> int:
     """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES)."""
-    return DEFAULT_LANES if "Phi" in m.state_names else SMALL_MODEL_LANES
+    from lieavg.symbolic.emit_taylor import has_attitude
+
+    return DEFAULT_LANES if has_attitude(m) else SMALL_MODEL_LANES
 
 
 # A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)
@@ -299,7 +301,7 @@ class TaylorIntegrator:
     def step_estimate(self, y, params, order: int, rtol: float, atol: float) -> float:
         """The integrator's first step from y at this order (the rule of the C driver:
         rho E^(1/order), rho from the last RHO_ORDERS coefficients)."""
-        from lieavg.symbolic.emit_taylor import RHO_ORDERS, jz_order, local_error_log
+        from lieavg.symbolic.emit_taylor import RHO_ORDERS, local_error_log
 
         cf = self.coefficients(y, params, order)[:, : self.ns]
         xinf = float(np.abs(cf[0]).max())
@@ -308,8 +310,6 @@ class TaylorIntegrator:
         for k in range(min(RHO_ORDERS, order)):
             m = float(np.abs(cf[order - k]).max()) or 1e-300
             rho = min(rho, (sc / m) ** (1 / (order - k)))
-        if order == jz_order(min(rtol, atol)):
-            return rho * math.exp(-0.7 / (order - 1)) / math.e**2
         return rho * math.exp(local_error_log(min(rtol, atol)) / order)
 
     def _fixed_entry(self, order: int):

@@ -42,6 +42,11 @@ def local_error_log(tol: float) -> float:
     return -q * (2 + 0.7 / (q - 1))
 
 
+def has_attitude(m: model.OdeModel) -> bool:
+    """Whether the attitude (phi, Phi) is a state: the full models, not the averaged ones."""
+    return "Phi" in m.state_names
+
+
 def order_gain(m: model.OdeModel) -> float:
     """The default order's gain for a model: ORDER_GAIN where the attitude is a state, else 0
     (Jorba and Zou's order). Their p ~ ln(1/E) / 2 is the optimum when a step costs ~p^2. With
@@ -50,7 +55,7 @@ def order_gain(m: model.OdeModel) -> float:
     the order-specialized kernel), whose optimum is higher. Measured on full_g at equal
     accuracy: orders 13-16 are 1.25x faster than q; on the averaged model q was the fastest at
     the error it needs (docs/taylor.md)."""
-    return ORDER_GAIN if "Phi" in m.state_names else 0.0
+    return ORDER_GAIN if has_attitude(m) else 0.0
 
 
 def taylor_order(tol: float, gain: float) -> int:

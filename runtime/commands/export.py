@@ -114,10 +114,10 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     files["CMakeLists.txt"] = render("CMakeLists.txt.j2", **ctx).encode()
     from lieavg.symbolic.emit_taylor import order_gain, taylor_order
 
+    gain = order_gain(model)
     files["README.md"] = render(
-        "README.md.j2", **ctx, taylor_gain=order_gain(model),
-        taylor_order_1e7=taylor_order(1e-7, order_gain(model)),
-    ).encode()  # fmt: skip
+        "README.md.j2", **ctx, taylor_gain=gain, taylor_order_1e7=taylor_order(1e-7, gain)
+    ).encode()
     marker = {
         "generator": GENERATOR_VERSION,
         "model": model.name,
