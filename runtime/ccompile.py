@@ -62,6 +62,11 @@ def _compiler_identity(path: str) -> str:
     return path + "\n" + out.stdout
 
 
+def is_gcc(cc: str | None = None) -> bool:
+    """Whether the C compiler is GCC (its --version names the FSF; clang's does not)."""
+    return "Free Software Foundation" in _compiler_identity(find_compiler(cc))
+
+
 def compile_shared(
     sources: dict[str, str],
     *,

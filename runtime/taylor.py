@@ -56,8 +56,16 @@ def default_lanes(m) -> int:
 SPECIALIZE_MIN_LANE_STEPS = 5e6
 
 
+# GCC only: its first instruction scheduler (off by default on x86-64), register-pressure aware,
+# interleaves the unrolled kernel's independent sums: 0.92x the time per step for full_g at order
+# 13 and 0.94x for the averaged model at 16 (in-process A/B), the same results bit for bit, for
+# a 7-20 % longer compile.
+GCC_SCHED_FLAGS = ("-fschedule-insns", "-fsched-pressure")
+
+
 def _fixed_flags(order: int) -> tuple[str, ...]:
-    return (*TAYLOR_FLAGS, f"-DLIEAVG_FIXED_ORDER={order}")
+    sched = GCC_SCHED_FLAGS if ccompile.is_gcc() else ()
+    return (*TAYLOR_FLAGS, *sched, f"-DLIEAVG_FIXED_ORDER={order}")
 
 
 def _load(source, flags=TAYLOR_FLAGS):

@@ -238,6 +238,24 @@ def test_unsupported_function_is_a_clear_error():
 
 
 # ---- events and accuracy -----------------------------------------------------------------------
+def test_crossings_are_roots_to_rounding(setup45, full_taylor):
+    """The Newton refinement stops at the rounding level of the polynomial: x at a Sigma record,
+    and Phi (dense output) at the first and last upcrossings, vanish to rounding; the latter
+    within eps t |Phi'| (absolute time is a double), |Phi'| <= 1 + c2 eps^2 r^-3 here."""
+    p, c, pars = setup45
+    eps = np.finfo(float).eps
+    for j in (0, 200, 400):
+        y0 = xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha))
+        for tol in (1e-12, 3e-7):
+            a = full_taylor.run(y0, pars, 0.01 * xp.year_fast(c), rtol=tol, atol=tol)
+            b = full_taylor.run(y0, pars, 0.01 * xp.year_fast(c), rtol=tol, atol=tol,
+                                t_out=[a.t_first_up, a.t_last_up])  # fmt: skip
+            assert b.steps == a.steps and np.array_equal(b.y_end, a.y_end)
+            assert np.abs(a.records[:, 3]).max() < 1e-16  # measured <= 5.6e-18
+            # measured |Phi| <= 9.2e-14 at t ~ 2e3: 0.2 eps t
+            assert np.all(np.abs(b.samples[:, 1]) < 2 * eps * np.array([a.t_first_up, a.t_last_up]))
+
+
 def test_sigma_crossings_and_phi_upcrossings_match_dop853(setup45, full_taylor):
     p, c, pars = setup45
     y0 = xp.full_initial_state(p, xp.phi0_of_index(0, p.alpha))
