@@ -366,7 +366,7 @@ def taylor_source(
     sfx = "" if real == "double" else "_ld"
 
     def vb(i: int) -> str:
-        return f"c[(size_t)({i}) * P1 * W + l]"
+        return f"CF({i})[l]"
 
     def kb(i: int) -> str:
         return f"K[{i} * W + l]"
