@@ -34,10 +34,11 @@ TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fno-
 if platform.machine().lower() in ("x86_64", "amd64"):
     TAYLOR_FLAGS += ("-mprefer-vector-width=512",)
 DEFAULT_LANES = 8
-# Models without the attitude (the averaged ones: ~17 nodes) leave the FMA pipeline idle on the
-# dependency chains of one 8-lane register; 16 lanes, two independent registers per operation,
-# measured 0.81x the time per lane-step at order 16 (32 lanes: 1.4x). full_g at 8 lanes already
-# fills it, and 16 lanes double its workspace past the L1 cache: 1.14x.
+# Lanes of the batch kernel, measured in one process against 8 lanes: the averaged models (no
+# attitude, ~17 nodes) on 16 lanes took 0.81x the time per lane-step at order 16 (32: 1.4x; with
+# the windowed kernel 8 lanes are 1.06x of 16, 12 lanes 1.8x); full_g on 16 lanes took 1.14x.
+# Why is not established: neither shorter dependency chains nor a smaller workspace changed
+# the kernels' time (docs/taylor.md).
 SMALL_MODEL_LANES = 16
 
 
