@@ -23,6 +23,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from lieavg.runtime import experiment as xp
+from lieavg.runtime import isa
 from lieavg.runtime.integrate import integrator
 from lieavg.symbolic import model
 from lieavg.symbolic.parameters import SailParameters
@@ -176,6 +177,7 @@ def main(argv=None) -> int:
     met = [a for a in (out["averaged"], out["averaged_batch"]) if a["criterion_met"]]
     # the best lieavg configuration that meets the accuracy criterion (both are reported)
     out["averaged_speedup"] = max((a["speedup"] for a in met), default=float("nan"))
+    out["isa"] = isa.describe()  # the Taylor lines' code path (DOP853 is portable -O3 C)
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "integrate.json").write_text(json.dumps(out, indent=2))
     plot(lines, Path(args.out) / "integrate_work_precision.png")

@@ -39,6 +39,7 @@ import numpy as np
 import sympy as sp
 
 from lieavg.runtime import experiment as xp
+from lieavg.runtime import isa
 from lieavg.runtime.integrate import integrator
 from lieavg.runtime.taylor import taylor_integrator
 from lieavg.symbolic import model
@@ -52,15 +53,6 @@ TOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15)
 TAYLOR_TOLS = (1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-15)
 APERTURES = (35, 40, 45, 60)
 AVG_ORDER = 8
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            return next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")),
-                        "unknown")  # fmt: skip
-    except OSError:
-        return "unknown"
 
 
 def _err(ends, ref):
@@ -295,7 +287,8 @@ def main(argv=None) -> int:
         "averaged_lanes": taylor_integrator("averaged", AVG_ORDER).lanes,
         "machine_note": "shared 2-core machine; ratios measured in the same run, one core each",
         # absolute seconds depend on the processor (the same code has run 3-4x apart here)
-        "cpu": cpu_model(),
+        "cpu": isa.cpu_model(),
+        "isa": isa.describe(),
     }
     fns = {
         "lieavg_taylor_batch": (

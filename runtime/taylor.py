@@ -10,7 +10,6 @@ from __future__ import annotations
 import ctypes
 import math
 import os
-import platform
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 
@@ -21,24 +20,35 @@ from lieavg.runtime.integrate import STOP_REASONS, Trajectory
 
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
-# -O3 lets the compiler vectorize the lane loops; -march=native picks the machine's SIMD width
-# (the library cache is per machine, keyed by the flags as well as the source).
-# -ffp-contract=fast: fused multiply-adds (ISO C mode turns them off by default);
+# -O3 lets the compiler vectorize the lane loops; -march (runtime.isa: native unless
+# $LIEAVG_MARCH says otherwise) picks the SIMD width (the library cache is keyed by the flags as
+# well as the source, and by the CPU for native code).
+# -ffp-contract=fast: fused multiply-adds where the target has them (ISO C mode turns them off);
 # -fno-math-errno: sqrt inline and sin/cos pairs as one sincos call (errno is never read);
 # -fopenmp-simd with LIEAVG_OMP_SIMD: every lane loop is an `omp simd` loop (no OpenMP runtime).
-# -mprefer-vector-width=512 (x86-64): 8 lanes of doubles in one AVX-512 register where the CPU
-# has them (GCC's default is 256 bits); measured 15 % faster per step here, same results.
-TAYLOR_FLAGS = ("-std=c99", "-O3", "-march=native", "-ffp-contract=fast", "-fno-math-errno",
-                "-fopenmp-simd", "-DLIEAVG_OMP_SIMD", "-shared", "-fPIC", "-Wall", "-Wextra",
-                "-Werror", "-pedantic")  # fmt: skip
-if platform.machine().lower() in ("x86_64", "amd64"):
-    TAYLOR_FLAGS += ("-mprefer-vector-width=512",)
+BASE_FLAGS = ("-std=c99", "-O3", "-ffp-contract=fast", "-fno-math-errno", "-fopenmp-simd",
+              "-DLIEAVG_OMP_SIMD", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror",
+              "-pedantic")  # fmt: skip
+
+
+def taylor_flags() -> tuple[str, ...]:
+    """Compiler flags of the Taylor kernels for the target instruction set (`runtime.isa`).
+
+    With AVX-512, -mprefer-vector-width=512 puts 8 lanes of doubles in one register (GCC's
+    default is 256 bits); elsewhere it has nothing to widen and is left out.
+    """
+    from lieavg.runtime import isa
+
+    flags = (*BASE_FLAGS, f"-march={isa.march()}")
+    if "avx512f" in isa.features():
+        flags += ("-mprefer-vector-width=512",)
+    return flags
+
+
+# Lanes of the batch kernel: full models run one lane per double of an AVX-512 register, i.e.
+# 8; the averaged models (no attitude, ~17 nodes: a small workspace) run twice that. The
+# measurements behind both, with and without AVX-512, are in docs/taylor.md.
 DEFAULT_LANES = 8
-# Lanes of the batch kernel, measured in one process against 8 lanes: the averaged models (no
-# attitude, ~17 nodes) on 16 lanes took 0.81x the time per lane-step at order 16 (32: 1.4x; with
-# the windowed kernel 8 lanes are 1.06x of 16, 12 lanes 1.8x); full_g on 16 lanes took 1.14x.
-# Why is not established: neither shorter dependency chains nor a smaller workspace changed
-# the kernels' time (docs/taylor.md).
 SMALL_MODEL_LANES = 16
 
 
@@ -66,10 +76,11 @@ GCC_SCHED_FLAGS = ("-fschedule-insns", "-fsched-pressure")
 
 def _fixed_flags(order: int) -> tuple[str, ...]:
     sched = GCC_SCHED_FLAGS if ccompile.is_gcc() else ()
-    return (*TAYLOR_FLAGS, *sched, f"-DLIEAVG_FIXED_ORDER={order}")
+    return (*taylor_flags(), *sched, f"-DLIEAVG_FIXED_ORDER={order}")
 
 
-def _load(source, flags=TAYLOR_FLAGS):
+def _load(source, flags=None):
+    flags = taylor_flags() if flags is None else flags
     return ctypes.CDLL(str(ccompile.compile_shared(source.sources, flags=flags)))
 
 

@@ -13,6 +13,7 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import U, agree
 
 from lieavg.runtime import experiment as xp
 from lieavg.runtime.integrate import integrator
@@ -84,17 +85,115 @@ def _series(e, env, n, cache):
     return r
 
 
-def flow_series(m: OdeModel, state, pars, order):
-    """Normalized Taylor coefficients of the exact flow through `state`: [order + 1][ns]."""
+def _abs_mul(a, b, n):
+    return [mpmath.fsum(abs(a[j]) * abs(b[k - j]) for j in range(k + 1)) for k in range(n + 1)]
+
+
+def _mul_err(x, y, n):
+    """Product of (value, error bound) series: first-order propagation with the true
+    coefficients' magnitudes, plus the rounding of each convolution sum (k + 1 terms)."""
+    (a, ea), (b, eb) = x, y
+    terms = _abs_mul(a, b, n)
+    prop = [p + q for p, q in zip(_abs_mul(a, eb, n), _abs_mul(ea, b, n), strict=True)]
+    return _mul(a, b, n), [prop[k] + (k + 1) * terms[k] for k in range(n + 1)]
+
+
+def _compose_err(derivs, x, n):
+    """f(a) from f^(k)(a_0) / k! (as `_compose`) with its error bound series."""
+    a, ea = x
+    d = ([mpmath.mpf(0)] + list(a[1 : n + 1]), [mpmath.mpf(0)] + list(ea[1 : n + 1]))
+    out = [derivs[0]] + [mpmath.mpf(0)] * n
+    err = [abs(derivs[0])] + [mpmath.mpf(0)] * n
+    pw = ([mpmath.mpf(1)] + [mpmath.mpf(0)] * n, [mpmath.mpf(0)] * (n + 1))
+    for k in range(1, n + 1):
+        pw = _mul_err(pw, d, n)
+        out = [o + derivs[k] * q for o, q in zip(out, pw[0], strict=True)]
+        err = [e + abs(derivs[k]) * (q + abs(v)) for e, q, v in zip(err, pw[1], pw[0], strict=True)]
+    return out, err
+
+
+def _series_err(e, env, n, cache):
+    """(series, rounding-error bound series) of e, in units of the unit roundoff u: each sum or
+    product of k + 1 terms adds (k + 1) times the sum of its terms' magnitudes, and the errors of
+    the operands propagate with the true coefficients' magnitudes (first order in u). This is the
+    scale `gamma_N |terms|` of the issue's bound, counted along the composition route."""
+    if e in cache:
+        return cache[e]
+    if e in env:
+        r = env[e]
+    elif e.is_Number or e.is_NumberSymbol:
+        v = mpmath.mpf(sp.N(e, 45))
+        r = ([v] + [mpmath.mpf(0)] * n, [abs(v)] + [mpmath.mpf(0)] * n)
+    elif isinstance(e, sp.Add):
+        parts = [_series_err(a, env, n, cache) for a in e.args]
+        m = len(parts)
+        r = (
+            [mpmath.fsum(p[0][k] for p in parts) for k in range(n + 1)],
+            [mpmath.fsum(p[1][k] + m * abs(p[0][k]) for p in parts) for k in range(n + 1)],
+        )
+    elif isinstance(e, sp.Mul):
+        r = _series_err(e.args[0], env, n, cache)
+        for a in e.args[1:]:
+            r = _mul_err(r, _series_err(a, env, n, cache), n)
+    elif isinstance(e, sp.Pow):
+        b = _series_err(e.base, env, n, cache)
+        ex = mpmath.mpf(sp.N(e.exp, 45))
+        b0 = b[0][0]
+        derivs = [mpmath.binomial(ex, k) * b0 ** (ex - k) for k in range(n + 1)]
+        out, err = _compose_err(derivs, b, n)
+        # the base's own error at order 0 moves every derivative: |f'(b0)| e_0 per term
+        err = [x + abs(ex / b0) * b[1][0] * abs(o) for x, o in zip(err, out, strict=True)]
+        r = (out, err)
+    elif isinstance(e, (sp.sin, sp.cos, sp.exp)):
+        a = _series_err(e.args[0], env, n, cache)
+        if isinstance(e, sp.exp):
+            derivs = [mpmath.exp(a[0][0]) / mpmath.factorial(k) for k in range(n + 1)]
+        else:
+            cyc = [mpmath.sin(a[0][0]), mpmath.cos(a[0][0])]
+            cyc += [-cyc[0], -cyc[1]]
+            off = 0 if isinstance(e, sp.sin) else 1
+            derivs = [cyc[(k + off) % 4] / mpmath.factorial(k) for k in range(n + 1)]
+        out, err = _compose_err(derivs, a, n)
+        err[0] += a[1][0]  # |f'| <= 1 (sin, cos) times the argument's error
+        r = (out, err)
+    elif isinstance(e, sp.atan2):
+        (yy, ey), (xx, ex_) = (_series_err(a, env, n, cache) for a in e.args)
+        z0 = abs(mpmath.mpc(xx[0], yy[0]))
+        w = [mpmath.mpf(0)] + [(abs(u) + abs(v)) / z0 for u, v in zip(xx[1:], yy[1:], strict=True)]
+        ew = [(ey[0] + ex_[0]) / z0] + [(u + v) / z0 for u, v in zip(ex_[1:], ey[1:], strict=True)]
+        val = _series(e, {k: v[0] for k, v in env.items()}, n, {})
+        logs = [mpmath.mpf(0)] + [1 / mpmath.mpf(k) for k in range(1, n + 1)]
+        _, err = _compose_err(logs, (w, ew), n)
+        r = (val, [err[k] + ew[0] * (k + 1) * (abs(val[k]) + (k == 0)) for k in range(n + 1)])
+    else:
+        raise NotImplementedError(type(e))
+    cache[e] = r
+    return r
+
+
+def flow_series(m: OdeModel, state, pars, order, error_bound=False):
+    """Normalized Taylor coefficients of the exact flow through `state`: [order + 1][ns]; with
+    ``error_bound``, also the bound on their rounding error in double (`_series_err`, times
+    the unit roundoff)."""
     pmap = {s: sp.Float(pars[s.name], 45) for s in m.params}
     rhs = [sp.sympify(e).xreplace(pmap) for e in m.rhs]
     X = [[mpmath.mpf(v)] for v in state]
+    E = [[mpmath.mpf(0)] for _ in state]  # the states are exact doubles
     for n in range(1, order + 1):  # each Picard sweep fixes one more order
         env = dict(zip(m.states, X, strict=True))  # orders 0..n-1 known: F to order n-1
         cache: dict = {}
         F = [_series(e, env, n - 1, cache) for e in rhs]
+        if error_bound:
+            cache = {}
+            envx = {s: (x, ee) for s, x, ee in zip(m.states, X, E, strict=True)}
+            FE = [_series_err(e, envx, n - 1, cache)[1] for e in rhs]
+            E = [ee[:n] + [(f[n - 1] + abs(F[i][n - 1])) / n] for i, (ee, f) in
+                 enumerate(zip(E, FE, strict=True))]  # fmt: skip
         X = [x[:n] + [f[n - 1] / n] for x, f in zip(X, F, strict=True)]
-    return np.array([[float(X[i][k]) for i in range(len(X))] for k in range(order + 1)])
+    out = np.array([[float(X[i][k]) for i in range(len(X))] for k in range(order + 1)])
+    if not error_bound:
+        return out
+    return out, np.array([[float(E[i][k]) for i in range(len(E))] for k in range(order + 1)]) * U
 
 
 def lie_series(m: OdeModel, state, pars, order):
@@ -112,16 +211,13 @@ def lie_series(m: OdeModel, state, pars, order):
     return np.array(rows).T
 
 
-def _assert_coeffs(got, ref, rtol=1e-13, floor=1e-3):
-    # relative per component, with a floor of `floor` times the largest coefficient of that
-    # order (rounding in a convolution scales with its terms, not with a cancelled result)
-    for k in range(ref.shape[0]):
-        scale = np.abs(ref[k]).max()
-        err = np.abs(got[k] - ref[k])
-        assert np.all(err <= rtol * np.maximum(np.abs(ref[k]), floor * scale) + 1e-300), (
-            k,
-            err / np.maximum(np.abs(ref[k]), 1e-300),
-        )
+def _assert_coeffs(got, ref, bound, label, safety=2.0):
+    """|got - ref| <= safety x the rounding bound of every coefficient (`flow_series` with
+    ``error_bound``). The bound is first order in u and counted along the composition route,
+    not the recurrences' own (hence the safety)."""
+    ratio = np.abs(got - ref) / np.maximum(bound, 1e-300)
+    agree(ratio, safety, bound=1.0, label=f"{label}: err / rounding bound",
+          why="first-order rounding bound: terms x u per operation, propagated")  # fmt: skip
 
 
 # ---- fixtures ----------------------------------------------------------------------------------
@@ -151,7 +247,10 @@ def test_reference_series_agrees_with_lie_derivatives(setup45, rng):
     p, c, pars = setup45
     m = model.full_g()
     y = _random_full_state(rng, p)
-    _assert_coeffs(flow_series(m, y, pars, 3), lie_series(m, y, pars, 3), rtol=1e-15)
+    ref = lie_series(m, y, pars, 3)
+    # both are 30-40-digit values rounded once to double: at most u |x| each
+    err = np.abs(flow_series(m, y, pars, 3) - ref) / np.maximum(2 * U * np.abs(ref), 1e-300)
+    agree(err, 1.0, bound=1.0, label="(Picard - Lie) / 2u ref", why="two roundings to double")
 
 
 @pytest.mark.parametrize("deg, seed", [(45, 1), (30, 2), (60, 3)])
@@ -163,19 +262,20 @@ def test_full_g_coefficients_match_flow_series_to_order_20(full_taylor, deg, see
     m = model.full_g()
     y = _random_full_state(rng, p)
     got = full_taylor.coefficients(y, pars, 20)[:, :7]
-    _assert_coeffs(got, flow_series(m, y, pars, 20))
+    _assert_coeffs(got, *flow_series(m, y, pars, 20, error_bound=True), "full_g states")
     # and the same with the quadratures: their series is the integral of the integrand's
     a_u, a_perp = model.srp_factors_g()
     quad = [m.observables["Phibar"], a_u, a_perp]
     ext = OdeModel("ext", "", m.time, m.states + tuple(sp.symbols("q0:3")), m.params,
                    m.rhs + tuple(quad))  # fmt: skip
-    ref = flow_series(ext, list(y) + [0, 0, 0], pars, 12)
-    _assert_coeffs(full_taylor.coefficients(y, pars, 12)[:, 7:], ref[:, 7:])
+    ref, bound = flow_series(ext, list(y) + [0, 0, 0], pars, 12, error_bound=True)
+    _assert_coeffs(full_taylor.coefficients(y, pars, 12)[:, 7:], ref[:, 7:], bound[:, 7:],
+                   "full_g quadratures")  # fmt: skip
 
 
 def test_averaged_gg_coefficients_match_flow_series(setup45):
-    """Averaged model with the gravity-gradient terms (r powers and atan2 in the area factors):
-    long double to 1e-15 (the recurrences are exact), double to 1e-13 on states of the orbit."""
+    """Averaged model with the gravity-gradient terms (r powers and atan2 in the area factors),
+    in double and in long double, each within its rounding bound, on and off the orbit."""
     p, c, pars = setup45
     pars = dict(pars, J=0.07)
     from lieavg.symbolic.averaged_model import averaged_model
@@ -185,13 +285,15 @@ def test_averaged_gg_coefficients_match_flow_series(setup45):
     ld = taylor_integrator("averaged", 3, True, real="long double")
     on_orbit = [[0.3375, 1e-3, 0.01, 1.9245, 0.1], [0.01, -0.5625, 1.283, 0.01, 2.0],
                 [0.4, 0.3, -1.2, 1.1, 4.0]]  # fmt: skip
-    # off the orbit (fast, near the body): coefficients grow ~50x by order 14, and double
-    # round-off in the convolutions reaches ~3e-13 of the largest; long double is still exact
+    # off the orbit (fast, near the body) the coefficients grow ~50x by order 14
+    u_ld = float(np.finfo(np.longdouble).eps) / 2
+    assert ld.real_bytes > 8 and u_ld < U
     for y in [*on_orbit, [0.3, -0.2, 0.9, 1.4, 0.5]]:
-        ref = flow_series(m, np.array(y), pars, 20)
-        _assert_coeffs(ld.coefficients(y, pars, 20), ref, rtol=1e-15, floor=1)
-        if y in on_orbit:
-            _assert_coeffs(dbl.coefficients(y, pars, 20), ref, floor=1)
+        ref, bound = flow_series(m, np.array(y), pars, 20, error_bound=True)
+        _assert_coeffs(dbl.coefficients(y, pars, 20), ref, bound, "averaged_n3_gg double")
+        # long double's bound, plus the rounding of both results to double
+        _assert_coeffs(ld.coefficients(y, pars, 20), ref, bound * (u_ld / U) + 2 * U * abs(ref),
+                       "averaged_n3_gg long double")  # fmt: skip
 
 
 def test_all_recurrences_on_a_toy_system(rng):
@@ -210,9 +312,8 @@ def test_all_recurrences_on_a_toy_system(rng):
     for _ in range(2):
         pars = {"a": rng.uniform(0.5, 2), "b": rng.uniform(0.5, 2)}
         y0 = rng.uniform(-1, 1, 3)
-        # coefficients of all sizes here (radius of convergence ~1): relative to the order's
-        # largest coefficient
-        _assert_coeffs(integ.coefficients(y0, pars, 20), flow_series(m, y0, pars, 20), floor=1)
+        _assert_coeffs(integ.coefficients(y0, pars, 20),
+                       *flow_series(m, y0, pars, 20, error_bound=True), "toy")  # fmt: skip
 
 
 def test_decomposition_hoists_parameters_and_shares_nodes():
