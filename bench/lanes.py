@@ -2,10 +2,11 @@
 
     python bench/lanes.py [--quick]          # LIEAVG_MARCH=x86-64-v2 for the baseline path
 
-For full_g and the averaged model of order 8 (alpha = 45 deg), the batch time per lane-step on
-the order-specialized kernel at 4, 8, 16 and 32 lanes, each run alternately (best of --reps),
-as ratios to the 8-lane kernel measured in the same run. Records the CPU, the -march target and
-its features (runtime.isa), which decide the vector width.
+For full_g and the averaged model of order 8 (alpha = 45 deg), the batch time per lane-step at
+4, 8, 16 and 32 lanes, on the any-order kernel (--specialize: the kernels compiled for the
+order, what paper-size runs use; each takes minutes to compile at every lane count), each run
+alternately (best of --reps), as ratios to the 8-lane kernel measured in the same run. Records
+the CPU, the -march target and its features (runtime.isa), which decide the vector width.
 """
 
 from __future__ import annotations
@@ -53,12 +54,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--specialize", action="store_true")
     args = ap.parse_args(argv)
-    out = {"isa": isa.describe(), "lanes": LANES, "models": {}}
+    out = {"isa": isa.describe(), "lanes": LANES, "specialized": args.specialize, "models": {}}
     for name, order, y0s, pars, span, tol in _jobs(args.quick):
         integs = {k: taylor_integrator(name, order, lanes=k) for k in LANES}
         prm = {k: (pars(i) if callable(pars) else pars) for k, i in integs.items()}
-        kw = dict(rtol=tol, atol=tol, threads=1, specialize=True)
+        kw = dict(rtol=tol, atol=tol, threads=1, specialize=args.specialize)
         for k, integ in integs.items():  # compile outside the timing
             integ.run_batch(y0s[:1], prm[k][:1] if callable(pars) else prm[k], 1e-3, **kw)
         best = dict.fromkeys(LANES, np.inf)

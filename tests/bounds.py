@@ -41,7 +41,8 @@ def agree(measured, tol: float, *, bound: float | None, why: str, label: str = "
     ``bound``: the derived bound on the measured quantity (None where the tolerance rests on an
     argument that is not a rounding or truncation bound; then ``why`` says which).
     """
-    m = float(np.max(np.abs(np.asarray(measured, dtype=float))))
+    values = np.abs(np.asarray(measured, dtype=float))
+    m = float(values.max()) if values.size else 0.0
     test = os.environ.get("PYTEST_CURRENT_TEST", "?").split(" (")[0]
     RECORDS.append(
         {"test": test, "label": label, "why": why, "bound": bound, "measured": m, "tol": tol}

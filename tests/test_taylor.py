@@ -13,7 +13,7 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
-from bounds import U, agree
+from bounds import U, agree, agree_rel
 
 from lieavg.runtime import experiment as xp
 from lieavg.runtime.integrate import integrator
@@ -242,6 +242,21 @@ def _random_full_state(rng, p):
                      -v * np.sin(th + 0.2), v * np.cos(th + 0.2), rng.uniform(0, 6)])  # fmt: skip
 
 
+def _rounding_bound(tr):
+    """Rounding bound of a run against the same steps rounded otherwise (another kernel, lane
+    count or instruction set): a step evaluates sum c_k h^k, p <= 32 roundings of states of size
+    <= 2, summed over the steps and grown by the orbit's shear (an error in the semi-major axis
+    moves the along-track position by 3 pi of it per orbit; one record per orbit)."""
+    return tr.steps * 32 * U * 2 * (1 + 3 * np.pi * max(len(tr.records), 1))
+
+
+# Comparisons between runs of different steps are dominated by the looser run's truncation
+# error: deterministic (the same on every machine, up to rounding far below it), with no useful
+# a-priori bound over many orbits (steps x tol x shear exceeds the measured error 1e3-1e5x).
+# Those keep a stated tolerance at least 10x the measured error, with bound None.
+TRUNC = "truncation of the looser run (deterministic)"
+
+
 # ---- coefficients ------------------------------------------------------------------------------
 def test_reference_series_agrees_with_lie_derivatives(setup45, rng):
     p, c, pars = setup45
@@ -352,9 +367,19 @@ def test_crossings_are_roots_to_rounding(setup45, full_taylor):
             b = full_taylor.run(y0, pars, 0.01 * xp.year_fast(c), rtol=tol, atol=tol,
                                 t_out=[a.t_first_up, a.t_last_up])  # fmt: skip
             assert b.steps == a.steps and np.array_equal(b.y_end, a.y_end)
-            assert np.abs(a.records[:, 3]).max() < 1e-16  # measured <= 5.6e-18
-            # measured |Phi| <= 9.2e-14 at t ~ 2e3: 0.2 eps t
-            assert np.all(np.abs(b.samples[:, 1]) < 2 * eps * np.array([a.t_first_up, a.t_last_up]))
+            # the refinement stops within the polynomial's rounding, 2 p eps sum |c_k| tau^k,
+            # the terms of x no larger than the orbit's radius (<= 2)
+            bound = 2 * a.extra["order"] * eps * 2
+            agree(a.records[:, 3], bound, bound=bound, label="x at Sigma records",
+                  why="Newton stop: 2 p eps sum |c_k tau^k|")  # fmt: skip
+            t_up = np.array([a.t_first_up, a.t_last_up])
+            agree(
+                np.abs(b.samples[:, 1]) / (2 * eps * t_up),
+                1.0,
+                bound=1.0,
+                label="Phi at upcrossings / (2 eps t)",
+                why="eps t |Phi'|, |Phi'| <= 2",
+            )
 
 
 def test_sigma_crossings_and_phi_upcrossings_match_dop853(setup45, full_taylor):
@@ -365,19 +390,21 @@ def test_sigma_crossings_and_phi_upcrossings_match_dop853(setup45, full_taylor):
     td = integrator("full_g").run(y0, pars, T, rtol=1e-13, atol=1e-13)
     assert tt.stop_reason == "done" and tt.t_end == T
     assert len(tt.records) == len(td.records) == 37
-    assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-9
-    assert np.abs(tt.records[:, 1:] - td.records[:, 1:]).max() < 1e-9
+    agree(tt.records - td.records, 1e-9, bound=None, label="Sigma records vs DOP853", why=TRUNC)
     assert np.all(np.abs(tt.records[:, 3]) < 1e-12) and np.all(tt.records[:, 4] < 0)
     assert tt.phi_upcrossings == td.phi_upcrossings > 100
-    # Phi upcrossing times: DOP853 itself is off by ~2e-9 at t ~ 2000 (against the long-double
-    # Taylor reference), the Taylor run by ~1e-11
     ref = taylor_integrator("full_g", real="long double").run(y0, pars, T, rtol=1e-19, atol=1e-19)
-    assert abs(tt.t_first_up - td.t_first_up) < 1e-9
-    assert abs(tt.t_last_up - td.t_last_up) < 1e-8
-    assert abs(tt.t_last_up - ref.t_last_up) < 1e-10
-    assert np.abs(tt.records[:, 0] - ref.records[:, 0]).max() < 1e-10
-    assert tt.period_average("a_u") == pytest.approx(td.period_average("a_u"), rel=1e-9)
-    assert tt.omega_measured == pytest.approx(td.omega_measured, rel=1e-12)
+    ups = [tt.t_first_up - td.t_first_up, tt.t_last_up - td.t_last_up]
+    t_tol = 2e-8  # DOP853 at 1e-13 is ~2e-9 off at t ~ 2000
+    agree(ups, t_tol, bound=None, label="Phi upcrossing times vs DOP853", why=TRUNC)
+    agree([tt.t_last_up - ref.t_last_up, *(tt.records[:, 0] - ref.records[:, 0])], 2e-10,
+          bound=None, label="event times vs long double", why=TRUNC)  # fmt: skip
+    # averages over the same periods: both ends' time errors over the span between them
+    bound = 2 * t_tol / (tt.t_last_up - tt.t_first_up)
+    agree_rel(tt.period_average("a_u"), td.period_average("a_u"), 2 * bound, bound=bound,
+              label="period average a_u vs DOP853", why="end times' tolerance / span")  # fmt: skip
+    agree_rel(tt.omega_measured, td.omega_measured, 2 * bound, bound=bound,
+              label="omega vs DOP853", why="end times' tolerance / span")  # fmt: skip
     # fewer steps than DOP853 at a tighter accuracy
     assert tt.steps < td.steps / 2
 
@@ -388,8 +415,10 @@ def test_guard_stop_matches_dop853(setup45, full_taylor):
     tt = full_taylor.run(y0, pars, 100.0)
     td = integrator("full_g").run(y0, pars, 100.0, rtol=1e-13, atol=1e-13)
     assert tt.stop_reason == td.stop_reason == "guard"
-    assert abs(tt.state("phi")) == pytest.approx(p.alpha, abs=1e-13)
-    assert abs(tt.t_end - td.t_end) < 1e-9
+    stop = 2 * tt.extra["order"] * U * 2  # the Newton stop (above), on |phi| <= 2
+    agree(abs(tt.state("phi")) - p.alpha, stop, bound=stop, label="|phi| - alpha at the guard",
+          why="Newton stop: 2 p eps sum |c_k tau^k|")  # fmt: skip
+    agree(tt.t_end - td.t_end, 1e-10, bound=None, label="guard time vs DOP853", why=TRUNC)
 
 
 def test_dense_output_matches_dop853(setup45, full_taylor):
@@ -398,7 +427,7 @@ def test_dense_output_matches_dop853(setup45, full_taylor):
     t_out = np.linspace(0.5, 199.5, 37)
     tt = full_taylor.run(y0, pars, 200.0, t_out=t_out)
     td = integrator("full_g").run(y0, pars, 200.0, t_out=t_out, rtol=1e-13, atol=1e-13)
-    assert np.abs(tt.samples - td.samples).max() < 1e-10
+    agree(tt.samples - td.samples, 2e-10, bound=None, label="dense output vs DOP853", why=TRUNC)
 
 
 def test_hundredth_of_a_year_matches_long_double_reference(setup45, full_taylor):
@@ -410,7 +439,8 @@ def test_hundredth_of_a_year_matches_long_double_reference(setup45, full_taylor)
     ref = ld.run(y0, pars, T, rtol=1e-19, atol=1e-19)
     tr = full_taylor.run(y0, pars, T, rtol=1e-15, atol=1e-15)
     err = np.abs(tr.y_end[2:4] - ref.y_end[2:4]).max()
-    assert err <= 1e-11, err
+    rnd = _rounding_bound(tr)  # at tol 1e-15 the run's error is its rounding
+    agree(err, 2 * rnd, bound=rnd, label="position vs long double", why="rounding of the run")
     assert len(tr.records) == len(ref.records)
     # a loose tolerance is measurably worse, so the comparison can fail
     loose = full_taylor.run(y0, pars, T, rtol=1e-6, atol=1e-6)
@@ -455,14 +485,17 @@ def test_accuracy_follows_the_tolerance_not_the_order(setup45, full_taylor):
             errs.setdefault(k, []).append(np.abs(r.y_end[2:4] - ref.y_end[2:4]).max())
         assert steps[j, q] > 2 * steps[j, 14] > 2 * 1.25 * steps[j, 20], steps
     mean = {k: float(np.mean(e)) for k, e in errs.items()}
-    assert mean[q] < 3e-9 and mean[14] <= mean[q] and mean[20] <= mean[q], mean
+    assert mean[14] <= mean[q] and mean[20] <= mean[q], mean
+    agree(mean[q], 2e-8, bound=None, label="mean position error at order q", why=TRUNC)
     # the first step, against the runtime's restatement of the rule
     y0 = xp.full_initial_state(p, xp.phi0_of_index(100, p.alpha))
     for k in (q, 20):
         first = full_taylor.run(y0, pars, 1e3, rtol=tol, atol=tol, order=k, max_steps=1)
         assert first.steps == 1
-        assert first.t_end == pytest.approx(full_taylor.step_estimate(y0, pars, k, tol, tol),
-                                            rel=1e-5)  # fmt: skip
+        # the same rule restated in Python on the one-lane kernel's coefficients
+        agree_rel(first.t_end, full_taylor.step_estimate(y0, pars, k, tol, tol), 1e-6,
+                  bound=None, label="first step vs the runtime's restatement",
+                  why="restatement, not the same arithmetic")  # fmt: skip
     # E is the local error Jorba and Zou's step allows at their order
     assert math.exp(emit_taylor.local_error_log(tol)) == pytest.approx(
         math.exp(-2 - 0.7 / (q - 1)) ** q, rel=1e-12
@@ -481,7 +514,9 @@ def test_batch_lanes_equal_single_runs(setup45, full_taylor):
     for y0, b in zip(y0s, batch, strict=True):
         s = full_taylor.run(y0, pars, T)
         assert b.stop_reason == s.stop_reason and b.steps == s.steps
-        assert np.abs(b.y_end - s.y_end).max() < 1e-12
+        rnd = 2 * _rounding_bound(s)
+        agree(b.y_end - s.y_end, 2 * rnd, bound=rnd, label="batch lane vs single run",
+              why="rounding of both runs (same steps), with shear")  # fmt: skip
         assert len(b.records) == len(s.records) and b.phi_upcrossings == s.phi_upcrossings
     two = full_taylor.run_batch(y0s, pars, T, threads=2)
     assert all(np.array_equal(a.y_end, b.y_end) for a, b in zip(batch, two, strict=True))
@@ -516,9 +551,12 @@ def test_averaged_model_matches_dop853(setup45):
                                                                    atol=1e-19)  # fmt: skip
     assert len(tt.records) == len(td.records) == len(ref.records) > 5
     # slow time: positions are sensitive (DOP853 at 1e-14 is ~1.4e-8 off the reference)
-    assert np.abs(tt.y_end[:4] - ref.y_end[:4]).max() < 1e-9
-    assert np.abs(tt.y_end[:4] - td.y_end[:4]).max() < 1e-7
-    assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-7
+    rnd = _rounding_bound(tt)  # at tol 1e-15 the run's error is its rounding
+    agree(tt.y_end[:4] - ref.y_end[:4], 2 * rnd, bound=rnd, label="averaged vs long double",
+          why="rounding of the run")  # fmt: skip
+    agree(tt.y_end[:4] - td.y_end[:4], 2e-7, bound=None, label="averaged vs DOP853", why=TRUNC)
+    agree(tt.records[:, 0] - td.records[:, 0], 1e-7, bound=None,
+          label="averaged Sigma times vs DOP853", why=TRUNC)  # fmt: skip
     assert tt.steps < td.steps / 2
 
 
@@ -544,9 +582,10 @@ def test_averaged_batch_on_sixteen_lanes_equals_single_runs(setup45, full_taylor
         assert b.steps == e.steps and np.array_equal(b.y_end, e.y_end)
         s = avg.run(np.array(y), np.array(pr), span, rtol=1e-12, atol=1e-12)
         assert b.steps == s.steps and len(b.records) == len(s.records)
-        # the one-lane kernel rounds differently; the orbit's shear grows it over ~1000 steps
-        # (measured: at most 1.05e-12, median 3.6e-13, on 8 and on 16 lanes alike)
-        assert np.abs(b.y_end - s.y_end).max() < 3e-12
+        # the one-lane kernel rounds differently; the orbit's shear grows it
+        rnd = 2 * _rounding_bound(s)
+        agree(b.y_end - s.y_end, 2 * rnd, bound=rnd, label="averaged lane vs single run",
+              why="rounding of both runs (same steps), with shear")  # fmt: skip
 
 
 # ---- piecewise model ----------------------------------------------------------------------------
@@ -567,9 +606,11 @@ def test_piecewise_region_switches_match_dop853(setup45, piecewise_taylor):
     assert tt.region_switches == td.region_switches == ref.region_switches > 100
     assert tt.final_region == td.final_region
     assert len(tt.records) == len(td.records) > 0
-    assert np.abs(tt.records[:, 0] - td.records[:, 0]).max() < 1e-9
-    assert np.abs(tt.y_end[:7] - ref.y_end[:7]).max() < 1e-9
-    assert np.abs(tt.y_end - td.y_end).max() < 1e-7  # DOP853 is ~4e-9 off the reference here
+    agree(tt.records[:, 0] - td.records[:, 0], 1e-9, bound=None,
+          label="piecewise Sigma times vs DOP853", why=TRUNC)  # fmt: skip
+    agree(tt.y_end[:7] - ref.y_end[:7], 2e-9, bound=None, label="piecewise vs long double",
+          why=TRUNC)  # fmt: skip
+    agree(tt.y_end - td.y_end, 1e-7, bound=None, label="piecewise vs DOP853", why=TRUNC)
     assert tt.steps < td.steps / 2
 
 
@@ -579,7 +620,9 @@ def test_piecewise_equals_full_g_inside_g(setup45, piecewise_taylor, full_taylor
     a = piecewise_taylor.run(y0, pars, 500.0)
     b = full_taylor.run(y0, pars, 500.0)
     assert a.region_switches == 0 and a.final_region == 0
-    assert np.abs(a.y_end - b.y_end).max() < 1e-12
+    rnd = _rounding_bound(a) + _rounding_bound(b)
+    agree(a.y_end - b.y_end, 2 * rnd, bound=rnd, label="piecewise vs full_g inside G",
+          why="rounding of both runs (same steps), with shear")  # fmt: skip
     assert np.array_equal(a.records[:, 0], b.records[:, 0])
 
 
@@ -591,7 +634,9 @@ def test_piecewise_batch_equals_single(setup45, piecewise_taylor):
     for y0, b in zip(y0s, batch, strict=True):
         s = piecewise_taylor.run(y0, pars, 200.0)
         assert b.region_switches == s.region_switches and b.steps == s.steps
-        np.testing.assert_allclose(b.y_end, s.y_end, rtol=1e-13, atol=1e-12)
+        rnd = 2 * _rounding_bound(s)
+        agree(b.y_end - s.y_end, 2 * rnd, bound=rnd, label="piecewise lane vs single run",
+              why="rounding of both runs (same steps), with shear")  # fmt: skip
     assert sum(b.region_switches > 0 for b in batch) >= 3
 
 
@@ -611,8 +656,11 @@ def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
     for a, b in zip(gen, fix, strict=True):
         assert a.stop_reason == b.stop_reason and a.steps == b.steps
         assert a.phi_upcrossings == b.phi_upcrossings and len(a.records) == len(b.records)
-        assert np.abs(a.y_end - b.y_end).max() < 1e-12
-        np.testing.assert_allclose(a.records, b.records, rtol=0, atol=1e-11)
+        rnd = 2 * _rounding_bound(a)
+        agree(a.y_end - b.y_end, 2 * rnd, bound=rnd, label="fixed-order vs any-order end state",
+              why="rounding of both runs (same steps), with shear")  # fmt: skip
+        agree(a.records - b.records, 2 * rnd, bound=rnd, label="fixed-order vs any-order records",
+              why="rounding of both runs (same steps), with shear")  # fmt: skip
     with pytest.raises(ValueError, match="another Taylor order"):
         y1 = np.array(y0s[:1])[:, : full_taylor.ns]
         full_taylor._call(full_taylor._fixed_entry(q), y1, full_taylor._pvec(pars), 0, 10.0, 0.0,
