@@ -45,18 +45,20 @@ def taylor_flags() -> tuple[str, ...]:
     return flags
 
 
-# Lanes of the batch kernel: full models run one lane per double of an AVX-512 register, i.e.
-# 8; the averaged models (no attitude, ~17 nodes: a small workspace) run twice that. The
-# measurements behind both, with and without AVX-512, are in docs/taylor.md.
+# Lanes of the batch kernel: 8 (one AVX-512 register, two AVX2 ones, four SSE ones); the
+# averaged models (no attitude, ~17 nodes: a small workspace) run twice that where the target
+# has AVX-512, and 8 elsewhere, where 16 lanes were slower (bench/lanes.py; docs/taylor.md).
 DEFAULT_LANES = 8
 SMALL_MODEL_LANES = 16
 
 
 def default_lanes(m) -> int:
     """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES)."""
+    from lieavg.runtime import isa
     from lieavg.symbolic.emit_taylor import has_attitude
 
-    return DEFAULT_LANES if has_attitude(m) else SMALL_MODEL_LANES
+    wide = "avx512f" in isa.features()
+    return SMALL_MODEL_LANES if wide and not has_attitude(m) else DEFAULT_LANES
 
 
 # A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)

@@ -9,6 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import agree, gamma
 from scipy.integrate import solve_ivp
 
 from lieavg.runtime.cli import main
@@ -28,13 +29,33 @@ def _run_bundle(model, tmp_path, **over):
     return setup, out, np.loadtxt(res.stdout.splitlines())
 
 
-def _scipy(model, setup, times):
+def _scipy(model, setup, times, tol=1e-12):
     f = sp.lambdify([model.states, model.params], list(model.rhs), modules="numpy")
     p = [v for _, v in setup["params"]]
     x0 = [v for _, v in setup["x0"]]
     sol = solve_ivp(lambda t, x: f(x, p), (0, times[-1]), x0, method="DOP853",
-                    rtol=1e-12, atol=1e-12, t_eval=times)  # fmt: skip
+                    rtol=tol, atol=tol, t_eval=times)  # fmt: skip
     return sol.y.T
+
+
+def _rk4_bound(model, setup, out, traj):
+    """Bound on |RK4 - scipy|: RK4's error by Richardson (the same bundle at 2h: e(h) ~
+    |x_h - x_2h| / 15, order 4), the reference's (against scipy at 2.3e-14) and the rounding
+    floor of the RK4 steps (gamma_4 per step at the state's size)."""
+    t_end, n = repr(float(traj[-1, 0])), int(setup["n_steps"])
+    res = subprocess.run(["./example", t_end, str(n // 2), str(setup["n_print"])], cwd=out,
+                         check=True, capture_output=True, text=True)  # fmt: skip
+    coarse = np.loadtxt(res.stdout.splitlines())
+    e_rk4 = np.abs(traj[:, 1:] - coarse[:, 1:]).max() / 15
+    ref, tight = _scipy(model, setup, traj[:, 0]), _scipy(model, setup, traj[:, 0], 2.3e-14)
+    e_ref = np.abs(ref - tight).max()
+    floor = n * gamma(4) * np.abs(traj[:, 1:]).max()
+    return ref, e_rk4 + e_ref + floor
+
+
+def _floor(steps, y):
+    """Rounding floor of a run: gamma_4 (y + h sum b_i k_i) per step, at the state's size."""
+    return steps * gamma(4) * np.abs(np.asarray(y, dtype=float)).max()
 
 
 def test_averaged_bundle_matches_scipy(tmp_path) -> None:
@@ -44,9 +65,11 @@ def test_averaged_bundle_matches_scipy(tmp_path) -> None:
         p.name for p in out.iterdir()
     }
     assert traj.shape == (setup["n_print"] + 1, 1 + len(model.states))
-    ref = _scipy(model, setup, traj[:, 0])
     # RK4 with h = 2 pi / 4000 on a circular orbit: global error ~1e-11.
-    assert np.max(np.abs(traj[:, 1:] - ref)) < 1e-9
+    ref, bound = _rk4_bound(model, setup, out, traj)
+    agree(traj[:, 1:] - ref, 10 * bound, bound=bound,
+          why="RK4 by Richardson (2h) + scipy ref vs 2.3e-14 + rounding floor",
+          label="averaged n2 RK4 bundle vs scipy")  # fmt: skip
     # The orbit moved: the comparison is not of two constants.
     assert np.ptp(traj[:, 1]) > 1.5
 
@@ -58,8 +81,10 @@ def test_full_g_bundle_matches_scipy(tmp_path) -> None:
     setup = example_setup(model)
     # a tenth of an orbit in fast time keeps the test short
     setup, out, traj = _run_bundle(model, tmp_path, t_end=setup["t_end"] / 10, n_steps=20000)
-    ref = _scipy(model, setup, traj[:, 0])
-    assert np.max(np.abs(traj[:, 1:] - ref)) < 1e-8
+    ref, bound = _rk4_bound(model, setup, out, traj)
+    agree(traj[:, 1:] - ref, 10 * bound, bound=bound,
+          why="RK4 by Richardson (2h) + scipy ref vs 2.3e-14 + rounding floor",
+          label="full_g RK4 bundle vs scipy")  # fmt: skip
     assert np.ptp(traj[:, 1]) > 0.1  # the attitude oscillates
 
 
@@ -125,9 +150,16 @@ def test_bundle_dop853_integrator_matches_the_runtime(tmp_path) -> None:
     traj = integrator("full_g").run([v for _, v in setup["x0"]], dict(setup["params"]), t_end)
     assert end[0] == "end" and int(end[5]) == 0  # done
     assert int(end[2]) == traj.steps and int(end[4]) == len(traj.records) == len(sigma)
-    assert np.max(np.abs(np.array([float(v) for v in end[6:]]) - traj.y_end[:7])) < 1e-10
+    # the same C at the same steps, compiled apart (-O2 vs the runtime's -O3): at most every
+    # step's rounding differs (gamma_4 per step at the state's size)
+    bound = _floor(traj.steps, traj.y_end[:7])
+    why = "same steps, other build: rounding floor steps x gamma_4 x |y|"
+    agree(np.array([float(v) for v in end[6:]]) - traj.y_end[:7], 10 * bound, bound=bound,
+          why=why, label="bundle DOP853 y_end vs runtime")  # fmt: skip
     assert len(sigma) >= 1
-    assert np.max(np.abs(sigma - traj.records[:, :8])) < 1e-10
+    agree(sigma - traj.records[:, :8], 10 * max(bound, _floor(traj.steps, traj.records[:, :8])),
+          bound=max(bound, _floor(traj.steps, traj.records[:, :8])), why=why,
+          label="bundle DOP853 Sigma records vs runtime")  # fmt: skip
 
 
 def test_bundle_taylor_integrator_matches_the_runtime(tmp_path) -> None:
@@ -152,7 +184,10 @@ def test_bundle_taylor_integrator_matches_the_runtime(tmp_path) -> None:
     for row, tr in zip(rows, trs, strict=True):
         assert row[0] == "end" and int(row[5]) == 0
         assert int(row[3]) == tr.steps
-        assert np.max(np.abs(np.array([float(v) for v in row[6:]]) - tr.y_end[:7])) < 1e-9
+        bound = _floor(tr.steps, tr.y_end[:7])
+        agree(np.array([float(v) for v in row[6:]]) - tr.y_end[:7], 10 * bound, bound=bound,
+              why="same steps, other build: rounding floor steps x gamma_4 x |y|",
+              label="bundle Taylor y_end vs runtime")  # fmt: skip
 
 
 def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
@@ -184,6 +219,11 @@ def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
     b = [ln.split() for ln in fixed.stdout.splitlines()]
     assert [r[:6] for r in a] == [r[:6] for r in b]  # stop reasons, steps, records
     diff = np.array([[float(x) for x in r[6:]] for r in a]) - [[float(x) for x in r[6:]] for r in b]
-    assert np.abs(diff).max() < 1e-12
+    steps = max(int(r[3]) for r in a)
+    ends = np.array([[float(x) for x in r[6:]] for r in a])
+    bound = _floor(steps, ends)
+    agree(diff, 10 * bound, bound=bound,
+          why="same steps, other build: rounding floor steps x gamma_4 x |y|",
+          label="fixed-order Taylor vs any-order")  # fmt: skip
     other = subprocess.run(["./taylor", t_end, "1e-12"], cwd=out, capture_output=True, text=True)
     assert other.returncode == 1 and "LIEAVG_FIXED_ORDER" in other.stderr

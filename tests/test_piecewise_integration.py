@@ -4,6 +4,7 @@ output, the region changed there and the step sequence restarted."""
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import agree, gamma
 
 from lieavg.runtime import experiment as xp
 from lieavg.runtime.integrate import integrator
@@ -24,13 +25,32 @@ def test_frozen_attitude_energy_conserved_across_switches(sail):
     p, c = sail
     pars = xp.model_parameters(p, c) | {"eps": 0.0}
     y0 = xp.full_initial_state(p, 0.0, Phi0=1.2)
-    tr = integrator("full_piecewise").run(y0, pars, 300.0, rtol=1e-13, atol=1e-13)
+    integ = integrator("full_piecewise")
+    tr = integ.run(y0, pars, 300.0, rtol=1e-13, atol=1e-13)
     assert tr.stop_reason == "done" and tr.region_switches > 50
     K = model.fast_hamiltonian_piecewise().subs({delta: 0, theta: 0})
     vals = {alpha: p.alpha, k20_k11: c.k20 / c.k11, k02_k11: c.k02 / c.k11}
     energy = sp.lambdify((phi, Phi), K.subs(vals))
-    wrapped = (tr.y_end[0] + np.pi) % (2 * np.pi) - np.pi
-    assert energy(wrapped, tr.y_end[1]) == pytest.approx(energy(0.0, 1.2), abs=1e-11)
+    grad = sp.lambdify((phi, Phi), [sp.diff(K.subs(vals), v) for v in (phi, Phi)])
+
+    def end_energy(t):
+        return energy((t.y_end[0] + np.pi) % (2 * np.pi) - np.pi, t.y_end[1])
+
+    # bound: the run's energy error against itself at tol / 100, plus |grad K| x that run's
+    # rounding floor (gamma_4 per step at the state's size) and the rounding of K (gamma_16)
+    tight = integ.run(y0, pars, 300.0, rtol=1e-15, atol=1e-15)
+    wrapped = (tight.y_end[0] + np.pi) % (2 * np.pi) - np.pi
+    g = np.abs(grad(wrapped, tight.y_end[1])).max()
+    bound = abs(end_energy(tr) - end_energy(tight))
+    bound += g * tight.steps * gamma(4) * np.abs(tight.y_end[:2]).max()
+    bound += gamma(16) * (abs(energy(0.0, 1.2)) + 1)
+    agree(
+        end_energy(tr) - energy(0.0, 1.2),
+        10 * bound,
+        bound=bound,
+        why="energy vs tol/100 run + |grad K| x rounding floor",
+        label="K_0 after 300 time units",
+    )
 
 
 def test_piecewise_matches_brute_force_reference(sail):
@@ -46,7 +66,16 @@ def test_piecewise_matches_brute_force_reference(sail):
     ref = solve_ivp(lambda t, y: np.array(f(*y, *pv), dtype=float), (0, 200), y0,
                     method="DOP853", rtol=1e-13, atol=1e-13)  # fmt: skip
     assert tr.region_switches > 50
-    assert np.abs(ref.y[:, -1] - tr.y_end[:7]).max() < 1e-7
+    # scipy steps over the C^1 switching manifolds without locating them, so its tolerance does
+    # not bound its error there (each unlocated switch costs a low-order local error): no
+    # derived bound; 1e-6 is a margin, not a bound
+    agree(
+        ref.y[:, -1] - tr.y_end[:7],
+        1e-6,
+        bound=None,
+        why="unlocated C^1 switches in the reference: no bound",
+        label="piecewise vs brute-force scipy",
+    )
 
 
 def test_piecewise_equals_region_g_model_inside_g(sail):
@@ -69,4 +98,12 @@ def test_switching_located_in_steps_that_also_have_other_events(sail):
     plain = integ.run(y0, pars, 200.0)
     sampled = integ.run(y0, pars, 200.0, t_out=np.linspace(0.01, 199.99, 40000))
     assert sampled.region_switches == plain.region_switches > 50
-    assert np.abs(sampled.y_end[:7] - plain.y_end[:7]).max() < 1e-12
+    # dense output does not change the steps: at most each step's rounding differs
+    bound = plain.steps * gamma(4) * np.abs(plain.y_end[:7]).max()
+    agree(
+        sampled.y_end[:7] - plain.y_end[:7],
+        10 * bound,
+        bound=bound,
+        why="same steps: rounding floor steps x gamma_4 x |y|",
+        label="sampled vs plain y_end",
+    )

@@ -4,7 +4,9 @@ cleanly (a standalone C driver, so no Python is involved)."""
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
+from bounds import agree, gamma
 
 from lieavg.runtime import experiment as xp
 from lieavg.symbolic import emit_integrator, model
@@ -65,4 +67,9 @@ def test_integrator_under_address_and_undefined_sanitizers(tmp_path):
 
     tr = integrator("full_g").run(y0, pars, 60.0)
     assert tr.steps == int(steps)
-    assert float(x_end) == pytest.approx(tr.state("x"), rel=1e-10)
+    # the same C at the same steps, built apart (-O1 with sanitizers vs -O3): at most every
+    # step's rounding differs (gamma_4 per step at the state's size)
+    bound = tr.steps * gamma(4) * np.abs(tr.y_end[:7]).max()
+    agree(float(x_end) - tr.state("x"), 10 * bound, bound=bound,
+          why="same steps, other build: rounding floor steps x gamma_4 x |y|",
+          label="x_end sanitizer build vs runtime")  # fmt: skip

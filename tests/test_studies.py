@@ -2,10 +2,12 @@
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
 import pytest
+from bounds import agree, gamma
 
 from lieavg.runtime.cli import main
 
@@ -37,8 +39,17 @@ def test_reproduce_tables_and_cheap_figures(tmp_path):
     with open(out / "table3.csv") as fh:
         rows = list(csv.reader(fh))
     assert rows[0][0] == "quantity" and len(rows) == 7
+    # the printed values carry 16 significant digits (relative quantisation <= 5e-15); the
+    # closed-form constants cost a few dozen operations (gamma_64)
+    bound = 5e-15 + gamma(64)
     for r in rows[1:]:  # lieavg vs printed, both apertures
-        assert float(r[3]) < 1e-12 and float(r[6]) < 1e-12
+        agree(
+            [float(r[3]), float(r[6])],
+            10 * bound,
+            bound=bound,
+            why="16 printed digits + gamma_64 rounding",
+            label=f"table3 {r[0]} vs printed",
+        )
     for fig in ("fig6", "fig9"):
         assert (out / f"{fig}.png").stat().st_size > 1000
 
@@ -67,7 +78,26 @@ def test_demo_small(tmp_path, capsys):
     by = {r["row"]: r for r in res["rows"]}
     err1 = abs(by["order 1"]["A_eff"] - res["measured"]["A_eff"])
     err8 = abs(by["order 8"]["A_eff"] - res["measured"]["A_eff"])
-    assert err8 < 1e-6 < err1
+    assert err1 > 1e-6  # order 1 is measurably off, so the check below can fail
+    # bound: the order-8 series' truncation at the run's J (next term, order 9 - order 8), the
+    # averaged J's (the same next term in J through dA/dJ ~ A / J) and the full run's own
+    # error (against itself at tol / 100, plus its rounding floor)
+    from lieavg.runtime.ensemble import Task
+    from lieavg.runtime.simulate import simulate
+    from lieavg.symbolic import averaged
+    from lieavg.symbolic.parameters import SailParameters
+
+    full = res["full"]
+    alpha, eta = math.radians(45), SailParameters.from_degrees(45).eta
+    J = by["order 8"]["J"]
+    a8 = averaged.area_factors_numeric(J, alpha, eta, 8)[0]
+    a9 = averaged.area_factors_numeric(J, alpha, eta, 9)[0]
+    tight, _ = simulate(Task(model="full_g", alpha_deg=45.0, phi0=full["phi0"], years=0.002,
+                             order=8, gravity_gradient=False, tol=1e-14))  # fmt: skip
+    e_run = abs(full["A_eff_star_periods"] - tight["A_eff_star_periods"])
+    bound = 2 * abs(a9 - a8) + e_run + tight["steps"] * gamma(4) * abs(a8)
+    agree(err8, 10 * bound, bound=bound, why="series next term (A and J) + run vs tol/100 run",
+          label="demo order-8 A_eff vs measured")  # fmt: skip
     assert (tmp_path / "d" / "demo.png").exists()
 
 

@@ -561,11 +561,15 @@ def test_averaged_model_matches_dop853(setup45):
 
 
 def test_averaged_batch_on_sixteen_lanes_equals_single_runs(setup45, full_taylor):
-    """The averaged models' batch kernel has 16 lanes (full_g 8); with refills, the same results
-    bit for bit as on 8 lanes, and the same steps as one trajectory at a time."""
+    """The averaged models' batch kernel has 16 lanes with AVX-512, 8 without (full_g 8); with
+    refills, 16 lanes give the same results bit for bit as 8, and the same steps as one
+    trajectory at a time."""
+    from lieavg.runtime import isa
+
     p, c, pars = setup45
-    avg = taylor_integrator("averaged", 4)
-    assert (avg.lanes, full_taylor.lanes) == (16, 8)
+    wide = "avx512f" in isa.features()
+    assert (taylor_integrator("averaged", 4).lanes, full_taylor.lanes) == (16 if wide else 8, 8)
+    avg = taylor_integrator("averaged", 4, lanes=16)
     ap = dict(pars)
     rows, ya = [], []
     for k in range(20):
