@@ -3,8 +3,11 @@ import subprocess
 import sys
 
 import pytest
+from bounds import agree_rel
+from test_constants_tables import SAFETY, TABLES, printed_bound
 
 from lieavg.runtime.cli import main
+from lieavg.symbolic.parameters import SailParameters
 
 KEYS = {"alpha_deg", "d_m", "eta", "k11", "k20", "k02", "C", "D", "c1", "c2", "c3", "c4",
         "eps", "T_s", "time_unit_s", "d_min_m", "stable"}  # fmt: skip
@@ -15,7 +18,17 @@ def test_constants_json_keys_and_values(capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= KEYS
     assert out["alpha_deg"] == 45.0 and out["stable"] is True
-    assert out["c1"] == pytest.approx(7.624959636935995e2, rel=1e-12)
+    # JSON floats round-trip exactly: the bound of Table 2's check (test_constants_tables)
+    printed = TABLES[45][0]
+    b = printed_bound(SailParameters.from_degrees(45), "c1", printed)
+    agree_rel(
+        out["c1"],
+        printed,
+        SAFETY * b,
+        bound=b,
+        label="c1 (JSON) vs Table 2",
+        why="printed digits' half-ulp + 2x formula rounding",
+    )
 
 
 def test_constants_table_is_readable(capsys):

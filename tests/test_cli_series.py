@@ -7,6 +7,7 @@ import math
 
 import pytest
 import sympy as sp
+from bounds import U, agree_rel, gamma
 
 from lieavg.runtime.cli import main
 from lieavg.symbolic import averaged as av
@@ -25,10 +26,26 @@ def test_series_json(capsys):
     assert sorted(nf) == [0, 1, 2, 3, 4]
     assert nf[1]["exact"] == "sqrt(2)" and nf[2]["exact"] == "-1/4"
     assert nf[3]["exact"] == "-sqrt(2)/32"
-    for e in out["normal_form"] + out["frequency"]:
-        assert e["value"] == pytest.approx(float(sp.sympify(e["exact"])), rel=1e-15)
+    # "value" and float("exact") each round the exact number once (JSON round-trips)
+    entries = out["normal_form"] + out["frequency"]
+    agree_rel(
+        [e["value"] for e in entries],
+        [float(sp.sympify(e["exact"])) for e in entries],
+        2 * gamma(2),
+        bound=gamma(2),
+        label="value vs exact",
+        why="gamma_2: 2 roundings",
+    )
     fr = {e["power"]: e["value"] for e in out["frequency"]}
-    assert fr[0] == pytest.approx(math.sqrt(2)) and fr[1] == pytest.approx(-0.5)
+    agree_rel(
+        fr[0],
+        math.sqrt(2),
+        2 * gamma(2),
+        bound=gamma(2),
+        label="omega_0 vs sqrt 2",
+        why="gamma_2: 2 roundings",
+    )
+    assert fr[1] == -0.5
 
 
 def test_series_gg_json(capsys):
@@ -57,7 +74,7 @@ def test_area_factor_json(capsys):
     a = math.radians(45)
     Ae, Ap, om = av.area_factors_numeric(0.1, a, 0.8, 8)
     assert out["A_eff"] == Ae and out["A_perp"] == 0.0 and out["omega"] == om
-    assert out["A_eff_paper"] == pytest.approx(av.area_factor_paper(0.1, a, 0.8))
+    assert out["A_eff_paper"] == av.area_factor_paper(0.1, a, 0.8)  # the same evaluation
     assert abs(out["A_eff"] - out["A_eff_paper"]) > 1e-4
 
 
@@ -103,6 +120,16 @@ def test_bad_input_exit_2(capsys, argv, fragment):
 def test_libration_limit_is_the_orbit_reaching_alpha():
     a = math.radians(30)
     jmax = av.libration_action_limit(a)
-    assert jmax == pytest.approx(av.pendulum_action(a))
-    # the mean action of the turning point phi = alpha is that limit
-    assert av.mean_action(a, 0.0, 20) == pytest.approx(jmax, rel=1e-9)
+    assert jmax == av.pendulum_action(a)  # alpha < pi/2 - 1e-12: the same evaluation
+    # the mean action of the turning point phi = alpha is that limit: to quad's epsrel (1e-13),
+    # the map's next order and its rounding (gamma_2N: N terms, magnitudes summing to ~J)
+    jm = av.mean_action(a, 0.0, 20)
+    b = 1e-13 + abs(av.mean_action(a, 0.0, 21) / jm - 1) + gamma(40) + U
+    agree_rel(
+        jm,
+        jmax,
+        10 * b,
+        bound=b,
+        label="J of (alpha, 0) vs pendulum action",
+        why="quad epsrel + next order + rounding",
+    )

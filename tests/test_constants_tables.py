@@ -3,9 +3,11 @@
 import math
 
 import pytest
+import sympy as sp
+from bounds import U, agree_rel
 
 from lieavg.symbolic.parameters import SailParameters
-from lieavg.symbolic.scaling import constants
+from lieavg.symbolic.scaling import PHYSICAL_SYMBOLS, constants, physical_values, symbolic_constants
 
 # The paper's Tables 2-3 (rows c1, c2, c3, c4, eps, time unit [s]), d = 0 m.
 TABLES = {
@@ -19,20 +21,111 @@ TABLES = {
          3.738547970136426e-6, 2.705424915355282e-2, 1.212025036217823e2),
 }  # fmt: skip
 ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
+SAFETY = 4.0  # over first-order bounds (their second-order terms are ~K u times smaller)
+
+
+def rounding_K(e: sp.Expr, sub: dict) -> tuple[float, float]:
+    """(value, K) with |fl(e) - e| <= u K to first order, e evaluated as written.
+
+    Every leaf is rounded once (a decimal literal, radians(deg)); an Add of k terms rounds k - 1
+    partial sums no larger than the sum of the magnitudes; a Mul adds k - 1 relative roundings
+    to its factors'; b^n multiplies b's relative error by |n| and adds |n| + 1 roundings (pow,
+    sqrt or repeated products); sin and cos add 2 u (libm within one ulp).
+    """
+    if e.is_Number or e.is_NumberSymbol:
+        exact = e.is_Rational and (e.q & (e.q - 1)) == 0  # dyadic: representable
+        return float(e), 0.0 if exact else abs(float(e))
+    if e.is_Symbol:
+        v = float(sub[e])
+        return v, abs(v)
+    args = [rounding_K(a, sub) for a in e.args]
+    if isinstance(e, sp.Add):
+        v = sum(a for a, _ in args)
+        return v, sum(k for _, k in args) + (len(args) - 1) * sum(abs(a) for a, _ in args)
+    if isinstance(e, sp.Mul):
+        v = math.prod(a for a, _ in args)
+        k = sum(
+            ki * math.prod(abs(aj) for j, (aj, _) in enumerate(args) if j != i)
+            for i, (_, ki) in enumerate(args)
+        )
+        return v, k + (len(args) - 1) * abs(v)
+    if isinstance(e, sp.Pow):
+        (b, kb), (n, _) = args
+        v = b**n
+        return v, abs(n * b ** (n - 1)) * kb + (abs(n) + 1) * abs(v)
+    if isinstance(e, sp.sin | sp.cos):
+        ((a, ka),) = args
+        v, dv = (math.sin(a), math.cos(a)) if isinstance(e, sp.sin) else (math.cos(a), math.sin(a))
+        return v, abs(dv) * ka + 2 * abs(v)
+    raise ValueError(f"rounding_K: unsupported {type(e).__name__}")
+
+
+def formula_rel_bound(p: SailParameters, row: str) -> float:
+    """First-order relative rounding bound u K / |v| of one evaluation of the constant's formula."""
+    sub = dict(zip(PHYSICAL_SYMBOLS, physical_values(p), strict=True))
+    v, k = rounding_K(symbolic_constants()[row], sub)
+    return U * k / abs(v)
+
+
+def printed_half_ulp(printed: float, digits: int = 16) -> float:
+    """Relative half-unit of the last of ``digits`` significant printed digits."""
+    return 0.5 * 10.0 ** (math.floor(math.log10(abs(printed))) - digits + 1) / abs(printed)
+
+
+def printed_bound(p: SailParameters, row: str, printed: float) -> float:
+    """The printed value's half-ulp + the rounding of our evaluation and of the paper's."""
+    return printed_half_ulp(printed) + 2 * formula_rel_bound(p, row)
 
 
 @pytest.mark.parametrize("alpha_deg", sorted(TABLES))
-def test_tables_2_3_to_1e12(alpha_deg):
-    c = constants(SailParameters.from_degrees(alpha_deg)).as_dict()
+def test_tables_2_3_to_printed_digits(alpha_deg):
+    p = SailParameters.from_degrees(alpha_deg)
+    c = constants(p).as_dict()
     for row, printed in zip(ROWS, TABLES[alpha_deg], strict=True):
-        assert c[row] == pytest.approx(printed, rel=1e-12, abs=0), row
+        b = printed_bound(p, row, printed)
+        agree_rel(
+            c[row],
+            printed,
+            SAFETY * b,
+            bound=b,
+            label=f"{row} vs Table 2-3",
+            why="printed digits' half-ulp + 2x formula rounding",
+        )
 
 
 def test_eps_is_c1_to_minus_half_and_time_unit_is_T_eps():
-    c = constants(SailParameters.from_degrees(45))
-    assert c.eps == pytest.approx(c.c1**-0.5, rel=1e-15)
-    assert c.T_s == pytest.approx(math.sqrt((20000e3) ** 3 / 3.986004418e14), rel=1e-15)
-    assert c.time_unit_s == pytest.approx(c.T_s * c.eps, rel=1e-15)
+    p = SailParameters.from_degrees(45)
+    c = constants(p)
+    # each side is its formula's rounding away from the exact value; c1**-0.5 adds 2 roundings
+    # (pow) to c1's relative error times 1/2, T_s * eps one to theirs
+    b_c1, b_eps, b_T = (formula_rel_bound(p, r) for r in ("c1", "eps", "T_s"))
+    b = b_eps + 0.5 * b_c1 + 2 * U
+    agree_rel(
+        c.eps,
+        c.c1**-0.5,
+        SAFETY * b,
+        bound=b,
+        label="eps vs c1^-1/2",
+        why="both formulas' rounding",
+    )
+    b = b_T + 5 * U  # sqrt(L^3 / mu) from the two literals: 2 + 1 + 1 roundings, 1/2 of 3+1
+    agree_rel(
+        c.T_s,
+        math.sqrt((20000e3) ** 3 / 3.986004418e14),
+        SAFETY * b,
+        bound=b,
+        label="T_s vs sqrt(L^3/mu)",
+        why="both formulas' rounding",
+    )
+    b = formula_rel_bound(p, "time_unit_s") + b_T + b_eps + U
+    agree_rel(
+        c.time_unit_s,
+        c.T_s * c.eps,
+        SAFETY * b,
+        bound=b,
+        label="time unit vs T eps",
+        why="both formulas' rounding",
+    )
 
 
 def test_printed_mu_misses_the_tables():

@@ -2,10 +2,12 @@
 
 On 1000 random states and parameter sets, the lambdified SymPy model, the CasADi Function and
 the compiled C agree for the rhs and the Jacobian (SymPy's Matrix.jacobian, lambdified with
-CSE). Agreement is |a - b| <= 1e-13 * s, with s the first-order rounding scale of the
-expression (`rounding_scale`): where the terms of a sum cancel, two correct evaluation orders
-differ by ulp times the size of the terms, not of the result. Where there is no cancellation
-(s <= 2 |ref|) this is a plain relative tolerance of 2e-13 or better.
+CSE). Agreement is |a - b| <= 2 gamma_d s, with s the first-order rounding scale of the
+expression (`rounding_scale`) and d its rounding depth (`rounding_depth`): where the terms of a
+sum cancel, two correct evaluation orders differ by ulp times the size of the terms, not of the
+result. The tolerance is SLACK times that bound: the emitted C's tree may be deeper than
+SymPy's (hoisted parameter products, expanded powers, reciprocals). Where there is no
+cancellation (s <= 2 |ref|) the relative error is within 4 gamma_d.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import agree, gamma
 
 from lieavg.runtime.ccompile import compile_shared
 from lieavg.symbolic.averaged_model import averaged_model
@@ -27,8 +30,33 @@ from lieavg.symbolic.model import full_g, full_piecewise
 from lieavg.symbolic.symbols import x, y
 
 N_SAMPLES = 1000
-TOL = 1e-13
+SLACK = 10.0  # tolerance over the depth bound (see the module docstring)
 D = ctypes.POINTER(ctypes.c_double)
+
+
+def rounding_depth(e: sp.Expr) -> int:
+    """Most roundings on a root-to-leaf path of ``e`` evaluated as written: an Add or Mul of k
+    terms k - 1 (a chain, in any order), b^n |n| (+1 for a reciprocal), a fractional power
+    2|n| + 3 (sqrt and products), a function 3 (libm within a few ulp)."""
+    if e.is_Atom or isinstance(e, sp.logic.boolalg.Boolean):
+        return 0
+    if isinstance(e, sp.Piecewise):
+        return max(rounding_depth(v) for v, _ in e.args)
+    ds = [rounding_depth(a) for a in e.args]
+    if isinstance(e, sp.Add | sp.Mul):
+        return max(ds) + len(e.args) - 1
+    if isinstance(e, sp.Pow):
+        n = e.args[1]
+        if n.is_Integer:
+            return ds[0] + abs(int(n)) + (int(n) < 0)
+        return ds[0] + int(2 * abs(float(n))) + 3
+    return max(ds) + 3
+
+
+def rounding_bound(exprs) -> float:
+    """2 gamma_d, d the largest rounding depth: two evaluations of any of ``exprs`` differ by at
+    most this times their rounding scale (to first order)."""
+    return 2 * gamma(max(rounding_depth(e) for e in exprs))
 
 
 def sample(model, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -95,15 +123,23 @@ def casadi_eval(fn: ca.Function, xs: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.array(res.full()).T
 
 
-def assert_agree(a: np.ndarray, b: np.ndarray, scale: np.ndarray, what: str) -> float:
+def scaled_error(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """|a - b| / scale; where the scale is 0 the two must be equal (else inf)."""
     err = np.abs(a - b)
-    bound = TOL * scale
-    bad = ~(err <= bound) & ~(a == b)
-    assert not bad.any(), (
-        f"{what}: {bad.sum()} entries disagree; worst err/scale "
-        f"{np.max(err / np.where(scale > 0, scale, 1)):.3g}"
+    pos = scale > 0
+    return np.where(pos, err / np.where(pos, scale, 1), np.where(a == b, 0.0, np.inf))
+
+
+def assert_agree(a, b, scale, what: str, bound: float) -> float:
+    r = scaled_error(a, b, scale)
+    agree(
+        r,
+        SLACK * bound,
+        bound=bound,
+        label=f"{what} / rounding scale",
+        why="2 gamma_d x first-order rounding scale",
     )
-    return float(np.max(np.where(scale > 0, err / np.where(scale > 0, scale, 1), 0)))
+    return float(np.max(r))
 
 
 def build_lib(model):
@@ -149,17 +185,23 @@ def check_agreement(model, key: str) -> None:
     # CasADi's jacobian output is column-major; transpose each to row-major.
     ca_jac_raw = casadi_eval(fns[f"{model.name}_jac"], xs, p)
     ca_jac = ca_jac_raw.reshape(len(xs), n, n).transpose(0, 2, 1).reshape(len(xs), n * n)
-    assert_agree(c_rhs, ref, scale, f"{key} rhs C vs SymPy")
-    assert_agree(ca_rhs, ref, scale, f"{key} rhs CasADi vs SymPy")
-    assert_agree(c_jac, ref_j, scale_j, f"{key} jac C vs SymPy")
-    assert_agree(ca_jac, ref_j, scale_j, f"{key} jac CasADi vs SymPy")
+    b_rhs, b_jac = rounding_bound(model.rhs), rounding_bound(jac)
+    assert_agree(c_rhs, ref, scale, "rhs C vs SymPy", b_rhs)
+    assert_agree(ca_rhs, ref, scale, "rhs CasADi vs SymPy", b_rhs)
+    assert_agree(c_jac, ref_j, scale_j, "jac C vs SymPy", b_jac)
+    assert_agree(ca_jac, ref_j, scale_j, "jac CasADi vs SymPy", b_jac)
     # Not vacuous: the reference is non-trivial and the scale is not inflated.
     assert np.count_nonzero(ref) > N_SAMPLES
     well = scale <= 2 * np.abs(ref)
     assert well.mean() > 0.5
-    for got in (c_rhs, ca_rhs):
-        rel = np.abs(got - ref)[well] / np.abs(ref)[well]
-        assert rel.max() <= TOL
+    rel = max(np.max(np.abs(got - ref)[well] / np.abs(ref)[well]) for got in (c_rhs, ca_rhs))
+    agree(
+        rel,
+        SLACK * 2 * b_rhs,
+        bound=2 * b_rhs,
+        label="rhs relative, s <= 2 |ref|",
+        why="4 gamma_d (no cancellation)",
+    )
 
 
 def test_rewrite_atan2_identity() -> None:
@@ -170,6 +212,7 @@ def test_rewrite_atan2_identity() -> None:
     assert not got.has(sp.atan2)
     assert sp.simplify(sp.expand_trig(got - want)) == 0
     rng = np.random.default_rng(3)
+    worst = 0.0
     for e in [
         sp.cos(2 * sp.atan2(y, x) + psi),
         sp.sin(3 * sp.atan2(y, x) - psi),
@@ -179,9 +222,21 @@ def test_rewrite_atan2_identity() -> None:
         rew = rewrite_atan2(e)
         assert not rew.has(sp.atan2)
         f0, f1 = sp.lambdify((x, y, psi), e), sp.lambdify((x, y, psi), rew)
+        # two formulas: each is within gamma_d times its own rounding scale of the exact value
+        g0, g1 = gamma(rounding_depth(e)), gamma(rounding_depth(rew))
+        s0 = sp.lambdify((x, y, psi), rounding_scale(e))
+        s1 = sp.lambdify((x, y, psi), rounding_scale(rew))
         for _ in range(20):
             args = rng.uniform(-2, 2, 3)
-            assert abs(f0(*args) - f1(*args)) < 1e-13
+            tol = g0 * s0(*args) + g1 * s1(*args)
+            worst = max(worst, abs(f0(*args) - f1(*args)) / tol)
+    agree(
+        worst,
+        SLACK,
+        bound=1.0,
+        label="atan2 rewrite / (gamma_d s + gamma_d' s')",
+        why="each formula's gamma_d x rounding scale",
+    )
 
 
 def test_generated_c_is_readable_and_hoists_parameters() -> None:
@@ -217,11 +272,15 @@ def test_piecewise_region_and_variants_match_sympy() -> None:
         for r in model.regions
     }
     seen = set()
+    b_sw = rounding_bound(model.switching)
+    s_sw = lambdified(model, [rounding_scale(e) for e in model.switching])(xs, p)
+    b_reg = rounding_bound([e for r in model.regions for e in r.rhs])
+    worst_sw = worst_reg = 0.0
     for i in range(len(xs)):
         xi, pi = np.ascontiguousarray(xs[i]), np.ascontiguousarray(p[i])
         s = np.zeros(2)
         sw(xi.ctypes.data_as(D), pi.ctypes.data_as(D), s.ctypes.data_as(D))
-        assert np.allclose(s, s_ref[i], rtol=1e-14, atol=1e-15)
+        worst_sw = max(worst_sw, np.max(scaled_error(s, s_ref[i], s_sw[i])))
         k = region(xi.ctypes.data_as(D), pi.ctypes.data_as(D))
         want = [
             r.index
@@ -237,8 +296,22 @@ def test_piecewise_region_and_variants_match_sympy() -> None:
             assert rc == 0
             ref = np.array(region_fns[r.index][0](xs[i], p[i]), dtype=float)
             scale = np.array(region_fns[r.index][1](xs[i], p[i]), dtype=float)
-            assert np.all(np.abs(out - ref) <= TOL * scale)
+            worst_reg = max(worst_reg, np.max(scaled_error(out, ref, scale)))
     assert seen == {0, 1, 2, 3}
+    agree(
+        worst_sw,
+        SLACK * b_sw,
+        bound=b_sw,
+        label="switching C vs SymPy / rounding scale",
+        why="2 gamma_d x first-order rounding scale",
+    )
+    agree(
+        worst_reg,
+        SLACK * b_reg,
+        bound=b_reg,
+        label="region rhs C vs SymPy / rounding scale",
+        why="2 gamma_d x first-order rounding scale",
+    )
     out = np.zeros(7)
     bad = rhs_region(ctypes.c_double(0.0), xs[0].ctypes.data_as(D), p[0].ctypes.data_as(D),
                      ctypes.c_int(7), out.ctypes.data_as(D))  # fmt: skip
@@ -290,4 +363,12 @@ def test_negative_powers_of_signed_bases_are_not_square_rooted() -> None:
     lib.lieavg_toy_rhs(ctypes.c_double(0), xs.ctypes.data_as(D), ps.ctypes.data_as(D),
                        out.ctypes.data_as(D))  # fmt: skip
     want = sp.lambdify(((x, y), (a,)), list(rhs))(xs, ps)
-    assert np.allclose(out, want, rtol=1e-15, atol=0)
+    scale = np.array(sp.lambdify(((x, y), (a,)), [rounding_scale(e) for e in rhs])(xs, ps))
+    b = rounding_bound(rhs)
+    agree(
+        scaled_error(out, np.array(want), scale),
+        SLACK * b,
+        bound=b,
+        label="toy rhs C vs SymPy / rounding scale",
+        why="2 gamma_d x first-order rounding scale",
+    )

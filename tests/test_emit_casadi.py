@@ -8,6 +8,8 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import U, agree, agree_rel
+from test_constants_tables import SAFETY, rounding_K
 
 from lieavg.symbolic import averaged
 from lieavg.symbolic.averaged_model import (
@@ -42,10 +44,19 @@ def test_translator_covers_functions_exactly() -> None:
         sp.Min(a, b) + sp.Max(a, 2 * b) + sp.pi,
     ]
     f = ca.Function("f", [sa, sb], [tr(e) for e in exprs])
+    got, want = [], []
     for av, bv in [(0.3, -0.7), (-1.2, 0.4), (-0.5, -0.9)]:
-        got = [float(v) for v in f(av, bv)]
-        want = [float(e.subs({a: av, b: bv})) for e in exprs]
-        assert np.allclose(got, want, rtol=1e-14, atol=0)
+        got += [float(v) for v in f(av, bv)]
+        want += [float(e.subs({a: av, b: bv})) for e in exprs]  # SymPy: correctly rounded
+    # a handful of roundings and libm calls per value, no cancellation at these points
+    agree_rel(
+        got,
+        want,
+        1e-14,
+        bound=None,
+        label="CasADi vs SymPy, test functions",
+        why="a few roundings, no cancellation",
+    )
 
 
 def test_translator_refuses_unknown_nodes() -> None:
@@ -64,8 +75,18 @@ def test_piecewise_function_outputs_region_and_switching() -> None:
     for phi_value, region in [(0.1, 0), (1.5, 2), (-1.5, 1), (3.0, 3)]:
         state = [phi_value] + X0[1:]
         dxdt, reg, sw = f(0, state, p)
-        s_ref = [math.sin(P0[0] - phi_value), math.sin(P0[0] + phi_value)]
-        assert np.allclose(np.array(sw.full()).ravel(), s_ref, rtol=1e-15)
+        args = np.array([P0[0] - phi_value, P0[0] + phi_value])
+        s_ref = np.sin(args)
+        # the argument's rounding through sin (u |arg cos arg|) + libm within 1 ulp, each side
+        b = float(np.max(U * np.abs(args * np.cos(args) / s_ref))) + 4 * U
+        agree_rel(
+            np.array(sw.full()).ravel(),
+            s_ref,
+            SAFETY * b,
+            bound=b,
+            label="switching sin(alpha -+ phi)",
+            why="argument rounding + 2 libm ulps",
+        )
         assert int(reg) == region
         assert float(dxdt[0]) == X0[1]
 
@@ -82,6 +103,7 @@ def test_observable_J_is_the_series_mean_action() -> None:
     obs = casadi_functions(full_g())["full_g_obs"]
     assert obs.name_out() == ["a", "e", "gamma", "Phibar", "J"]
     rng = np.random.default_rng(7)
+    worst = 0.0
     for _ in range(5):
         state = list(X0)
         state[0], state[1] = rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)
@@ -90,7 +112,9 @@ def test_observable_J_is_the_series_mean_action() -> None:
         dl = P0[2] ** 2 * P0[3] / r**3
         th = math.atan2(state[3], state[2]) - state[6]
         want = averaged.mean_action(state[0], state[1], 4, dl, th)
-        assert abs(got - want) <= 1e-14 * max(1.0, abs(want))
+        worst = max(worst, abs(got - want) / max(1.0, abs(want)))
+    # the same order-4 series evaluated by CasADi and by the Poisson-series evaluator
+    agree(worst, 1e-14, bound=None, label="J obs vs mean_action", why="two evaluation orders")
 
 
 def test_casadi_serialisation_is_deterministic() -> None:
@@ -116,12 +140,26 @@ def test_averaged_model_is_eq38_with_series_factors(order: int) -> None:
     assert obs.name_out() == ["a", "e", "gamma", "J", "Phibar", "frequency"]
     vals = [float(v) for v in obs(0, X0[2:], P0 + [0.03])]
     assert vals[3] == 0.03
-    assert vals[5] == pytest.approx(float(averaged.frequency(order).subs(J, 0.03)), rel=1e-15)
     from lieavg.symbolic.model import observables
 
     mean_phibar = averaged.averaged_observable(observables()["Phibar"], order)
-    assert vals[4] == pytest.approx(float(mean_phibar.subs(J, 0.03)), rel=1e-15)
-    assert abs(vals[4] - 0.03) < 1e-4  # the mean of the osculating action is close to J
+    for k, expr, what in (
+        (5, averaged.frequency(order), "frequency"),
+        (4, mean_phibar, "<Phibar>"),
+    ):
+        # CasADi's rounding of the series as written (u K / |v|); SymPy's value: correctly rounded
+        v, kr = rounding_K(expr, {J: 0.03})
+        b = U * kr / abs(v) + U
+        agree_rel(
+            vals[k],
+            float(expr.subs(J, 0.03)),
+            10 * b,
+            bound=b,
+            label=f"{what} obs vs SymPy",
+            why="series rounding (u K) + u",
+        )
+    # the mean of the osculating action is close to J: its O(J^2) terms are small at J = 0.03
+    agree(vals[4] - 0.03, 1e-4, bound=None, label="<Phibar> - J", why="O(J^2) correction")
 
 
 def test_averaged_gg_uses_the_state() -> None:
@@ -138,8 +176,15 @@ def test_averaged_gg_uses_the_state() -> None:
     a_x = -(A_eff * sp.cos(lam) + A_perp * sp.sin(lam)).subs(sub).subs(pv).subs(st)
     r = math.hypot(X0[2], X0[3])
     kepler = -X0[2] / r**3 - P0[4] * X0[2] / r**5
-    assert float(m.rhs[2].subs(st).subs(pv)) == pytest.approx(
-        kepler + P0[5] * float(a_x), rel=1e-14
+    # SymPy's Float arithmetic (53 bits) and the float formula: each a few dozen roundings of
+    # terms without cancellation (the Kepler term dominates)
+    agree_rel(
+        float(m.rhs[2].subs(st).subs(pv)),
+        kepler + P0[5] * float(a_x),
+        1e-14,
+        bound=None,
+        label="gg rhs vs Kepler + c4 a_x",
+        why="a few dozen roundings, no cancellation",
     )
 
 
@@ -160,5 +205,25 @@ def test_initial_state_maps_round_trip(gg: bool) -> None:
     assert pa[-1] == averaged.mean_action(X0[0], X0[1], 4, dl, th)
     back, p_back = averaged_to_full(xa, pa, psi, 4, gg=gg)
     assert p_back == tuple(P0) and back[2:] == tuple(X0[2:])
-    # the series maps are inverse to their truncation order (grade 4.5 in the action ~ 1e-3)
-    assert abs(back[0] - X0[0]) < 1e-8 and abs(back[1] - X0[1]) < 1e-8
+
+    # the series maps are inverse to their truncation order: the round trip's error is the
+    # truncation's, bounded by the next orders' changes summed as a geometric tail
+    def trip(n):
+        xa, pa, psi = full_to_averaged(X0, P0, n, gg=gg)
+        return np.array(averaged_to_full(xa, pa, psi, n, gg=gg)[0][:2])
+
+    t4, t5, t6 = trip(4), trip(5), trip(6)
+    d4, d5 = np.max(np.abs(t4 - t5)), np.max(np.abs(t5 - t6))
+    # the tail after t5 is at most d5 / (1 - q) for orders shrinking by q: twice the ratio seen
+    # (~0.03, slowly growing with the order)
+    q = 2 * d5 / d4
+    assert q < 0.5
+    b = d4 + d5 / (1 - q) + 4 * U  # + the rounding of the O(1) values
+    err = np.abs(np.array(back[:2]) - np.array(X0[:2]))
+    agree(
+        err,
+        10 * b,
+        bound=b,
+        label="(phi, Phi) round trip, order 4",
+        why="next orders' geometric tail",
+    )

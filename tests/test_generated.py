@@ -125,6 +125,11 @@ def test_committed_c_matches_committed_casadi(name: str) -> None:
                         [rounding_scale(e) for e in model.rhs] +
                         [rounding_scale(e) for e in jacobian(model.rhs, model.states)])  # fmt: skip
     rhs, jac = getattr(lib, f"lieavg_{name}_rhs"), getattr(lib, f"lieavg_{name}_jac")
+    from bounds import agree
+    from test_emit_c import SLACK, rounding_bound, scaled_error
+
+    b = rounding_bound(list(model.rhs) + list(jacobian(model.rhs, model.states)))
+    worst = 0.0
     for i in range(len(xs)):
         xi, pi = np.ascontiguousarray(xs[i]), np.ascontiguousarray(p[i])
         out, J = np.zeros(n), np.zeros(n * n)
@@ -135,5 +140,12 @@ def test_committed_c_matches_committed_casadi(name: str) -> None:
         ).ravel()
         ref_j = np.array(f_jac(0, xi, pi).full()).ravel()  # row-major from a dense DM
         s = np.array(scale(xi, pi), dtype=float)
-        both = np.concatenate([out, J]) - np.concatenate([ref, ref_j])
-        assert np.all(np.abs(both) <= 1e-13 * s), (name, i)
+        r = scaled_error(np.concatenate([out, J]), np.concatenate([ref, ref_j]), s)
+        worst = max(worst, float(np.max(r)))
+    agree(
+        worst,
+        SLACK * b,
+        bound=b,
+        label="committed C vs CasADi / rounding scale",
+        why="2 gamma_d x first-order rounding scale",
+    )

@@ -6,8 +6,11 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import agree, gamma
+from test_emit_c import rounding_depth
 
 from lieavg.symbolic import model
+from lieavg.symbolic.codegen_common import rounding_scale
 from lieavg.symbolic.parameters import SailParameters
 from lieavg.symbolic.scaling import constants
 from lieavg.symbolic.symbols import Phi, alpha, delta, k02_k11, k20_k11, phi, theta
@@ -45,20 +48,55 @@ def test_piecewise_hamiltonian_reproduces_each_region(region):
              k02_k11: 0.44}  # fmt: skip
     lhs = float((-sp.diff(K, phi)).subs(point))
     rhs = float(reg.M1.subs(point))
-    assert lhs == pytest.approx(rhs, rel=1e-14, abs=1e-14)
+    # two SymPy formulas evaluated in 53-bit Floats: a few roundings of O(1) terms each
+    agree(
+        abs(lhs - rhs) / max(1.0, abs(rhs)),
+        1e-14,
+        bound=None,
+        label="-dK/dphi vs M1",
+        why="a few roundings of O(1) terms",
+    )
 
 
 def test_piecewise_potential_is_C1_at_switching_manifolds():
     V = model.attitude_potential_piecewise()
     c = constants(SailParameters.from_degrees(40, d=0.3))
     vals = {alpha: math.radians(40), k20_k11: c.k20 / c.k11, k02_k11: c.k02 / c.k11}
-    f = sp.lambdify(phi, V.subs(vals))
-    df = sp.lambdify(phi, sp.diff(V, phi).subs(vals))
+    Vn, dVn = V.subs(vals), sp.diff(V, phi).subs(vals)
+    f, df = sp.lambdify(phi, Vn), sp.lambdify(phi, dVn)
+    q, sg = sp.symbols("q sg", real=True)  # |phi|, sign(phi): rounding_scale has no rule
+
+    def scale_of(e):
+        s = sp.lambdify((phi, q, sg), rounding_scale(e.subs({sp.Abs(phi): q, sp.sign(phi): sg})))
+        return lambda v: s(v, abs(v), math.copysign(1.0, v))
+
+    sf, sdf = scale_of(Vn), scale_of(dVn)
+    gf, gdf = 2 * gamma(rounding_depth(Vn)), 2 * gamma(rounding_depth(dVn))
     a = math.radians(40)
+    h = 1e-9
     for edge in (a, math.pi - a, -a, -math.pi + a):
-        h = 1e-9
-        assert f(edge - h) == pytest.approx(f(edge + h), abs=1e-8)
-        assert df(edge - h) == pytest.approx(df(edge + h), abs=1e-7)
+        # |V''| near the edge, each side's (twice its one-sided difference quotient)
+        m2 = 2 * max(abs(df(edge - 3 * h) - df(edge - h)), abs(df(edge + 3 * h) - df(edge + h)))
+        m2 /= 2 * h
+        # C1: |V(e-h) - V(e+h)| <= 2h max|V'| <= 2h (max |V'(e +- h)| + h M2); V' jumps by at
+        # most 2h M2 (V'' bounded on each side); + each value's rounding (2 gamma_d s)
+        m1 = max(abs(df(edge - h)), abs(df(edge + h)))
+        b = 2 * h * (m1 + h * m2) + gf * max(sf(edge - h), sf(edge + h))
+        agree(
+            f(edge - h) - f(edge + h),
+            10 * b,
+            bound=b,
+            label="V jump at a switch",
+            why="2h max|V'| (Taylor) + rounding",
+        )
+        b = 2 * h * m2 + gdf * max(sdf(edge - h), sdf(edge + h))
+        agree(
+            df(edge - h) - df(edge + h),
+            10 * b,
+            bound=b,
+            label="V' jump at a switch",
+            why="2h max|V''| (Taylor) + rounding",
+        )
 
 
 # ----------------------------------------------------------------------------------------------

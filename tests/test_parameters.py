@@ -1,6 +1,7 @@
 import math
 
 import pytest
+from bounds import agree_rel, gamma
 
 from lieavg.symbolic.parameters import ParameterError, SailParameters
 
@@ -8,10 +9,22 @@ from lieavg.symbolic.parameters import ParameterError, SailParameters
 def test_defaults_are_the_paper_and_errata():
     p = SailParameters()
     assert p.mu == 3.986004418e14 and p.R == 6378.1e3 and p.L == 20000e3
-    assert p.I_zeta_b == pytest.approx(100.0 / 6.0)
-    assert p.A_s == pytest.approx(84.64)
+    # each side a few roundings of exact (or once-rounded) decimal numbers: the two differ by at
+    # most gamma_n with n the roundings on both sides together
+    b = gamma(3)  # 100 * 1 / 6 (2 roundings) vs 100 / 6 (1)
+    agree_rel(p.I_zeta_b, 100.0 / 6.0, 2 * b, bound=b, label="I_zeta_b", why="gamma_3: 3 roundings")
+    b = gamma(4)  # w, h rounded, their product (3) vs the literal 84.64 (1)
+    agree_rel(p.A_s, 84.64, 2 * b, bound=b, label="A_s = w h", why="gamma_4: 4 roundings")
     assert p.d == 0.0 and p.lambda0 == 0.0
-    assert p.n_sun == pytest.approx(2 * math.pi / (365.25 * 86400))
+    b = gamma(6)  # 2 pi / (365.25 * 86400) on both sides: 2 pi (1) + product + quotient, twice
+    agree_rel(
+        p.n_sun,
+        2 * math.pi / (365.25 * 86400),
+        2 * b,
+        bound=b,
+        label="n_sun",
+        why="gamma_6: 6 roundings",
+    )
 
 
 @pytest.mark.parametrize(
@@ -40,7 +53,15 @@ def test_invalid_values_name_parameter_value_and_range(field, value, fragment):
 def test_from_degrees_rejects_out_of_range():
     with pytest.raises(ParameterError, match=r"alpha.*95.*\(0, 90\)"):
         SailParameters.from_degrees(95)
-    assert SailParameters.from_degrees(45).alpha == pytest.approx(math.pi / 4)
+    b = gamma(4)  # radians(45): pi rounded, 45 pi / 180 (2) vs pi / 4 (exact after pi)
+    agree_rel(
+        SailParameters.from_degrees(45).alpha,
+        math.pi / 4,
+        2 * b,
+        bound=b,
+        label="radians(45)",
+        why="gamma_4: 4 roundings",
+    )
 
 
 def test_frozen():

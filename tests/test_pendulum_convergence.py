@@ -12,9 +12,12 @@ from functools import cache
 
 import mpmath as mp
 import pytest
+from bounds import U, agree, gamma
 from scipy.special import ellipk
+from test_constants_tables import SAFETY, rounding_K
 
 from lieavg.symbolic import averaged as av
+from lieavg.symbolic.symbols import alpha, eta
 
 A45 = math.radians(45)
 ETA = 0.8
@@ -47,10 +50,34 @@ def errors(phi_max: float, N: int) -> tuple[float, float]:
     return abs(w / om - 1), abs(Ae / A - 1)
 
 
+def series_bounds(J: float, N: int) -> tuple[float, float]:
+    """Relative bounds on |omega^(N) / omega - 1| and |A_eff^(N) / A_eff - 1| at action J: the
+    next term (order N + 1 minus order N), the rounding of the series as written (`rounding_K`)
+    and of the reference (30 digits rounded to double, J rounded: 2 u), and of the ratio (u)."""
+    sub = {av.J: J, alpha: A45, eta: ETA}
+    out = []
+    for f in (lambda n: av.frequency(n), lambda n: av.averaged_factors(n)[0]):
+        v, k = rounding_K(f(N), sub)
+        nxt = abs(float((f(N + 1) - f(N)).subs(sub)))
+        out.append((nxt + U * k) / abs(v) + 3 * U)
+    return out[0], out[1]
+
+
 def test_reference_period_agrees_with_scipy():
+    # cephes ellpk's stated peak relative error 2.5e-16; m = sin^2 rounded 3 u, with
+    # |d ln K / d ln m| < 1 for m < 1/2; 2 pi / (4 K / sqrt 2): 5 roundings, the ratio - 1 one
+    b = 2.5e-16 + 3 * U + gamma(6) + U  # the last: the mpmath reference rounded to double
+    worst = 0.0
     for pm in AMPLITUDES:
         T = 4 * ellipk(math.sin(pm) ** 2) / math.sqrt(2)
-        assert abs(2 * math.pi / T / exact(pm)[1] - 1) < 1e-14
+        worst = max(worst, abs(2 * math.pi / T / exact(pm)[1] - 1))
+    agree(
+        worst,
+        SAFETY * b,
+        bound=b,
+        label="omega from scipy ellipk vs mpmath",
+        why="ellpk's stated error + rounding",
+    )
 
 
 @pytest.mark.parametrize("phi_max", AMPLITUDES)
@@ -63,9 +90,11 @@ def test_errors_fall_with_order(phi_max):
         assert a2 < a1 or a1 < floor
 
 
-def test_order20_at_half_radian_is_exact_to_1e_12():
+def test_order20_at_half_radian_is_exact_to_rounding():
     w, a = errors(0.5, 20)
-    assert w <= 1e-12 and a <= 1e-12
+    bw, ba = series_bounds(exact(0.5)[0], 20)
+    agree(w, SAFETY * bw, bound=bw, label="omega^(20)", why="next term + series rounding")
+    agree(a, SAFETY * ba, bound=ba, label="A_eff^(20)", why="next term + series rounding")
 
 
 def test_order4_beats_eq34_by_100x():
@@ -79,10 +108,29 @@ def test_mean_action_of_the_turning_point():
     # J of the initial condition (phi_max, 0) is the mean action that enters omega^(N)(J)
     Jx, om, _ = exact(0.5)
     Jm = av.mean_action(0.5, 0.0, 20)
-    assert abs(Jm / Jx - 1) < 1e-12
-    assert abs(av.area_factors_numeric(Jm, A45, ETA, 20)[2] / om - 1) < 1e-12
+    # the map's truncation: its next order; its rounding: gamma_2N (a series of N terms,
+    # magnitudes summing to about J at this amplitude; the reference: u)
+    nxt = abs(av.mean_action(0.5, 0.0, 21) / Jm - 1)
+    bj = nxt + gamma(40) + U
+    agree(
+        Jm / Jx - 1,
+        SAFETY * bj,
+        bound=bj,
+        label="J of (0.5, 0)",
+        why="next order + gamma_2N rounding",
+    )
+    bw = series_bounds(Jm, 20)[0] + bj  # |d ln omega / d ln J| < 1 here
+    agree(
+        av.area_factors_numeric(Jm, A45, ETA, 20)[2] / om - 1,
+        SAFETY * bw,
+        bound=bw,
+        label="omega^(20)(J of (0.5, 0))",
+        why="next term + series rounding + J's",
+    )
 
 
 def test_order40_near_the_edge_of_G():
     w, a = errors(0.7, 40)
-    assert w <= 1e-14 and a <= 1e-14
+    bw, ba = series_bounds(exact(0.7)[0], 40)
+    agree(w, SAFETY * bw, bound=bw, label="omega^(40)", why="next term + series rounding")
+    agree(a, SAFETY * ba, bound=ba, label="A_eff^(40)", why="next term + series rounding")
