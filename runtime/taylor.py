@@ -15,7 +15,7 @@ from functools import cache
 
 import numpy as np
 
-from lieavg.runtime import ccompile
+from lieavg.runtime import ccompile, isa
 from lieavg.runtime.integrate import STOP_REASONS, Trajectory
 
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
@@ -37,8 +37,6 @@ def taylor_flags() -> tuple[str, ...]:
     With AVX-512, -mprefer-vector-width=512 puts 8 lanes of doubles in one register (GCC's
     default is 256 bits); elsewhere it has nothing to widen and is left out.
     """
-    from lieavg.runtime import isa
-
     flags = (*BASE_FLAGS, f"-march={isa.march()}")
     if "avx512f" in isa.features():
         flags += ("-mprefer-vector-width=512",)
@@ -54,7 +52,6 @@ SMALL_MODEL_LANES = 16
 
 def default_lanes(m) -> int:
     """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES)."""
-    from lieavg.runtime import isa
     from lieavg.symbolic.emit_taylor import has_attitude
 
     wide = "avx512f" in isa.features()
@@ -70,9 +67,8 @@ SPECIALIZE_MIN_LANE_STEPS = 5e6
 
 
 # GCC only: its first instruction scheduler (off by default on x86-64), register-pressure aware,
-# interleaves the unrolled kernel's independent sums: 0.92x the time per step for full_g at order
-# 13 and 0.94x for the averaged model at 16 (in-process A/B), the same results bit for bit, for
-# a 7-20 % longer compile.
+# interleaves the unrolled kernel's independent sums: faster steps with the same results bit for
+# bit, for a longer compile (measured: docs/taylor.md, the table of kept and dropped changes).
 GCC_SCHED_FLAGS = ("-fschedule-insns", "-fsched-pressure")
 
 

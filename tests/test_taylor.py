@@ -182,13 +182,13 @@ def flow_series(m: OdeModel, state, pars, order, error_bound=False):
     for n in range(1, order + 1):  # each Picard sweep fixes one more order
         env = dict(zip(m.states, X, strict=True))  # orders 0..n-1 known: F to order n-1
         cache: dict = {}
-        F = [_series(e, env, n - 1, cache) for e in rhs]
-        if error_bound:
-            cache = {}
+        if error_bound:  # values and bounds in one pass (the values are `_series`'s)
             envx = {s: (x, ee) for s, x, ee in zip(m.states, X, E, strict=True)}
-            FE = [_series_err(e, envx, n - 1, cache)[1] for e in rhs]
+            F, FE = zip(*(_series_err(e, envx, n - 1, cache) for e in rhs), strict=True)
             E = [ee[:n] + [(f[n - 1] + abs(F[i][n - 1])) / n] for i, (ee, f) in
                  enumerate(zip(E, FE, strict=True))]  # fmt: skip
+        else:
+            F = [_series(e, env, n - 1, cache) for e in rhs]
         X = [x[:n] + [f[n - 1] / n] for x, f in zip(X, F, strict=True)]
     out = np.array([[float(X[i][k]) for i in range(len(X))] for k in range(order + 1)])
     if not error_bound:
