@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import math
 
+import mpmath as mp
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import U, agree, gamma, rounding_K
 from scipy.integrate import solve_ivp
+from scipy.special import j0, j1
 
 from lieavg.symbolic import averaged as av
 from lieavg.symbolic import model
@@ -35,10 +38,10 @@ def test_order1_area_factor_matches_eq34_to_first_power_and_not_beyond():
     A1, P1 = av.averaged_factors(1)
     assert P1 == 0
     for j in (0, 1):
-        assert abs(_num(A1.coeff(J, j) - eq34_coefficient(j))) < 1e-14
+        assert sp.simplify(A1.coeff(J, j) - eq34_coefficient(j)) == 0
     A2, _ = av.averaged_factors(2)
     for j in (0, 1):  # higher orders leave the low coefficients alone
-        assert abs(_num(A2.coeff(J, j) - eq34_coefficient(j))) < 1e-14
+        assert sp.simplify(A2.coeff(J, j) - eq34_coefficient(j)) == 0
     # Eq. 34 is wrong from the second power of the action on
     for a in (0.3, 0.61, 1.2):
         assert abs(_num(A2.coeff(J, 2) - eq34_coefficient(2), a)) > 1e-3
@@ -53,9 +56,25 @@ def test_area_factor_at_zero_action():
 
 
 def test_paper_closed_form_is_the_printed_series():
-    for Jv in (0.0, 0.05, 0.2):
-        s = sum(float(eq34_coefficient(j).subs({alpha: A45, eta: ETA})) * Jv**j for j in range(30))
-        assert abs(av.area_factor_paper(Jv, A45, ETA) - s) < 1e-14
+    # reference: the printed series summed in 40-digit arithmetic at the same doubles (alpha,
+    # eta, J as the closed form sees them); 40 terms leave a remainder below 1e-40
+    exact = {alpha: sp.Rational(A45), eta: sp.Rational(ETA)}
+    coeffs = [mp.mpf(str(sp.N(eq34_coefficient(j).subs(exact), 45))) for j in range(40)]
+    with mp.workdps(40):
+        for Jv in (0.0, 0.05, 0.2):
+            ref = float(sum(c * mp.mpf(Jv) ** j for j, c in enumerate(coeffs)))
+            # first-order rounding of (2+eta) sin(a) j0(A) - eta sin(3a) j0(3A), A = 2^(1/4)
+            # sqrt(J): each product of three factors 2 + 3 roundings (sin, j0 within 4 ulp,
+            # the sum 2 + eta), A's 3 and 3a's 1 through the derivatives, the difference 1
+            A = 2**0.25 * math.sqrt(Jv)
+            c1, c3 = (2 + ETA) * math.sin(A45), ETA * math.sin(3 * A45)
+            t1, t3 = c1 * j0(A), c3 * j0(3 * A)
+            k = 9 * (abs(t1) + abs(t3)) + abs(t1 - t3)
+            k += 3 * A * (abs(c1 * j1(A)) + 3 * abs(c3 * j1(3 * A)))  # j0' = -j1
+            k += 3 * A45 * 3 * ETA * abs(math.cos(3 * A45) * j0(3 * A))
+            agree(av.area_factor_paper(Jv, A45, ETA) - ref, 2 * U * k, bound=U * k,
+                  why="first-order rounding of the closed form (sin, j0 within 4 ulp)",
+                  label=f"J={Jv}")  # fmt: skip
 
 
 def test_averaged_factors_signature_and_symbols():
@@ -89,26 +108,61 @@ def test_observable_in_mean_variables_at_a_point():
     val = float(expr.subs({J: Jv, av.psi: pv}))
     ph, Ph = av.mean_to_osculating(Jv, pv, 10)
     ref = math.cos(3 * ph) + Ph**3 * ph
-    assert abs(val - ref) < 1e-12
+    # both are f at the order-10 maps, truncated differently: the truncation estimate is the
+    # change to order 12; the rounding, each side's first-order bound evaluated as written
+    # (the numeric map as the symbolic maps composed into f)
+    val12 = float(av.observable_in_mean_variables(f, 12).subs({J: Jv, av.psi: pv}))
+    ph12, Ph12 = av.mean_to_osculating(Jv, pv, 12)
+    trunc = abs(val12 - val) + abs(math.cos(3 * ph12) + Ph12**3 * ph12 - ref)
+    at = {J: Jv, av.psi: pv}
+    maps = {s: av.observable_in_mean_variables(s, 10) for s in (phi, Phi)}
+    k = rounding_K(expr, at)[1] + rounding_K(f.subs(maps, simultaneous=True), at)[1]
+    agree(val - ref, 4 * (trunc + U * k), bound=trunc + U * k,
+          why="truncation (order 10 to 12) + first-order rounding of both sides")  # fmt: skip
+
+
+def _roundtrip_error(Jv, pv, order, *gg, generator="zero_average"):
+    """(relative action error, angle error) of mean -> osculating -> mean at one order."""
+    ph, Ph = av.mean_to_osculating(Jv, pv, order, *gg, generator=generator)
+    J2, p2 = av.osculating_to_mean(ph, Ph, order, *gg, generator=generator)
+    return abs(J2 / Jv - 1), abs(math.remainder(p2 - pv, 2 * math.pi))
+
+
+def _check_roundtrip(Jv, pv, order, *gg, generator="zero_average"):
+    # the truncation error falls with the order (J < 1/4, a convergent series): the error two
+    # orders lower bounds it; rounding: both maps' series, ~2 order roundings per term on a
+    # magnitude sum ~ the value's, summed twice
+    err = _roundtrip_error(Jv, pv, order, *gg, generator=generator)
+    lower = _roundtrip_error(Jv, pv, order - 2, *gg, generator=generator)
+    floor = 2 * gamma(4 * order)
+    for name, e, e_lower, scale in (("J", err[0], lower[0], 1.0), ("psi", err[1], lower[1], pv)):
+        bound = e_lower + floor * max(1.0, abs(scale))
+        agree(e, 10 * bound, bound=bound, label=f"{name} J={Jv} order {order}",
+              why="roundtrip two orders lower (truncation) + rounding of the two maps")  # fmt: skip
 
 
 @pytest.mark.parametrize("generator", ["zero_average", "mean_angle"])
 def test_maps_roundtrip(generator):
     for Jv, pv in ((0.01, 0.3), (0.1, 2.0), (0.2, -1.2)):
-        ph, Ph = av.mean_to_osculating(Jv, pv, 14, generator=generator)
-        J2, p2 = av.osculating_to_mean(ph, Ph, 14, generator=generator)
-        assert abs(J2 - Jv) < 1e-9 * Jv
-        assert abs(math.remainder(p2 - pv, 2 * math.pi)) < 1e-8
+        _check_roundtrip(Jv, pv, 14, generator=generator)
     # with gravity gradient
-    ph, Ph = av.mean_to_osculating(0.1, 0.4, 12, 1e-2, 0.7)
-    J2, p2 = av.osculating_to_mean(ph, Ph, 12, 1e-2, 0.7)
-    assert abs(J2 - 0.1) < 1e-9 and abs(p2 - 0.4) < 1e-8
+    _check_roundtrip(0.1, 0.4, 12, 1e-2, 0.7, generator=generator)
 
 
 def test_mean_action_of_an_initial_condition_is_the_exact_action():
     for pm in (0.2, 0.5):
         Jx = av.pendulum_action(pm)
-        assert abs(av.mean_action(pm, 0.0, 20) / Jx - 1) < 1e-12
+        with mp.workdps(30):  # the exact action in closed form: (2 sqrt2/pi)(E(m) - (1-m)K(m))
+            m = mp.sin(mp.mpf(pm)) ** 2
+            Jref = float(2 * mp.sqrt(2) / mp.pi * (mp.ellipe(m) - (1 - m) * mp.ellipk(m)))
+        agree(Jx / Jref - 1, 1e-13, bound=None, label=f"quadrature phi_max={pm}",
+              why="pendulum_action's quadrature requested to epsrel 1e-13")  # fmt: skip
+        # truncation: the change from order 18; rounding: the map's series, 2N roundings per
+        # term on magnitudes summing to ~J, twice
+        ma, ma18 = av.mean_action(pm, 0.0, 20), av.mean_action(pm, 0.0, 18)
+        bound = abs(ma / ma18 - 1) + 2 * gamma(40)
+        agree(ma / Jref - 1, 10 * bound, bound=bound, label=f"phi_max={pm}",
+              why="truncation (order 18 to 20) + rounding of the map")  # fmt: skip
         # and it differs from the osculating Poincare action (2 phi^2 + Phi^2)/(2 sqrt 2)
         assert abs(pm**2 / math.sqrt(2) / Jx - 1) > 1e-3
 
@@ -131,7 +185,7 @@ _fu = sp.lambdify(phi, _AU.subs({alpha: A45, eta: ETA}), "math")
 _fp = sp.lambdify(phi, _AP.subs({alpha: A45, eta: ETA}), "math")
 
 
-def _frozen_averages(Phi0: float, d: float, th: float) -> tuple[float, float, float]:
+def _frozen_averages(Phi0: float, d: float, th: float, rtol: float = 1e-13) -> np.ndarray:
     """omega, A_eff = -<a_u>, A_perp = <a_perp> over one period of phi'' = -dK/dphi."""
 
     def rhs(t, y):
@@ -142,17 +196,18 @@ def _frozen_averages(Phi0: float, d: float, th: float) -> tuple[float, float, fl
 
     up.direction = 1
     s = solve_ivp(
-        rhs, [0, 6], [0.0, Phi0, 0.0, 0.0], method="DOP853", rtol=1e-13, atol=1e-15, events=up
+        rhs, [0, 6], [0.0, Phi0, 0.0, 0.0], method="DOP853", rtol=rtol, atol=rtol / 100, events=up
     )
     i = np.nonzero(s.t_events[0] > 1e-3)[0][0]
     T, y = s.t_events[0][i], s.y_events[0][i]
-    return 2 * math.pi / T, -y[2] / T, y[3] / T
+    return np.array([2 * math.pi / T, -y[2] / T, y[3] / T])
 
 
 @pytest.mark.parametrize("th", [0.0, 0.4, 1.0, 2.2])
 def test_gravity_gradient_against_numerical_averaging(th):
     d, N, Phi0 = 1e-3, 12, 0.4
-    om_n, Ae_n, Ap_n = _frozen_averages(Phi0, d, th)
+    ref = _frozen_averages(Phi0, d, th)
+    om_n, Ae_n, Ap_n = ref
     Jm = av.mean_action(0.0, Phi0, N, d, th)
     Ae, Ap, om = av.area_factors_numeric(Jm, A45, ETA, N, d, th)
     # the delta effects being checked: omega ~ 1e-3 * cos 2theta, A_perp ~ 1e-3 * sin 2theta
@@ -162,15 +217,23 @@ def test_gravity_gradient_against_numerical_averaging(th):
     if abs(math.sin(2 * th)) > 0.1:
         assert abs(Ap_n) > 1e-4
     assert abs(om_n - om0) > 1e-4
-    # agreement far below the delta^2 = 1e-6 level
-    tol = 1e-3 * d**2
-    assert abs(om - om_n) < tol
-    assert abs(Ae - Ae_n) < tol
-    assert abs(Ap - Ap_n) < tol
+    # agreement far below the delta^2 = 1e-6 level. Bound: the reference's error (its change
+    # from a run at rtol 1e-11, an overestimate for an 8th-order method), the series' truncation
+    # (its change from order 10), a rounding floor of a few ulp of the averages
+    coarse = _frozen_averages(Phi0, d, th, rtol=1e-11)
+    Jl = av.mean_action(0.0, Phi0, N - 2, d, th)
+    Ael, Apl, oml = av.area_factors_numeric(Jl, A45, ETA, N - 2, d, th)
+    series = np.array([om, Ae, Ap])
+    bound = np.abs(coarse - ref) + np.abs(series - [oml, Ael, Apl]) + 8 * U * np.abs(ref)
+    for name, i in (("omega", 0), ("A_eff", 1), ("A_perp", 2)):
+        agree(series[i] - ref[i], 10 * bound[i], bound=bound[i], label=name,
+              why="reference rtol 1e-13 vs 1e-11 + series order 10 vs 12 + rounding")  # fmt: skip
     # with delta weight 7 at order 12 only the delta^1 terms survive: the error is then of
     # the order of delta^2, which shows the delta^2 terms are right
     Ae1, Ap1, om1 = av.area_factors_numeric(Jm, A45, ETA, N, d, th, delta_weight=7)
-    assert abs(Ap1 - Ap_n) < 10 * d**2 and abs(om1 - om_n) < 10 * d**2
+    for name, e in (("A_perp", Ap1 - Ap_n), ("omega", om1 - om_n)):
+        agree(e, 10 * d**2, bound=None, label=f"{name} without delta^2",
+              why="the dropped delta^2 terms: O(delta^2) with O(1) coefficients")  # fmt: skip
 
 
 def test_transverse_force_missing_from_eq33():
@@ -180,11 +243,22 @@ def test_transverse_force_missing_from_eq33():
     lin = sp.expand(P).coeff(delta, 1)
     g = sp.simplify(lin / sp.sin(2 * theta))
     assert not g.has(theta) and g != 0
-    val = float(P.subs({J: 1e-4, alpha: A45, eta: ETA, delta: 1e-3, theta: 0.5}))
+    at = {J: 1e-4, alpha: A45, eta: ETA, delta: 1e-3, theta: 0.5}
+    val = float(P.subs(at))
     lead = (
         1e-3
         * math.sin(1.0)
         * ETA
         * (-2 * math.sin(A45) ** 3 + 4 * math.sin(A45) * math.cos(A45) ** 2)
     )
-    assert abs(val / lead - 1) < 1e-2
+    # the hand-written lead against the series: they differ by the series' other powers
+    # J^a delta^b, bounded by the sum of their magnitudes
+    poly = sp.Poly(sp.expand(P), J, delta)
+    rest = sum(
+        abs(float(c.subs(at))) * at[J] ** a * at[delta] ** b
+        for (a, b), c in poly.terms()
+        if (a, b) != (0, 1)
+    )
+    bound = rest / abs(lead) + 8 * U
+    agree(val / lead - 1, 2 * bound, bound=bound,
+          why="sum of the magnitudes of the series' terms beyond the lead")  # fmt: skip

@@ -3,8 +3,7 @@
 import math
 
 import pytest
-import sympy as sp
-from bounds import U, agree_rel
+from bounds import U, agree_rel, rounding_K
 
 from lieavg.symbolic.parameters import SailParameters
 from lieavg.symbolic.scaling import PHYSICAL_SYMBOLS, constants, physical_values, symbolic_constants
@@ -22,42 +21,6 @@ TABLES = {
 }  # fmt: skip
 ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
 SAFETY = 4.0  # over first-order bounds (their second-order terms are ~K u times smaller)
-
-
-def rounding_K(e: sp.Expr, sub: dict) -> tuple[float, float]:
-    """(value, K) with |fl(e) - e| <= u K to first order, e evaluated as written.
-
-    Every leaf is rounded once (a decimal literal, radians(deg)); an Add of k terms rounds k - 1
-    partial sums no larger than the sum of the magnitudes; a Mul adds k - 1 relative roundings
-    to its factors'; b^n multiplies b's relative error by |n| and adds |n| + 1 roundings (pow,
-    sqrt or repeated products); sin and cos add 2 u (libm within one ulp).
-    """
-    if e.is_Number or e.is_NumberSymbol:
-        exact = e.is_Rational and (e.q & (e.q - 1)) == 0  # dyadic: representable
-        return float(e), 0.0 if exact else abs(float(e))
-    if e.is_Symbol:
-        v = float(sub[e])
-        return v, abs(v)
-    args = [rounding_K(a, sub) for a in e.args]
-    if isinstance(e, sp.Add):
-        v = sum(a for a, _ in args)
-        return v, sum(k for _, k in args) + (len(args) - 1) * sum(abs(a) for a, _ in args)
-    if isinstance(e, sp.Mul):
-        v = math.prod(a for a, _ in args)
-        k = sum(
-            ki * math.prod(abs(aj) for j, (aj, _) in enumerate(args) if j != i)
-            for i, (_, ki) in enumerate(args)
-        )
-        return v, k + (len(args) - 1) * abs(v)
-    if isinstance(e, sp.Pow):
-        (b, kb), (n, _) = args
-        v = b**n
-        return v, abs(n * b ** (n - 1)) * kb + (abs(n) + 1) * abs(v)
-    if isinstance(e, sp.sin | sp.cos):
-        ((a, ka),) = args
-        v, dv = (math.sin(a), math.cos(a)) if isinstance(e, sp.sin) else (math.cos(a), math.sin(a))
-        return v, abs(dv) * ka + 2 * abs(v)
-    raise ValueError(f"rounding_K: unsupported {type(e).__name__}")
 
 
 def formula_rel_bound(p: SailParameters, row: str) -> float:

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
-from bounds import agree, gamma
+from bounds import agree, gamma, rounding_bound, rounding_depth, scaled_error
 
 from lieavg.runtime.ccompile import compile_shared
 from lieavg.symbolic.averaged_model import averaged_model
@@ -32,31 +32,6 @@ from lieavg.symbolic.symbols import x, y
 N_SAMPLES = 1000
 SLACK = 10.0  # tolerance over the depth bound (see the module docstring)
 D = ctypes.POINTER(ctypes.c_double)
-
-
-def rounding_depth(e: sp.Expr) -> int:
-    """Most roundings on a root-to-leaf path of ``e`` evaluated as written: an Add or Mul of k
-    terms k - 1 (a chain, in any order), b^n |n| (+1 for a reciprocal), a fractional power
-    2|n| + 3 (sqrt and products), a function 3 (libm within a few ulp)."""
-    if e.is_Atom or isinstance(e, sp.logic.boolalg.Boolean):
-        return 0
-    if isinstance(e, sp.Piecewise):
-        return max(rounding_depth(v) for v, _ in e.args)
-    ds = [rounding_depth(a) for a in e.args]
-    if isinstance(e, sp.Add | sp.Mul):
-        return max(ds) + len(e.args) - 1
-    if isinstance(e, sp.Pow):
-        n = e.args[1]
-        if n.is_Integer:
-            return ds[0] + abs(int(n)) + (int(n) < 0)
-        return ds[0] + int(2 * abs(float(n))) + 3
-    return max(ds) + 3
-
-
-def rounding_bound(exprs) -> float:
-    """2 gamma_d, d the largest rounding depth: two evaluations of any of ``exprs`` differ by at
-    most this times their rounding scale (to first order)."""
-    return 2 * gamma(max(rounding_depth(e) for e in exprs))
 
 
 def sample(model, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -121,13 +96,6 @@ def casadi_eval(fn: ca.Function, xs: np.ndarray, p: np.ndarray) -> np.ndarray:
     res = mapped(np.zeros((1, len(xs))), xs.T, p.T)
     res = res[0] if isinstance(res, tuple | list) else res
     return np.array(res.full()).T
-
-
-def scaled_error(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """|a - b| / scale; where the scale is 0 the two must be equal (else inf)."""
-    err = np.abs(a - b)
-    pos = scale > 0
-    return np.where(pos, err / np.where(pos, scale, 1), np.where(a == b, 0.0, np.inf))
 
 
 def assert_agree(a, b, scale, what: str, bound: float) -> float:

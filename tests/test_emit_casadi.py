@@ -8,8 +8,8 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
-from bounds import U, agree, agree_rel
-from test_constants_tables import SAFETY, rounding_K
+from bounds import U, agree, agree_rel, rounding_K
+from test_constants_tables import SAFETY
 
 from lieavg.symbolic import averaged
 from lieavg.symbolic.averaged_model import (

@@ -125,8 +125,8 @@ def test_committed_c_matches_committed_casadi(name: str) -> None:
                         [rounding_scale(e) for e in model.rhs] +
                         [rounding_scale(e) for e in jacobian(model.rhs, model.states)])  # fmt: skip
     rhs, jac = getattr(lib, f"lieavg_{name}_rhs"), getattr(lib, f"lieavg_{name}_jac")
-    from bounds import agree
-    from test_emit_c import SLACK, rounding_bound, scaled_error
+    from bounds import agree, rounding_bound, scaled_error
+    from test_emit_c import SLACK
 
     b = rounding_bound(list(model.rhs) + list(jacobian(model.rhs, model.states)))
     worst = 0.0

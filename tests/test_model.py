@@ -6,13 +6,12 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-from bounds import agree, gamma
-from test_emit_c import rounding_depth
+from bounds import agree, gamma, rounding_depth, scaled_error
 
 from lieavg.symbolic import model
 from lieavg.symbolic.codegen_common import rounding_scale
 from lieavg.symbolic.parameters import SailParameters
-from lieavg.symbolic.scaling import constants
+from lieavg.symbolic.scaling import constants, symbolic_constants
 from lieavg.symbolic.symbols import Phi, alpha, delta, k02_k11, k20_k11, phi, theta
 from lieavg.symbolic.trig import is_zero
 
@@ -107,8 +106,16 @@ def _rot(a):
     return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
 
 
-def direct_rhs(state, p: SailParameters):
-    """Fast-time rhs computed from forces and torques, not from the model's expressions."""
+# Most roundings on one chain of `direct_rhs` past the constants: rotation 4, normal 3, cos of
+# incidence 2, force 7, torque 2, gravity gradient and the scalings 2 (a count of its code)
+DIRECT_DEPTH = 20
+
+
+def direct_rhs(state, p: SailParameters, with_scale: bool = False):
+    """Fast-time rhs computed from forces and torques, not from the model's expressions.
+
+    ``with_scale``: also the first-order rounding scale of each component (the magnitudes of
+    the terms it sums: the panels' torques and forces, the gravity terms)."""
     phi_, Phi_, x, y, vx, vy, lam = state
     c = constants(p)
     a, eta, w = p.alpha, p.eta, p.w
@@ -119,6 +126,7 @@ def direct_rhs(state, p: SailParameters):
     xi_panels = -p.m_b * p.d / mass
     hinge = xi_panels + w / 2 * np.cos(a)
     force, torque = np.zeros(2), 0.0
+    force_mag, torque_mag = 0.0, 0.0
     for s in (1, -1):
         n = R @ np.array([np.sin(a), s * np.cos(a)])
         centroid = R @ (np.array([hinge, 0.0]) + w / 2 * np.array([-np.cos(a), s * np.sin(a)]))
@@ -127,6 +135,9 @@ def direct_rhs(state, p: SailParameters):
             f = -p.p_SR * p.A_s * cinc * (2 * eta * cinc * n + (1 - eta) * u)
             force += f
             torque += centroid[0] * f[1] - centroid[1] * f[0]
+            fm = p.p_SR * p.A_s * cinc * (2 * eta * cinc + (1 - eta))
+            force_mag += fm
+            torque_mag += (abs(centroid[0]) + abs(centroid[1])) * fm
     L, T, mu = p.L, c.T_s, p.mu
     rvec = L * np.array([x, y])
     r = np.hypot(*rvec)
@@ -135,7 +146,14 @@ def direct_rhs(state, p: SailParameters):
     Phi_dot = eps**2 * T**2 * (torque + torque_gg) / c.C  # d/dt in fast time t = tau / eps
     acc = -mu * rvec / r**3 - 1.5 * p.J2 * mu * p.R**2 * rvec / r**5 + force / mass
     v_dot = eps * T**2 / L * acc
-    return np.array([Phi_, Phi_dot, eps * vx, eps * vy, v_dot[0], v_dot[1], eps * c.nsun])
+    rhs = np.array([Phi_, Phi_dot, eps * vx, eps * vy, v_dot[0], v_dot[1], eps * c.nsun])
+    if not with_scale:
+        return rhs
+    acc_mag = mu / r**2 * (1 + 1.5 * p.J2 * p.R**2 / r**2) + force_mag / mass
+    scale = np.abs(rhs)
+    scale[1] = eps**2 * T**2 * (torque_mag + abs(torque_gg)) / c.C
+    scale[4:6] = eps * T**2 / L * acc_mag
+    return rhs, scale
 
 
 def _random_sail(rng):
@@ -159,7 +177,13 @@ def _model_params(p: SailParameters, piecewise: bool):
 def test_lambdified_model_matches_direct_evaluation(name, rng):
     m = model.MODELS[name]()
     f = sp.lambdify(m.states + m.params, list(m.rhs), modules="numpy")
-    worst = 0.0
+    scale_of = sp.lambdify(m.states + m.params, [rounding_scale(e) for e in m.rhs], "numpy")
+    # both routes start from the same physical parameters: the constants' formulas round on
+    # chains of depth dc, then the model's expressions (depth d) or the direct route's
+    dc = max(rounding_depth(e) for e in symbolic_constants().values())
+    g_model = np.array([gamma(rounding_depth(e) + dc) for e in m.rhs])
+    g_direct = gamma(DIRECT_DEPTH + dc)
+    worst, worst_ratio, worst_bound = 0.0, 0.0, 0.0
     sails = [_random_sail(rng) for _ in range(40)]
     for i in range(1000):
         p = sails[i % len(sails)]
@@ -170,13 +194,14 @@ def test_lambdified_model_matches_direct_evaluation(name, rng):
             rng.uniform(-bound, bound), rng.normal(), r * math.cos(th), r * math.sin(th),
             rng.normal(), rng.normal(), rng.uniform(-math.pi, math.pi),
         ])  # fmt: skip
-        got = np.array(f(*state, *_model_params(p, name == "full_piecewise")), dtype=float)
-        want = direct_rhs(state, p)
-        # scale per component: the size of the terms that make it up
-        c = constants(p)
-        scale = np.array([abs(state[1]), 1.0, c.eps * abs(state[4]), c.eps * abs(state[5]),
-                          c.eps / r**2, c.eps / r**2, c.eps * c.nsun])  # fmt: skip
-        err = np.abs(got - want) / np.maximum(np.abs(want), scale)
-        worst = max(worst, float(err.max()))
-    print(name, "worst relative difference", worst)
-    assert worst <= 1e-13, worst
+        args = (*state, *_model_params(p, name == "full_piecewise"))
+        got = np.array(f(*args), dtype=float)
+        want, direct_scale = direct_rhs(state, p, with_scale=True)
+        bound = g_model * np.abs(np.array(scale_of(*args), dtype=float)) + g_direct * direct_scale
+        err = np.abs(got - want)
+        ratio = scaled_error(got, want, bound)
+        i = int(np.argmax(ratio))
+        if ratio[i] > worst_ratio:
+            worst, worst_ratio, worst_bound = err[i], ratio[i], bound[i]
+    agree(worst, 2 * worst_bound, bound=worst_bound, label=name,
+          why="first-order rounding of both routes from the physical parameters")  # fmt: skip

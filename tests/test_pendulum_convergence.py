@@ -12,9 +12,9 @@ from functools import cache
 
 import mpmath as mp
 import pytest
-from bounds import U, agree, gamma
+from bounds import U, agree, gamma, rounding_K
 from scipy.special import ellipk
-from test_constants_tables import SAFETY, rounding_K
+from test_constants_tables import SAFETY
 
 from lieavg.symbolic import averaged as av
 from lieavg.symbolic.symbols import alpha, eta

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from fractions import Fraction
 
 import pytest
@@ -33,6 +32,11 @@ series = series_strategy()
 # generators must raise the grade: every term of grade > 1 (a + b >= 3, or a delta factor)
 generators = series_strategy(min_ab=3, max_ab=5, max_terms=3)
 G = Fraction(9, 2)
+
+
+def _exactly_zero(e: sp.Expr) -> bool:
+    """e == 0 as an identity in I, psi (and d): sines and cosines rewritten as exponentials."""
+    return sp.expand(e.rewrite(sp.exp)) == 0
 
 
 def num(s: PoissonSeries, I=0.37, ps=0.91, d=0.3) -> complex:
@@ -88,9 +92,8 @@ def test_bracket_matches_sympy_derivatives(f, g):
 
     F, Gx = as_sympy(f), as_sympy(g)
     pb = sp.diff(F, psi_s) * sp.diff(Gx, I_s) - sp.diff(F, I_s) * sp.diff(Gx, psi_s)
-    ref = complex(pb.subs({I_s: 0.37, psi_s: 0.91, d_s: 0.3}).evalf())
-    val = num(f.bracket(g))
-    assert abs(val - ref) <= 1e-12 * (1 + abs(ref))
+    # exact: both sides as trigonometric polynomials in exp(i psi)
+    assert _exactly_zero(as_sympy(f.bracket(g)) - pb)
 
 
 @settings(max_examples=30, deadline=None)
@@ -132,9 +135,8 @@ def test_laurent_bracket_matches_sympy():
     f = RING.from_real_terms({(Fraction(3, 2), 1, "sin", (1,)): 2, (2, 2, "cos", (0,)): 1})
     hs, fs = h.to_sympy(I_s, psi_s, {"d": d_s}), f.to_sympy(I_s, psi_s, {"d": d_s})
     ex = sp.diff(hs, psi_s) * sp.diff(fs, I_s) - sp.diff(hs, I_s) * sp.diff(fs, psi_s)
-    ref = float(ex.subs({I_s: 0.37, psi_s: 0.9, d_s: 0.3}))
     for b, s in ((h.bracket(f), 1), (f.bracket(h), -1)):
-        assert abs(b.evaluate(0.37, 0.9, {"d": 0.3}).real - s * ref) < 1e-14
+        assert _exactly_zero(b.to_sympy(I_s, psi_s, {"d": d_s}) - s * ex)
 
 
 def test_bad_inputs_are_rejected():
@@ -195,9 +197,10 @@ def test_irrational_coefficients_are_kept_exact():
     comb = to_series(sp.sin(a) * Phi + phi**2, R, 2)
     atoms = {c for c, _ in comb.parts}
     assert sp.sqrt(2) * sp.sin(a) in atoms and sp.Integer(1) in atoms
-    val = complex(sum(complex(c.subs(a, 0.4)) * s.evaluate(0.2, 0.7) for c, s in comb.parts)).real
-    ref = math.sin(0.4) * math.sqrt(0.4) * math.cos(0.7) + 0.2 * math.sin(0.7) ** 2
-    assert abs(val - ref) < 1e-15
+    # phi = sqrt(I) sin psi, Phi = sqrt(2 I) cos psi
+    val = sum(c * s.to_sympy(I_s, psi_s) for c, s in comb.parts)
+    ref = sp.sin(a) * sp.sqrt(2 * I_s) * sp.cos(psi_s) + I_s * sp.sin(psi_s) ** 2
+    assert _exactly_zero(val - ref)
 
 
 def test_eq28a_expansion_of_K0():
@@ -214,5 +217,4 @@ def test_eq28a_expansion_of_K0():
         * J_s**j * sp.sin(psi_s) ** (2 * j)
         for j in range(2, 7)
     )  # fmt: skip
-    vals = {J_s: 0.23, psi_s: 0.77}
-    assert abs(float((mine - eq28a).subs(vals))) < 1e-15
+    assert _exactly_zero(mine - eq28a)
