@@ -26,8 +26,9 @@ class CompilerError(RuntimeError):
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(root) / "lieavg"
+    from lieavg.symbolic.derived_cache import cache_root
+
+    return cache_root()
 
 
 def find_compiler(cc: str | None = None) -> str:

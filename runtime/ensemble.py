@@ -8,20 +8,21 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from lieavg.runtime.case import Case, paper
 from lieavg.runtime.rundir import RunDir
 
 
 @dataclass(frozen=True)
 class Task:
-    """One trajectory of the paper's experiment."""
+    """One trajectory: a model, a case (sail and orbit), an initial attitude and a span."""
 
     model: str  # "full_g", "full_piecewise", "averaged" or "averaged_const"
-    alpha_deg: float
     phi0: float
+    case: Case = field(default_factory=paper)
     years: float = 1.0
     tol: float = 1e-12
     order: int | None = None
@@ -31,8 +32,14 @@ class Task:
     integrator: str = "auto"  # "auto", "dop853" or "taylor" (see simulate.resolve_integrator)
     key: str = ""
 
+    @property
+    def alpha_deg(self) -> float:
+        return self.case.alpha_deg
+
     def as_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["case"] = self.case.to_dict()
+        return d
 
 
 def run_task(task: Task) -> tuple[dict, dict[str, np.ndarray]]:
@@ -49,7 +56,7 @@ def run_batch(tasks: list[Task]) -> list[tuple[dict, dict[str, np.ndarray]]]:
     return simulate_batch(tasks)
 
 
-BATCH_KEYS = ("model", "alpha_deg", "years", "tol", "order", "averaged_gg", "gravity_gradient")
+BATCH_KEYS = ("model", "case", "years", "tol", "order", "averaged_gg", "gravity_gradient")
 BATCH_SIZE = 16  # two 8-lane batches: both cores busy, a bounded number of results in memory
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from lieavg.symbolic.parameters import YEAR_S, SailParameters
@@ -23,12 +21,13 @@ def model_parameters(p: SailParameters, c: Constants | None = None, *, gravity_g
     }  # fmt: skip
 
 
-def orbit_initial_state(p: SailParameters) -> np.ndarray:
-    """(x, y, vx, vy) at the perigee of the §4.2 Keplerian orbit, adimensional (mu = 1)."""
-    a = A0_M / p.L
-    rp = a * (1 - E0)
-    vp = math.sqrt((1 + E0) / (a * (1 - E0)))
-    return np.array([rp, 0.0, 0.0, vp])
+def orbit_initial_state(p: SailParameters, case=None) -> np.ndarray:
+    """(x, y, vx, vy) of the case's initial orbit (default: the perigee of the §4.2 orbit),
+    adimensional (mu = 1, length p.L)."""
+    from lieavg.runtime.case import Orbit
+
+    orbit = case.orbit if case is not None else Orbit(a_km=A0_M / 1e3, e=E0)
+    return orbit.state(p.L)
 
 
 def phi0_of_index(j: int, alpha: float) -> float:
@@ -38,8 +37,9 @@ def phi0_of_index(j: int, alpha: float) -> float:
     return 0.9 * (j + 1) / N_PAPER_ICS * alpha
 
 
-def full_initial_state(p: SailParameters, phi0: float, Phi0: float = 0.0) -> np.ndarray:
-    return np.array([phi0, Phi0, *orbit_initial_state(p), p.lambda0])
+def full_initial_state(p: SailParameters, phi0: float, Phi0: float = 0.0, case=None) -> np.ndarray:
+    """(phi, Phi, x, y, vx, vy, lam) at t = 0; ``case`` gives the orbit (default: §4.2)."""
+    return np.array([phi0, Phi0, *orbit_initial_state(p, case), p.lambda0])
 
 
 def year_fast(c: Constants) -> float:

@@ -41,7 +41,7 @@ def averaged_initial_state(task, p: SailParameters, pars: dict) -> tuple[np.ndar
     from lieavg.symbolic.averaged_model import full_to_averaged
 
     pars = dict(pars)
-    x_full = xp.full_initial_state(p, task.phi0)
+    x_full = xp.full_initial_state(p, task.phi0, case=task.case)
     if task.model == "averaged_const":
         if task.A_eff is None:
             raise ValueError("the constant-area model needs an area factor (Task.A_eff)")
@@ -95,11 +95,11 @@ def integrator_for(task, batch: bool):
 
 def prepare(task) -> dict:
     """Initial state, parameters, span and time unit of a task."""
-    p = SailParameters.from_degrees(task.alpha_deg)
+    p = task.case.sail
     c = constants(p)
     pars = xp.model_parameters(p, c, gravity_gradient=task.gravity_gradient)
     if task.model in ("full_g", "full_piecewise"):
-        y0 = xp.full_initial_state(p, task.phi0)
+        y0 = xp.full_initial_state(p, task.phi0, case=task.case)
         return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_fast(c),
                 "time_unit": c.time_unit_s}  # fmt: skip
     if task.model in ("averaged", "averaged_const"):
@@ -128,9 +128,10 @@ def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
     """Integrate tasks that share model, aperture, span and tolerance in SIMD lanes (Taylor);
     per-task parameters (J, A_eff) ride in the rows of a parameter matrix."""
     first = tasks[0]
-    same = ("model", "alpha_deg", "years", "tol", "order", "averaged_gg", "gravity_gradient")
-    if any(getattr(t, k) != getattr(first, k) for t in tasks for k in same):
-        raise ValueError("a batch must share model, aperture, span, tolerance and order")
+    from lieavg.runtime.ensemble import BATCH_KEYS
+
+    if any(getattr(t, k) != getattr(first, k) for t in tasks for k in BATCH_KEYS):
+        raise ValueError("a batch must share model, case, span, tolerance and order")
     integ = _integrator("taylor", *_model_args(first))
     preps = [prepare(t) for t in tasks]
     y0s = np.array([pr["y0"] for pr in preps])
@@ -153,6 +154,7 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
     summary = {
         "model": traj.model,
         "alpha_deg": task.alpha_deg,
+        "case": task.case.to_dict(),
         "phi0": task.phi0,
         "gravity_gradient": task.gravity_gradient,
         "crossings": int(len(rec)),

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lieavg.runtime.case import Case, paper
 from lieavg.runtime.ensemble import Task, run_ensemble
 from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 from lieavg.runtime.rundir import RunDir
-from lieavg.symbolic.parameters import SailParameters
 
 PAPER_ALPHAS = (35.0, 40.0, 45.0, 60.0)
 
@@ -60,10 +60,20 @@ class Study:
     integrator: str = "auto"
     workers: int | None = None
     scheduler: str | None = None
+    case: Case | None = None  # the sail and orbit (None: the paper's); tasks set alpha
+
+    def base_case(self) -> Case:
+        return self.case if self.case is not None else paper()
+
+    def case_at(self, alpha_deg: float) -> Case:
+        """The study's case at aperture ``alpha_deg``."""
+        base = self.base_case()
+        return base if base.alpha_deg == alpha_deg else base.replace(alpha_deg=alpha_deg)
 
     def rundir(self) -> RunDir:
         identity = {"years": self.years, "tol": self.tol, "gravity_gradient":
-                    self.gravity_gradient, "integrator": self.integrator}  # fmt: skip
+                    self.gravity_gradient, "integrator": self.integrator,
+                    "case": self.base_case().to_dict()}  # fmt: skip
         gg = "gg" if self.gravity_gradient else "nogg"
         tag = f"{self.years:g}y-tol{self.tol:g}-{gg}-{self.integrator}"
         return RunDir(self.out / f"runs-{tag}", identity)
@@ -77,7 +87,8 @@ class Study:
         phi0 = phi0_of_index(j, math.radians(alpha_deg))
         tag = "_".join(f"{k}{v}" for k, v in sorted(kw.items()) if v not in (None, False))
         key = f"{model}_a{alpha_deg:g}_j{j:03d}" + (f"_{tag}" if tag else "")
-        return Task(model=model, alpha_deg=alpha_deg, phi0=phi0, years=self.years, tol=self.tol,
+        return Task(model=model, case=self.case_at(alpha_deg), phi0=phi0, years=self.years,
+                    tol=self.tol,
                     gravity_gradient=self.gravity_gradient, integrator=self.integrator, key=key,
                     **kw)  # fmt: skip
 
@@ -112,7 +123,7 @@ def compare_orders(
     from lieavg.symbolic import averaged
 
     full = study.full(alpha_deg, js)
-    sail = SailParameters.from_degrees(alpha_deg)  # the sail the runs integrate
+    sail = study.case_at(alpha_deg).sail  # the sail the runs integrate
     alpha, eta = sail.alpha, sail.eta
     rows = []
     for order in orders:
@@ -154,7 +165,8 @@ def compare_orders(
                "A_eff_star_periods": full[j].summary["A_eff_star_periods"],
                "mean_Phibar": full[j].summary["mean_Phibar"],
                "stop_reason": full[j].summary["stop_reason"]} for j in js]  # fmt: skip
-    return {"alpha_deg": alpha_deg, "years": study.years, "js": js, "gg_terms": gg_terms,
+    return {"alpha_deg": alpha_deg, "case": study.case_at(alpha_deg).to_dict(),
+            "years": study.years, "js": js, "gg_terms": gg_terms,
             "gravity_gradient": study.gravity_gradient, "orders": rows, "baseline": baseline,
             "baseline_eq34": baseline_eq34, "initial_conditions": per_ic}  # fmt: skip
 

@@ -38,6 +38,7 @@ import sympy as sp
 from scipy import integrate
 
 from . import model
+from .derived_cache import disk_cached
 from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
 from .series import PoissonSeries
 from .series_convert import SeriesCombination, to_series
@@ -58,7 +59,7 @@ def _check_order(order: int) -> int:
     return int(order)
 
 
-@cache
+@disk_cached
 def normalization(
     order: int, gg: bool = False, delta_weight: str = "1", generator: str = "zero_average"
 ) -> Normalization:
@@ -162,7 +163,7 @@ def _negate_coefficients(expr: sp.Expr) -> sp.Expr:
     return sp.Add(*[(-t.coeff(J, 0) if not t.has(J) else -t) for t in sp.Add.make_args(expr)])
 
 
-@cache
+@disk_cached
 def _area_factors(order: int, gg: bool, delta_weight: str) -> tuple[sp.Expr, sp.Expr]:
     a_u, a_perp = model.srp_factors_g()
     A_eff = _negate_coefficients(averaged_observable(a_u, order, gg, Fraction(delta_weight)))
@@ -220,7 +221,7 @@ def area_factor_paper(action: float, alpha_rad: float, eta_value: float) -> floa
 # Maps between (phi, Phi) and the mean variables (J, psi)
 
 
-@cache
+@disk_cached
 def _maps(order: int, gg: bool, delta_weight: str, generator: str):
     nf = normalization(order, gg, delta_weight, generator)
     z = nf.ring.z()

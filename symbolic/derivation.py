@@ -18,6 +18,7 @@ from functools import cache
 
 import sympy as sp
 
+from .derived_cache import disk_cached
 from .symbols import alpha, d, eta, m_b, m_s, p_SR, phi, w
 from .trig import fourier_coefficients
 
@@ -113,7 +114,7 @@ def torque_scale() -> sp.Expr:
     return A_s * p_SR / (2 * (m_b + m_s))
 
 
-@cache
+@disk_cached
 def torque_coefficients() -> TorqueCoefficients:
     """Read k11, k20, k02 off the derived torque by harmonic analysis in phi.
 

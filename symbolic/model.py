@@ -22,6 +22,7 @@ from functools import cache
 import sympy as sp
 
 from .derivation import srp_factor, torque_coefficients
+from .derived_cache import disk_cached
 from .symbols import (
     FULL_G_PARAMS,
     FULL_STATES,
@@ -117,7 +118,7 @@ def srp_acceleration_xy(a_u: sp.Expr, a_perp: sp.Expr) -> tuple[sp.Expr, sp.Expr
     )
 
 
-@cache
+@disk_cached
 def srp_factors_g() -> tuple[sp.Expr, sp.Expr]:
     """(a_u, a_perp) with both panels lit, derived from Eq. 3 (ERRATA item 1)."""
     return srp_factor(REGION_PANELS["both"])
@@ -154,7 +155,7 @@ def switching_functions() -> tuple[sp.Expr, sp.Expr]:
     return panel(1).cos_incidence, panel(-1).cos_incidence
 
 
-@cache
+@disk_cached
 def full_g() -> OdeModel:
     """Region G (|phi| < alpha, both panels lit): Eq. 35 with the corrected SRP factor."""
     tc = torque_coefficients()
@@ -172,7 +173,7 @@ def full_g() -> OdeModel:
     )
 
 
-@cache
+@disk_cached
 def full_piecewise() -> OdeModel:
     """Eq. 10 over all attitudes: regions by which panels face the Sun."""
     tc = torque_coefficients()
@@ -232,7 +233,7 @@ def attitude_potential_g() -> sp.Expr:
     return sp.simplify(V - V.subs(phi, 0) - sp.Rational(1, 2))
 
 
-@cache
+@disk_cached
 def fast_hamiltonian_g() -> sp.Expr:
     """K_eps in region G as a function of (phi, Phi; delta, theta)."""
     return Phi**2 / 2 + attitude_potential_g() + gravity_gradient_potential()

@@ -10,18 +10,35 @@ import math
 from dataclasses import asdict, dataclass
 from functools import cache
 
-import sympy as sp
-
-from .derivation import A_s, inertia_D, torque_coefficients
+from .derived_cache import disk_cached
 from .parameters import SailParameters
-from .symbols import J2, R_E, I_zb, L, alpha, d, eta, h, m_b, m_s, mu, p_SR, w
 
-PHYSICAL_SYMBOLS = (alpha, d, eta, m_b, m_s, w, h, I_zb, p_SR, mu, J2, R_E, L)
+# SymPy is imported only where an expression is built: evaluating the constants of a sail runs
+# code generated once from them (`constants_source`, cached on disk), so `lieavg constants`
+# starts without importing SymPy.
+
+
+def __getattr__(name: str):
+    if name == "PHYSICAL_SYMBOLS":
+        return physical_symbols()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def physical_symbols() -> tuple:
+    """The symbols of `physical_values`, in the same order."""
+    from .symbols import J2, R_E, I_zb, L, alpha, d, eta, h, m_b, m_s, mu, p_SR, w
+
+    return (alpha, d, eta, m_b, m_s, w, h, I_zb, p_SR, mu, J2, R_E, L)
 
 
 @cache
-def symbolic_constants() -> dict[str, sp.Expr]:
+def symbolic_constants() -> dict:
     """Every constant of the adimensional model as an expression in the physical symbols."""
+    import sympy as sp
+
+    from .derivation import A_s, inertia_D, torque_coefficients
+    from .symbols import J2, R_E, I_zb, L, h, m_b, m_s, mu, p_SR, w
+
     tc = torque_coefficients()
     D = inertia_D()
     C = I_zb + D
@@ -46,19 +63,39 @@ def symbolic_constants() -> dict[str, sp.Expr]:
     return {k: v.subs(A_s, w * h) for k, v in exprs.items()}
 
 
-@cache
-def d_min() -> sp.Expr:
+@disk_cached
+def d_min():
     """The offset d where k11 changes sign (Eq. 31), solved from the derived k11 (linear in d)."""
+    import sympy as sp
+
+    from .derivation import torque_coefficients
+    from .symbols import d
+
     k11 = torque_coefficients().k11
     (root,) = sp.solve(sp.Eq(k11, 0), d)
     return sp.simplify(root)
 
 
+@disk_cached
+def constants_source() -> str:
+    """Python source of one function per constant of the physical values (``math`` only)."""
+    import sympy as sp
+    from sympy.printing.pycode import pycode
+
+    xs = sp.symbols(f"x0:{len(physical_symbols())}")
+    sub = dict(zip(physical_symbols(), xs, strict=True))
+    args = ", ".join(map(str, xs))
+    lines = ["import math", "", "FUNCTIONS = {}"]
+    for name, e in symbolic_constants().items():
+        lines.append(f"FUNCTIONS[{name!r}] = lambda {args}: {pycode(e.subs(sub))}")
+    return "\n".join(lines) + "\n"
+
+
 @cache
 def _constant_functions() -> dict:
-    return {
-        n: sp.lambdify(PHYSICAL_SYMBOLS, e, modules="math") for n, e in symbolic_constants().items()
-    }
+    namespace: dict = {}
+    exec(compile(constants_source(), "<lieavg constants>", "exec"), namespace)
+    return namespace["FUNCTIONS"]
 
 
 @dataclass(frozen=True)

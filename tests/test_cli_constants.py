@@ -31,6 +31,14 @@ def test_constants_json_keys_and_values(capsys):
     )
 
 
+def test_constants_default_to_the_papers_case(capsys):
+    assert main(["constants", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["alpha_deg"] == 45.0 and out["case"]["sail"]["m_b"] == 100.0
+    assert out["case"]["orbit"] == {"a_km": 9000.0, "e": 0.25, "omega_deg": 0.0, "nu_deg": 0.0,
+                                    "lambda0_deg": 0.0}  # fmt: skip
+
+
 def test_constants_table_is_readable(capsys):
     assert main(["constants", "--alpha", "60", "--d", "0.1"]) == 0
     out = capsys.readouterr().out
@@ -44,7 +52,8 @@ def test_constants_table_is_readable(capsys):
         (["--alpha", "45", "--eta", "1.5"], "eta"),
         (["--alpha", "45", "--d", "nan"], "finite"),
         (["--alpha", "abc"], "not a number"),
-        ([], "--alpha"),
+        (["--case", "/nonexistent/case.toml"], "--case"),
+        (["--alpha", "45", "--d", "-5"], "sail.d"),  # below d_min: not helio-stable
     ],
 )
 def test_constants_bad_input_one_line_exit_2(argv, fragment):

@@ -11,7 +11,7 @@ from lieavg.runtime.rundir import RunDir
 
 
 def _tasks(n=3, years=0.002):
-    return [Task(model="full_g", alpha_deg=45.0, phi0=0.05 * (k + 1), years=years,
+    return [Task(model="full_g", phi0=0.05 * (k + 1), years=years,
                  gravity_gradient=False, key=f"t{k}") for k in range(n)]  # fmt: skip
 
 

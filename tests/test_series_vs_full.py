@@ -15,7 +15,7 @@ from lieavg.symbolic.parameters import SailParameters
 
 def _run(j, order, integrator="auto", tol=1e-12):
     phi0 = phi0_of_index(j, math.radians(45))
-    summary, _ = simulate(Task(model="full_g", alpha_deg=45.0, phi0=phi0, years=0.01,
+    summary, _ = simulate(Task(model="full_g", phi0=phi0, years=0.01,
                                order=order, gravity_gradient=False, tol=tol,
                                integrator=integrator))  # fmt: skip
     return summary

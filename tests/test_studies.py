@@ -92,7 +92,7 @@ def test_demo_small(tmp_path, capsys):
     J = by["order 8"]["J"]
     a8 = averaged.area_factors_numeric(J, alpha, eta, 8)[0]
     a9 = averaged.area_factors_numeric(J, alpha, eta, 9)[0]
-    tight, _ = simulate(Task(model="full_g", alpha_deg=45.0, phi0=full["phi0"], years=0.002,
+    tight, _ = simulate(Task(model="full_g", phi0=full["phi0"], years=0.002,
                              order=8, gravity_gradient=False, tol=1e-14))  # fmt: skip
     e_run = abs(full["A_eff_star_periods"] - tight["A_eff_star_periods"])
     bound = 2 * abs(a9 - a8) + e_run + tight["steps"] * gamma(4) * abs(a8)

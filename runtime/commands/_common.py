@@ -51,3 +51,47 @@ def alpha_degrees(value: float) -> float:
 def print_json(obj: object) -> None:
     json.dump(obj, sys.stdout, indent=2, allow_nan=True)
     sys.stdout.write("\n")
+
+
+# --- the case (sail and orbit) of a command: --case FILE, overridden by the sail flags --------
+
+SAIL_FLAGS = {"alpha": "alpha_deg", "eta": "eta", "d": "d"}
+
+
+def add_case_arguments(p: argparse.ArgumentParser, flags: tuple[str, ...] = ("alpha",)) -> None:
+    """--case FILE and the sail flags that override it (each default: the case's value)."""
+    from pathlib import Path
+
+    p.add_argument(
+        "--case",
+        type=Path,
+        metavar="FILE",
+        help="case TOML: sail and orbit (lieavg case --template); flags override it",
+    )
+    helps = {
+        "alpha": "aperture angle [deg] (default: the case's, 45)",
+        "eta": "reflectance (default: the case's, 0.8)",
+        "d": "bus offset d [m] (default: the case's, 0)",
+    }
+    for flag in flags:
+        p.add_argument(f"--{flag}", type=finite_float, default=None, help=helps[flag])
+
+
+def case_from_args(args: argparse.Namespace, warn: bool = True):
+    """The case a command runs: the --case file (or the paper's), with the sail flags applied;
+    prints the case's warnings (a weak fast-slow separation) on stderr."""
+    from lieavg.runtime.case import Case, paper
+
+    if getattr(args, "alpha", None) is not None:
+        alpha_degrees(args.alpha)
+    case = Case.from_toml(args.case) if getattr(args, "case", None) else paper()
+    overrides = {
+        key: getattr(args, flag)
+        for flag, key in SAIL_FLAGS.items()
+        if getattr(args, flag, None) is not None
+    }
+    if overrides:
+        case = case.replace(**overrides)
+    if warn:
+        case.warn()
+    return case

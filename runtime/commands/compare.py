@@ -8,12 +8,12 @@ import json
 from pathlib import Path
 
 from lieavg.runtime.commands._common import (
-    alpha_degrees,
+    add_case_arguments,
+    case_from_args,
     comma_list,
     finite_float,
     print_json,
 )
-from lieavg.runtime.errors import UsageError
 
 NAME = "compare"
 HELP = "order-truncation study: area factor and averaged-vs-full orbit errors for each order"
@@ -28,7 +28,7 @@ def order_list(text: str) -> list[int]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--alpha", type=finite_float, required=True, help="aperture [deg]")
+    add_case_arguments(p, ("alpha", "eta", "d"))
     p.add_argument("--orders", type=order_list, default=[1, 2, 4, 8], help="e.g. 1,2,4,8")
     p.add_argument("--ics", type=int, default=6, help="initial conditions spread over j (6)")
     p.add_argument("--years", type=finite_float, default=0.1, help="span in years (0.1)")
@@ -49,21 +49,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lieavg.runtime import plots
-    from lieavg.runtime.studies import Study, compare_orders, spread_indices
+    from lieavg.runtime import api, plots
 
-    alpha_degrees(args.alpha)
-    if not 1 <= args.ics <= 480:
-        raise UsageError(f"--ics {args.ics} must be in 1..480")
-    if not 0 < args.years <= 10:
-        raise UsageError(f"--years {args.years} must be in (0, 10]")
-    if args.gg and args.no_gravity_gradient:
-        raise UsageError("--gg and --no-gravity-gradient contradict each other")
+    case = case_from_args(args)
     out = Path(args.out)
-    study = Study(out, years=args.years, tol=args.tol,
-                  gravity_gradient=not args.no_gravity_gradient,
-                  scheduler=args.scheduler, integrator=args.integrator)  # fmt: skip
-    result = compare_orders(study, args.alpha, args.orders, spread_indices(args.ics), args.gg)
+    result = api.compare(case, args.orders, ics=args.ics, years=args.years, tol=args.tol,
+                         gg=args.gg, gravity_gradient=not args.no_gravity_gradient,
+                         integrator=args.integrator, scheduler=args.scheduler,
+                         out=out).to_dict()  # fmt: skip
     (out / "compare.json").write_text(json.dumps(result, indent=2))
     with open(out / "compare.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -77,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result)
     else:
-        print(f"alpha = {args.alpha:g} deg, {len(result['js'])} initial conditions, "
+        print(f"alpha = {case.alpha_deg:g} deg, {len(result['js'])} initial conditions, "
               f"{args.years:g} year(s); files in {out}/")  # fmt: skip
         print(f"{'row':<18}{'A_eff error':>14}{'max|da|':>12}{'max|de|':>12}{'max|dgam|':>12}")
         for label, r in [(f"order {r['order']}", r) for r in result["orders"]] + [

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from lieavg.runtime.commands._common import alpha_degrees, finite_float, print_json
+from lieavg.runtime.commands._common import add_case_arguments, case_from_args, print_json
 
 NAME = "constants"
 HELP = "derived constants k11, k20, k02, C, D, c1..c4, eps, T, time unit, d_min of one sail"
@@ -12,19 +12,17 @@ ORDER = 10
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--alpha", type=finite_float, required=True, help="aperture angle [deg]")
-    p.add_argument("--d", type=finite_float, default=0.0, help="bus offset d [m] (default 0)")
-    p.add_argument("--eta", type=finite_float, default=0.8, help="reflectance (default 0.8)")
+    add_case_arguments(p, ("alpha", "d", "eta"))
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def compute(alpha_deg: float, d: float, eta: float) -> dict:
-    from lieavg.symbolic.parameters import SailParameters
+def compute(case) -> dict:
+    """The constants of a case's sail (a `Case` is stable: an unstable sail is refused when
+    the case is built, with d_min in the message)."""
     from lieavg.symbolic.scaling import constants
 
-    params = SailParameters.from_degrees(alpha_degrees(alpha_deg), d=d, eta=eta)
-    values = constants(params).as_dict()
-    values["alpha_deg"] = float(alpha_deg)  # as given, not round-tripped through radians
+    values = constants(case.sail).as_dict()
+    values["alpha_deg"] = case.alpha_deg  # as given, not round-tripped through radians
     return values
 
 
@@ -45,9 +43,9 @@ def format_table(values: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    values = compute(args.alpha, args.d, args.eta)
+    values = compute(case_from_args(args))
     if args.json:
-        print_json(values)
+        print_json(values | {"case": case_from_args(args, warn=False).to_dict()})
     else:
         print(format_table(values))
     return 0

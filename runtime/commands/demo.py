@@ -14,7 +14,7 @@ import math
 import time
 from pathlib import Path
 
-from lieavg.runtime.commands._common import alpha_degrees, finite_float
+from lieavg.runtime.commands._common import add_case_arguments, case_from_args, finite_float
 
 NAME = "demo"
 HELP = "the main job: derive, generate, compile, integrate full and averaged, compare"
@@ -22,7 +22,7 @@ ORDER = 0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--alpha", type=finite_float, default=45.0, help="aperture [deg] (45)")
+    add_case_arguments(p, ("alpha",))
     p.add_argument("--j", type=int, default=300, help="Eq. 36 initial condition index (300)")
     p.add_argument("--years", type=finite_float, default=0.02, help="span in years (0.02)")
     p.add_argument("--out", default="lieavg-demo", help="output folder (lieavg-demo)")
@@ -39,10 +39,9 @@ def run(args: argparse.Namespace) -> int:
     from lieavg.runtime.studies import Study, sigma_differences
     from lieavg.symbolic import averaged, model
     from lieavg.symbolic.derivation import torque_coefficients
-    from lieavg.symbolic.parameters import SailParameters
-    from lieavg.symbolic.scaling import constants
 
-    alpha_degrees(args.alpha)
+    case = case_from_args(args)
+    alpha_deg = case.alpha_deg
     if not 0 <= args.j < 480:
         raise UsageError(f"--j {args.j} is outside 0..479")
     if not 0 < args.years <= 1:
@@ -51,31 +50,31 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     tc = torque_coefficients()
     g = model.full_g()
-    p = SailParameters.from_degrees(args.alpha)
-    c = constants(p)
+    p = case.sail
+    c = case.constants()
     _say(f"derived the SRP torque from Eq. 3: M1 = {tc.M1_both} in G; k11 = {c.k11:.10g} m kg, "
          f"k20 = {c.k20:.10g}, k02 = {c.k02:.10g}", start)  # fmt: skip
     _say(f"model {g.name}: states {', '.join(g.state_names)}; "
          f"params {', '.join(g.param_names)}", start)  # fmt: skip
-    _say(f"alpha = {args.alpha:g} deg: c1 = {c.c1:.12g}, eps = {c.eps:.12g}, "
+    _say(f"alpha = {alpha_deg:g} deg: c1 = {c.c1:.12g}, eps = {c.eps:.12g}, "
          f"time unit = {c.time_unit_s:.10g} s", start)  # fmt: skip
     # gravity gradient off: the attitude is then exactly the pendulum the series describes
-    study = Study(out, years=args.years, gravity_gradient=False)
+    study = Study(out, years=args.years, gravity_gradient=False, case=case)
     built = []
     for model_name, order in (("full_g", 8), ("averaged", 1), ("averaged", 8),
                               ("averaged_const", None)):  # fmt: skip
-        task = study.task(model_name, args.alpha, args.j, order=order, A_eff=1.0)
+        task = study.task(model_name, alpha_deg, args.j, order=order, A_eff=1.0)
         kind, _ = integrator_for(task, batch=True)  # what the study's ensemble runs
         label = f"averaged_n{order}" if model_name == "averaged" else model_name
         built.append(f"{label} ({kind})")
     _say("generated and compiled the C of " + ", ".join(built) + " (cached)", start)
-    full = study.full(args.alpha, [args.j])[args.j]
+    full = study.full(alpha_deg, [args.j])[args.j]
     s = full.summary
     _say(f"full system: {s['steps']} steps, {s['crossings']} crossings of Sigma, "
          f"{s['wall_s']:.2f} s", start)  # fmt: skip
     rows, diffs = [], {}
     for order in (1, 8):
-        task = study.task("averaged", args.alpha, args.j, order=order)
+        task = study.task("averaged", alpha_deg, args.j, order=order)
         avg = study.run([task], f"averaged order {order}")[task.key]
         J = avg.summary["J"]
         A, _, om = averaged.area_factors_numeric(J, p.alpha, p.eta, order)
@@ -85,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
                      "max_da": d["max_da"], "max_de": d["max_de"],
                      "max_dgamma": d["max_dgamma"]})  # fmt: skip
     a34 = averaged.area_factor_paper(s["mean_Phibar"], p.alpha, p.eta)
-    task = study.task("averaged_const", args.alpha, args.j, A_eff=a34)
+    task = study.task("averaged_const", alpha_deg, args.j, A_eff=a34)
     base = study.run([task], "Eq. 38 with Eq. 34")[task.key]
     d = sigma_differences(full, base)
     diffs["Eq. 38 + Eq. 34"] = d
@@ -96,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     _say("averaged systems integrated", start)
 
     print()
-    print(f"alpha = {args.alpha:g} deg, j = {args.j} (phi0 = {s['phi0']:.6f} rad), "
+    print(f"alpha = {alpha_deg:g} deg, j = {args.j} (phi0 = {s['phi0']:.6f} rad), "
           f"{args.years:g} year, gravity gradient off")  # fmt: skip
     print(f"measured in the full run: omega = {measured['omega']:.12f}, "
           f"A_eff* = {measured['A_eff']:.12f}")  # fmt: skip
@@ -106,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         om_err = abs(r["omega"] - measured["omega"]) if not math.isnan(r["omega"]) else math.nan
         print(f"{r['row']:<16}{om_err:>12.2e}{abs(r['A_eff'] - measured['A_eff']):>12.2e}"
               f"{r['max_da']:>11.2e}{r['max_de']:>11.2e}{r['max_dgamma']:>11.2e}")  # fmt: skip
-    result = {"alpha_deg": args.alpha, "j": args.j, "years": args.years,
+    result = {"alpha_deg": alpha_deg, "case": case.to_dict(), "j": args.j, "years": args.years,
               "measured": measured, "rows": rows, "full": s}  # fmt: skip
     (out / "demo.json").write_text(json.dumps(result, indent=2))
 
@@ -120,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     for ax in axes:
         ax.set_xlabel("iterate on Sigma")
         ax.legend(fontsize=8)
-    fig.suptitle(f"averaged vs full, alpha = {args.alpha:g} deg, j = {args.j}")
+    fig.suptitle(f"averaged vs full, alpha = {alpha_deg:g} deg, j = {args.j}")
     fig.tight_layout()
     png = plots.save(fig, out / "demo.png")
     plt.close(fig)

@@ -16,7 +16,12 @@ import argparse
 import math
 from pathlib import Path
 
-from lieavg.runtime.commands._common import finite_float, nonnegative_int
+from lieavg.runtime.commands._common import (
+    add_case_arguments,
+    case_from_args,
+    finite_float,
+    nonnegative_int,
+)
 from lieavg.runtime.errors import UsageError
 
 NAME = "export"
@@ -32,23 +37,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gg", action="store_true", help="averaged model with gravity-gradient terms")
     p.add_argument("--model", choices=FULL_MODELS, help="export a full model instead")
     p.add_argument("--out", type=Path, required=True, help="bundle folder")
-    p.add_argument("--alpha", type=finite_float, default=45.0, help="example's alpha [deg]")
+    add_case_arguments(p, ("alpha", "eta", "d"))
     p.add_argument("--J", type=finite_float, default=0.05, help="example's J (averaged)")
     p.add_argument("--force", action="store_true", help="write into a non-bundle, non-empty dir")
 
 
-def example_setup(model, alpha_deg: float = 45.0, J: float = 0.05) -> dict:
-    """Parameter values, initial state and span of the example driver for a model."""
+def example_setup(
+    model, alpha_deg: float = 45.0, J: float = 0.05, case=None, orbit_from_case: bool = True
+) -> dict:
+    """Parameter values, initial state and span of the example driver for a model: the case's
+    sail and (``orbit_from_case``) initial orbit; without a case the paper's sail at
+    ``alpha_deg``; without the case's orbit a circular one at r = 1."""
+    from lieavg.runtime.case import paper
     from lieavg.runtime.experiment import model_parameters
-    from lieavg.symbolic.parameters import SailParameters
-    from lieavg.symbolic.scaling import constants
 
-    p = SailParameters.from_degrees(alpha_deg)
-    c = constants(p)
-    if not c.stable:
-        raise UsageError(f"--alpha {alpha_deg}: that sail is not helio-stable (k11 <= 0)")
+    if case is None:
+        base = paper()
+        case = base if alpha_deg == base.alpha_deg else base.replace(alpha_deg=alpha_deg)
+        orbit_from_case = False
+    orbit = case.orbit_state() if orbit_from_case else (1.0, 0.0, 0.0, 1.0)
+    alpha_deg = case.alpha_deg
+    p = case.sail
+    c = case.constants()
     values = model_parameters(p, c) | {"J": J}
-    x0 = {"phi": 0.1, "Phi": 0.0, "x": 1.0, "y": 0.0, "vx": 0.0, "vy": 1.0, "lam": 0.0}
+    x0 = {k: float(v) for k, v in zip(("x", "y", "vx", "vy"), orbit, strict=True)}
+    x0 |= {"phi": min(0.1, 0.5 * p.alpha), "Phi": 0.0, "lam": p.lambda0}
     slow = model.time.name == "tau"
     # One orbit (2 pi in slow time); the full models run in fast time t = tau / eps.
     t_end = 2 * math.pi if slow else 2 * math.pi / c.eps
@@ -59,6 +72,7 @@ def example_setup(model, alpha_deg: float = 45.0, J: float = 0.05) -> dict:
         "n_steps": 4000 if slow else 200000,
         "n_print": 100,
         "alpha_deg": alpha_deg,
+        "case": case.to_dict(),
     }
 
 
@@ -121,6 +135,7 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     marker = {
         "generator": GENERATOR_VERSION,
         "model": model.name,
+        "case": setup.get("case"),
         "files": {k: sha256_bytes(v) for k, v in sorted(files.items())},
     }
     files[MARKER] = (json.dumps(marker, indent=2, sort_keys=True) + "\n").encode()
@@ -155,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
         from lieavg.symbolic.averaged_model import averaged_model
 
         model = averaged_model(args.order, gg=args.gg)
-    if not 0.0 < args.alpha < 90.0:
-        raise UsageError(f"--alpha {args.alpha} deg is outside the allowed range (0, 90) deg")
-    export_bundle(model, args.out, example_setup(model, args.alpha, args.J), force=args.force)
+    case = case_from_args(args)
+    setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
+    export_bundle(model, args.out, setup, force=args.force)
     return 0

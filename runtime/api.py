@@ -1,0 +1,205 @@
+"""The public Python API, re-exported by ``import lieavg`` (docs/api.md).
+
+Each function takes a `Case` (None: the paper's) and returns a `Result`: the fields of the
+matching CLI command's JSON output as attributes, its arrays, and ``to_dict()``. The CLI
+commands are thin layers over these functions.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from lieavg.runtime.case import Case, CaseError, paper
+from lieavg.runtime.errors import UsageError
+
+MODEL_KINDS = {"full": "full_g", "piecewise": "full_piecewise", "averaged": "averaged"}
+INTEGRATORS = ("auto", "dop853", "taylor")
+
+
+class Result:
+    """A command's result: ``r.A_eff``, ``r["A_eff"]``, ``r.arrays["records"]``, ``r.to_dict()``."""
+
+    def __init__(self, fields: dict, arrays: dict[str, np.ndarray] | None = None):
+        self._fields = dict(fields)
+        self.arrays = dict(arrays or {})
+
+    def __getattr__(self, name: str):
+        fields = self.__dict__.get("_fields", {})
+        if name in fields:
+            return fields[name]
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(f"no field {name!r}; fields: {', '.join(fields)}")
+
+    def __getitem__(self, name: str):
+        return self._fields[name]
+
+    def __dir__(self):
+        return [*super().__dir__(), *self._fields, *self.arrays]
+
+    def keys(self):
+        return self._fields.keys()
+
+    def to_dict(self) -> dict:
+        """The JSON-able fields (what ``--json`` prints)."""
+        return dict(self._fields)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k}={v!r}" for k, v in list(self._fields.items())[:6])
+        return f"Result({shown}, ...)"
+
+
+def _case(case: Case | None) -> Case:
+    if case is None:
+        return paper()
+    if not isinstance(case, Case):
+        raise TypeError(f"case must be a lieavg.Case, not {type(case).__name__}")
+    return case
+
+
+def make_task(
+    case: Case | None = None,
+    model: str = "full",
+    *,
+    order: int = 8,
+    phi0: float | None = None,
+    j: int | None = None,
+    years: float = 1.0,
+    tol: float = 1e-12,
+    gravity_gradient: bool = True,
+    integrator: str = "auto",
+):
+    """The `ensemble.Task` of one trajectory, validated (what `simulate` runs)."""
+    from lieavg.runtime.ensemble import Task
+    from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
+
+    case = _case(case)
+    if model not in MODEL_KINDS:
+        raise UsageError(f"model {model!r}: allowed {', '.join(MODEL_KINDS)}")
+    if integrator not in INTEGRATORS:
+        raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
+    if isinstance(order, bool) or not isinstance(order, int) or order < 0:
+        raise UsageError(f"order {order!r} must be an integer >= 0")
+    if model == "averaged" and order < 1:
+        raise UsageError("the averaged model needs an averaging order >= 1")
+    alpha = case.sail.alpha
+    if (phi0 is None) == (j is None):
+        raise UsageError("give exactly one of phi0 (initial attitude [rad]) or j (Eq. 36 index)")
+    if j is not None:
+        if not 0 <= j < N_PAPER_ICS:
+            raise UsageError(f"--j {j} is outside 0..{N_PAPER_ICS - 1}")
+        phi0 = phi0_of_index(j, alpha)
+    elif not (isinstance(phi0, int | float) and math.isfinite(phi0)):
+        raise CaseError("phi0", phi0, "a finite number [rad]")
+    elif model != "piecewise":
+        case.check_attitude(phi0)
+    if not (isinstance(years, int | float) and math.isfinite(years) and years > 0):
+        raise UsageError(f"--years {years} must be positive")
+    if not 1e-15 <= tol <= 1e-3:
+        raise UsageError(f"--tol {tol} must be in [1e-15, 1e-3]")
+    kind = MODEL_KINDS[model]
+    return Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
+                order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
+                key=f"{kind}_a{case.alpha_deg:g}_phi{phi0:.12g}")  # fmt: skip
+
+
+def simulate(case: Case | None = None, model: str = "full", **kw) -> Result:
+    """One trajectory (``model``: full, piecewise or averaged), with its analysis against the
+    series. Keywords: order (averaging order, default 8), phi0 or j, years (1), tol (1e-12),
+    gravity_gradient (True), integrator (auto, dop853, taylor). Arrays: records (one row per
+    crossing of Sigma), elements (a, e, gamma on Sigma), y_end."""
+    from lieavg.runtime.simulate import simulate as run_task
+
+    task = make_task(case, model, **kw)
+    summary, arrays = run_task(task)
+    result = Result(summary, arrays)
+    result.task = task
+    return result
+
+
+def area_factors(
+    case: Case | None = None,
+    order: int = 8,
+    J: float = 0.05,
+    *,
+    delta: float = 0.0,
+    theta: float = 0.0,
+    delta_weight: str = "1",
+) -> Result:
+    """A_eff, A_perp and omega of the order-N averaged model at mean action J (the case's
+    aperture and reflectance), and Eq. 34 at the same J."""
+    import time
+
+    from lieavg.runtime.commands.series import MAX_ORDER
+    from lieavg.runtime.commands.series import delta_weight as parse_weight
+    from lieavg.symbolic import averaged
+
+    case = _case(case)
+    if isinstance(order, bool) or not isinstance(order, int) or order < 0:
+        raise UsageError(f"--order {order!r} must be an integer >= 0")
+    if order > MAX_ORDER:
+        raise UsageError(f"--order {order} is too large; allowed 0..{MAX_ORDER}")
+    if delta < 0:
+        raise UsageError(f"--delta {delta} is negative; delta = eps^2 c2 / r^3 >= 0")
+    w = parse_weight(delta_weight)
+    a, eta = case.sail.alpha, case.sail.eta
+    jmax = averaged.libration_action_limit(a)
+    if not 0.0 <= J < jmax:
+        raise UsageError(
+            f"--action {J} is outside the libration domain of G for alpha = "
+            f"{case.alpha_deg:g} deg: allowed 0 <= J < {jmax:.10g} (the pendulum orbit "
+            "reaching |phi| = alpha)"
+        )
+    t0 = time.perf_counter()
+    A_eff, A_perp, omega = averaged.area_factors_numeric(J, a, eta, order, delta, theta, w)
+    return Result({
+        "alpha_deg": case.alpha_deg, "eta": eta, "order": order, "action": J,
+        "delta": delta, "theta": theta, "A_eff": A_eff, "A_perp": A_perp,
+        "A_eff_paper": averaged.area_factor_paper(J, a, eta), "omega": omega, "J_max": jmax,
+        "seconds": time.perf_counter() - t0, "case": case.to_dict(),
+    })  # fmt: skip
+
+
+def compare(
+    case: Case | None = None,
+    orders=(1, 2, 4, 8),
+    *,
+    ics: int = 6,
+    years: float = 0.1,
+    tol: float = 1e-12,
+    gg: bool = False,
+    gravity_gradient: bool = True,
+    integrator: str = "auto",
+    scheduler: str | None = None,
+    out: str | Path | None = None,
+) -> Result:
+    """The order-truncation study on the case: for each averaging order, the area-factor error
+    against the full runs and the averaged-vs-full orbit differences on Sigma, with the paper's
+    baselines. ``out``: where the runs are kept (None: a temporary folder, removed after)."""
+    from lieavg.runtime.studies import Study, compare_orders, spread_indices
+
+    case = _case(case)
+    orders = sorted({int(o) for o in orders})
+    if not orders or any(o < 1 or o > 40 for o in orders):
+        raise UsageError(f"orders {orders} must be integers in 1..40")
+    if not 1 <= ics <= 480:
+        raise UsageError(f"--ics {ics} must be in 1..480")
+    if not 0 < years <= 10:
+        raise UsageError(f"--years {years} must be in (0, 10]")
+    if gg and not gravity_gradient:
+        raise UsageError("--gg and --no-gravity-gradient contradict each other")
+
+    def run(folder: Path) -> dict:
+        study = Study(folder, years=years, tol=tol, gravity_gradient=gravity_gradient,
+                      scheduler=scheduler, integrator=integrator, case=case)  # fmt: skip
+        return compare_orders(study, case.alpha_deg, orders, spread_indices(ics), gg)
+
+    if out is not None:
+        return Result(run(Path(out)))
+    with tempfile.TemporaryDirectory(prefix="lieavg-compare-") as tmp:
+        return Result(run(Path(tmp)))

@@ -1,0 +1,92 @@
+"""Derived symbolic results kept on disk, so that a command does not re-derive the model.
+
+`disk_cached` wraps a pure function of hashable arguments: the first call in a process looks for
+``$XDG_CACHE_HOME/lieavg/derived/<function>-<key>.pkl`` and derives only on a miss. The key
+hashes the function's name, its arguments, the SymPy version and the code of the whole symbolic
+package, so an edited derivation never reads a stale result. A file that does not load (cut
+short, from another layout) is derived again and replaced; files are written atomically.
+``LIEAVG_DERIVED_CACHE=0`` switches the disk cache off (every process derives).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.resources
+import os
+import pickle
+import tempfile
+from pathlib import Path
+
+
+def cache_root() -> Path:
+    """``$XDG_CACHE_HOME/lieavg`` (or ``~/.cache/lieavg``): every cache of lieavg lives here."""
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "lieavg"
+
+
+@functools.cache
+def code_hash() -> str:
+    """sha256 of the symbolic package's sources and the SymPy version."""
+    from importlib.metadata import version
+
+    h = hashlib.sha256(version("sympy").encode())
+    root = importlib.resources.files("lieavg.symbolic")
+    for p in sorted(root.iterdir(), key=lambda q: q.name):
+        if p.name.endswith(".py"):
+            h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def enabled() -> bool:
+    return os.environ.get("LIEAVG_DERIVED_CACHE", "1") != "0"
+
+
+def _path(name: str, args: tuple, kwargs: dict) -> Path:
+    key = hashlib.sha256(repr((name, args, sorted(kwargs.items()), code_hash())).encode())
+    return cache_root() / "derived" / f"{name}-{key.hexdigest()[:32]}.pkl"
+
+
+def _load(path: Path):
+    try:
+        with open(path, "rb") as fh:
+            return True, pickle.load(fh)
+    except FileNotFoundError:
+        return False, None
+    except Exception:  # truncated or foreign file: derive again and replace it
+        return False, None
+
+
+def _store(path: Path, value: object) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                pickle.dump(value, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    except (OSError, pickle.PicklingError, TypeError):
+        pass  # a read-only or full cache, or a value that does not pickle: derived next time
+
+
+def disk_cached(fn):
+    """Memoise ``fn`` in the process and on disk (see the module docstring)."""
+    name = f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__qualname__}"
+
+    @functools.cache
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        if not enabled():
+            return fn(*args, **kwargs)
+        path = _path(name, args, kwargs)
+        hit, value = _load(path)
+        if hit:
+            return value
+        value = fn(*args, **kwargs)
+        _store(path, value)
+        return value
+
+    return wrapper
