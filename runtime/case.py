@@ -14,7 +14,7 @@ import functools
 import math
 import sys
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -100,7 +100,8 @@ class Case:
 
     sail: SailParameters
     orbit: Orbit
-    inertia_given: bool = False  # I_zeta_b given, not the cube of mass m_b
+    # I_zeta_b given, not the cube of mass m_b: how replace() treats it, not a physical value
+    inertia_given: bool = field(default=False, compare=False)
     alpha_deg: float | None = None  # the aperture as given (degrees(radians(x)) may not be x)
 
     def __post_init__(self) -> None:
@@ -222,6 +223,8 @@ class Case:
             lines.append(f"[{table}]")
             for k, v in self.to_dict()[table].items():
                 text = f"{k} = {v!r}"
+                if k == "I_zeta_b" and not self.inertia_given:
+                    text = "# " + text  # follows m_b and bus_side
                 lines.append(f"{text:<28} # {doc[k]}" if comments else text)
             lines.append("")
         return "\n".join(lines)

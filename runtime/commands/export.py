@@ -160,6 +160,7 @@ def export_bundle(model, out: Path, setup: dict, force: bool = False) -> list[st
 def run(args: argparse.Namespace) -> int:
     if (args.order is None) == (args.model is None):
         raise UsageError("give exactly one of --order N (averaged model) or --model NAME")
+    case = case_from_args(args)  # validated before any model is built or file written
     if args.model is not None:
         from lieavg.symbolic.model import MODELS
 
@@ -170,7 +171,6 @@ def run(args: argparse.Namespace) -> int:
         from lieavg.symbolic.averaged_model import averaged_model
 
         model = averaged_model(args.order, gg=args.gg)
-    case = case_from_args(args)
     setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
     export_bundle(model, args.out, setup, force=args.force)
     return 0
