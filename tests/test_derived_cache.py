@@ -1,0 +1,96 @@
+"""The disk cache of derived symbolic results: a hit does not re-derive, a damaged file is
+derived again, and the cached model equals the derived one."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+
+from lieavg.symbolic import derived_cache
+from lieavg.symbolic.derived_cache import disk_cached
+
+CALLS: list[int] = []
+
+
+@disk_cached
+def _square(n: int) -> int:
+    CALLS.append(n)
+    return n * n
+
+
+def _new_process():
+    _square.cache_clear()  # what a new process starts with: only the disk
+
+
+def test_a_hit_does_not_rederive(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    CALLS.clear()
+    _new_process()
+    assert _square(7) == 49 and CALLS == [7]
+    _new_process()
+    assert _square(7) == 49 and CALLS == [7]  # from the file
+    assert _square(8) == 64 and CALLS == [7, 8]  # another argument, another file
+    files = sorted((tmp_path / "lieavg" / "derived").iterdir())
+    assert len(files) == 2 and all(f.name.startswith("test_derived_cache._square-") for f in files)
+
+
+def test_a_damaged_file_is_derived_again(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    CALLS.clear()
+    _new_process()
+    _square(3)
+    (f,) = (tmp_path / "lieavg" / "derived").iterdir()
+    f.write_bytes(f.read_bytes()[:2])  # cut short
+    _new_process()
+    assert _square(3) == 9 and CALLS == [3, 3]
+    assert pickle.loads(f.read_bytes()) == 9  # replaced by a good one
+
+
+def test_switched_off(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("LIEAVG_DERIVED_CACHE", "0")
+    CALLS.clear()
+    _new_process()
+    _square(2)
+    _new_process()
+    _square(2)
+    assert CALLS == [2, 2] and not (tmp_path / "lieavg").exists()
+
+
+def test_key_follows_the_symbolic_code():
+    h = derived_cache.code_hash()
+    assert len(h) == 64 and h == derived_cache.code_hash()
+
+
+def test_cached_model_is_the_derived_one(tmp_path):
+    # a fresh cache: the first process derives and stores; the second must load the same
+    # expressions without deriving (the harmonic analysis is made to fail there)
+    env = {"XDG_CACHE_HOME": str(tmp_path)}
+    derive = (
+        "from lieavg.symbolic import model; import pickle, sys; "
+        "sys.stdout.buffer.write(pickle.dumps((model.full_g().rhs, model.full_piecewise().rhs)))"
+    )
+    load = (
+        "import lieavg.symbolic.trig as t\n"
+        "def boom(*a, **k): raise AssertionError('re-derived')\n"
+        "t.fourier_coefficients = boom\n"
+        "import lieavg.symbolic.derivation as d; d.fourier_coefficients = boom\n" + derive
+    )
+    import os
+
+    first = subprocess.run([sys.executable, "-c", derive], env=os.environ | env,
+                           capture_output=True, check=True)  # fmt: skip
+    second = subprocess.run([sys.executable, "-c", load], env=os.environ | env,
+                            capture_output=True, check=False)  # fmt: skip
+    assert second.returncode == 0, second.stderr.decode()
+    assert pickle.loads(first.stdout) == pickle.loads(second.stdout)
+
+
+def test_poisson_series_pickle_round_trip():
+    from lieavg.symbolic import averaged
+
+    nf = averaged.normalization(4, True)
+    back = pickle.loads(pickle.dumps(nf))
+    assert back.normal_form == nf.normal_form and back.ring == nf.ring
+    assert all(a == b for (_, a), (_, b) in zip(back.generators, nf.generators, strict=True))
