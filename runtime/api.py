@@ -137,7 +137,7 @@ def area_factors(
 
     from lieavg.runtime.commands.series import MAX_ORDER
     from lieavg.runtime.commands.series import delta_weight as parse_weight
-    from lieavg.symbolic import averaged
+    from lieavg.symbolic import series_numeric as averaged
 
     case = _case(case)
     if isinstance(order, bool) or not isinstance(order, int) or order < 0:

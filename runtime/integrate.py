@@ -153,6 +153,34 @@ def _generator_code() -> dict[str, str]:
             if p.name.endswith(".py")}  # fmt: skip
 
 
+def _source_path(key: str):
+    return ccompile.cache_dir() / "sources" / f"{key}.json"
+
+
+def _read_source(path):
+    """The cached `IntegratorSource` at ``path``, or None (absent, unreadable, another layout)."""
+    import json
+
+    from lieavg.symbolic.sources import IntegratorSource
+
+    try:
+        fields = json.loads(path.read_text())
+        for name in ("state_names", "param_names", "quad_names"):
+            fields[name] = tuple(fields[name])
+        return IntegratorSource(**fields)
+    except (OSError, ValueError, TypeError):
+        return None
+
+
+def _write_source(path, src) -> None:
+    import dataclasses
+    import json
+
+    from lieavg.runtime.rundir import write_atomic
+
+    write_atomic(path, json.dumps(dataclasses.asdict(src)).encode())
+
+
 def cached_source(m, kind: str = "dop853", build=None):
     """The integrator source of model ``m`` (``kind`` names the generator, ``build`` makes it;
     default: the DOP853 integrator), from the on-disk cache when its inputs match.
@@ -162,10 +190,6 @@ def cached_source(m, kind: str = "dop853", build=None):
     templates, the code of the symbolic package that emits it), so a changed input never
     reuses a stale file.
     """
-    import dataclasses
-    import json
-
-    from lieavg.runtime.rundir import write_atomic
     from lieavg.symbolic import emit_integrator
     from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_text
     from lieavg.symbolic.emit_c import template_sources
@@ -175,42 +199,56 @@ def cached_source(m, kind: str = "dop853", build=None):
         [(r.name, r.index, r.lit, r.rhs, r.srp) for r in m.regions],
         template_sources(None), _generator_code(),
     )  # fmt: skip
-    path = ccompile.cache_dir() / "sources" / f"{key}.json"
-    if path.exists():
-        try:
-            fields = json.loads(path.read_text())
-            for name in ("state_names", "param_names", "quad_names"):
-                fields[name] = tuple(fields[name])
-            return emit_integrator.IntegratorSource(**fields)
-        except (ValueError, TypeError):
-            pass  # unreadable or from another layout: rebuild below
-    src = (build or emit_integrator.integrator_source)(m)
-    write_atomic(path, json.dumps(dataclasses.asdict(src)).encode())
+    path = _source_path(key)
+    src = _read_source(path)
+    if src is None:
+        src = (build or emit_integrator.integrator_source)(m)
+        _write_source(path, src)
+    return src
+
+
+def _identity_key(kind: str, key) -> str:
+    """A source's cache key from the model's identity instead of its equations: the identity,
+    the symbolic package's code (which derives the equations and emits the C) and the
+    templates determine the source as fully as the equations do."""
+    import hashlib
+    import importlib.resources
+
+    from lieavg.symbolic.derived_cache import code_hash
+
+    h = hashlib.sha256(repr((kind, key)).encode() + code_hash().encode())
+    root = importlib.resources.files("lieavg.templates")
+    for p in sorted(root.iterdir(), key=lambda q: q.name):
+        if p.name.endswith(".j2"):
+            h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    return "id-" + h.hexdigest()
+
+
+def source_of(key, kind: str = "dop853", build=None):
+    """The integrator source of the model named by ``key`` (a `registry.ModelKey`): from the
+    identity-keyed cache without building the model (no SymPy), else through `cached_source`."""
+    path = _source_path(_identity_key(kind, key))
+    src = _read_source(path)
+    if src is None:
+        from lieavg.symbolic.registry import model_object
+
+        src = cached_source(model_object(key), kind, build)
+        _write_source(path, src)
     return src
 
 
 @cache
 def integrator(model_name: str, order: int | None = None, gg: bool = False) -> Integrator:
-    """The compiled integrator of a named model (built once per process, cached on disk)."""
-    from lieavg.symbolic import model
+    """The compiled integrator of a named model (built once per process, cached on disk);
+    ``order``: the averaging order of the averaged model."""
+    from lieavg.symbolic.registry import model_key, model_object
 
-    if model_name in ("full_g", "full_piecewise"):
-        m = model.MODELS[model_name]()
-    elif model_name == "averaged":
-        from lieavg.symbolic.averaged_model import averaged_model
-
-        m = averaged_model(order, gg=gg)
-    elif model_name == "averaged_const":
-        from lieavg.symbolic.baseline_model import constant_area_model
-
-        m = constant_area_model()
-    else:
-        raise ValueError(f"no integrator for model {model_name!r}")
+    key = model_key(model_name, order, gg)
     try:
-        return Integrator(cached_source(m))
+        return Integrator(source_of(key))
     except ccompile.CompilerError as exc:
         if "no C compiler" not in str(exc):
             raise
         from lieavg.runtime.fallback import FallbackIntegrator
 
-        return FallbackIntegrator(m, reason=str(exc))
+        return FallbackIntegrator(model_object(key), reason=str(exc))

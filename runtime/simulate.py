@@ -10,12 +10,13 @@ import numpy as np
 from lieavg.runtime import experiment as xp
 from lieavg.runtime.integrate import integrator
 from lieavg.symbolic.parameters import SailParameters
+from lieavg.symbolic.registry import AVERAGED_KINDS
 from lieavg.symbolic.scaling import constants
 
 
 def series_predictions(alpha: float, eta: float, phi0: float, Phi0: float, order: int) -> dict:
     """J of the initial attitude and the order-N series at that J (frozen pendulum, no gg)."""
-    from lieavg.symbolic import averaged
+    from lieavg.symbolic import series_numeric as averaged
 
     J = averaged.mean_action(phi0, Phi0, order)
     A_eff, A_perp, omega = averaged.area_factors_numeric(J, alpha, eta, order)
@@ -24,7 +25,7 @@ def series_predictions(alpha: float, eta: float, phi0: float, Phi0: float, order
 
 def series_at_mean_phibar(alpha: float, eta: float, mean_phibar: float, order: int) -> dict:
     """The series at the J* whose averaged Phibar is the run's (see symbolic.inversion)."""
-    from lieavg.symbolic import averaged
+    from lieavg.symbolic import series_numeric as averaged
     from lieavg.symbolic.inversion import action_of_mean_phibar
 
     Js = action_of_mean_phibar(mean_phibar, order, alpha)
@@ -73,24 +74,34 @@ def resolve_integrator(choice: str, model: str, batch: bool) -> str:
         ccompile.find_compiler()
     except ccompile.CompilerError:
         return "dop853"
-    if model in ("averaged", "averaged_const") or batch:
+    if model in AVERAGED_KINDS or batch:
         return "taylor"
     return "dop853"
 
 
-def _integrator(kind: str, model: str, order: int | None, gg: bool):
+def model_key_of(task):
+    """The `registry.ModelKey` of a task's model (the averaged model's averaging order
+    defaults to 1)."""
+    from lieavg.symbolic.registry import model_key
+
+    if task.model == "averaged":
+        return model_key("averaged", task.order or 1, task.averaged_gg)
+    return model_key(task.model)
+
+
+def _integrator(kind: str, key):
+    args = (key.kind, key.averaging_order, key.gg)
     if kind == "taylor":
         from lieavg.runtime.taylor import taylor_integrator
 
-        return taylor_integrator(model, order, gg) if model == "averaged" else \
-            taylor_integrator(model)  # fmt: skip
-    return integrator(model, order, gg) if model == "averaged" else integrator(model)
+        return taylor_integrator(*args)
+    return integrator(*args)
 
 
 def integrator_for(task, batch: bool):
     """(kind, compiled integrator) that runs ``task`` alone (batch=False) or in an ensemble."""
     kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch)
-    return kind, _integrator(kind, *_model_args(task))
+    return kind, _integrator(kind, model_key_of(task))
 
 
 def prepare(task) -> dict:
@@ -98,21 +109,13 @@ def prepare(task) -> dict:
     p = task.case.sail
     c = constants(p)
     pars = xp.model_parameters(p, c, gravity_gradient=task.gravity_gradient)
-    if task.model in ("full_g", "full_piecewise"):
+    if model_key_of(task).full:
         y0 = xp.full_initial_state(p, task.phi0, case=task.case)
         return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_fast(c),
                 "time_unit": c.time_unit_s}  # fmt: skip
-    if task.model in ("averaged", "averaged_const"):
-        y0, pars = averaged_initial_state(task, p, pars)
-        return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_slow(c),
-                "time_unit": c.T_s}  # fmt: skip
-    raise ValueError(f"unknown model {task.model!r}")
-
-
-def _model_args(task) -> tuple[str, int | None, bool]:
-    if task.model == "averaged":
-        return "averaged", task.order or 1, task.averaged_gg
-    return task.model, None, False
+    y0, pars = averaged_initial_state(task, p, pars)
+    return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_slow(c),
+            "time_unit": c.T_s}  # fmt: skip
 
 
 def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
@@ -132,7 +135,7 @@ def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
 
     if any(getattr(t, k) != getattr(first, k) for t in tasks for k in BATCH_KEYS):
         raise ValueError("a batch must share model, case, span, tolerance and order")
-    integ = _integrator("taylor", *_model_args(first))
+    integ = _integrator("taylor", model_key_of(first))
     preps = [prepare(t) for t in tasks]
     y0s = np.array([pr["y0"] for pr in preps])
     pm = np.array([integ.params_vector(pr["pars"]) for pr in preps])
@@ -167,7 +170,7 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
         "integrator": kind,
         "wall_s": wall,
     }
-    if task.model in ("full_g", "full_piecewise"):
+    if model_key_of(task).full:
         nq = len(traj.quad_names)
         sigma_a_u = rec[:, 1 + ns + nq + traj.quad_names.index("a_u")] if len(rec) else []
         summary |= {

@@ -51,11 +51,11 @@ SMALL_MODEL_LANES = 16
 
 
 def default_lanes(m) -> int:
-    """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES)."""
-    from lieavg.symbolic.emit_taylor import has_attitude
-
+    """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES); ``m`` a
+    `registry.ModelKey` or a model object."""
+    attitude = m.has_attitude if hasattr(m, "has_attitude") else "Phi" in m.state_names
     wide = "avx512f" in isa.features()
-    return SMALL_MODEL_LANES if wide and not has_attitude(m) else DEFAULT_LANES
+    return SMALL_MODEL_LANES if wide and not attitude else DEFAULT_LANES
 
 
 # A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)
@@ -339,8 +339,13 @@ class TaylorIntegrator:
         if self._batch_source is None:
             from lieavg.symbolic import emit_taylor
 
+            m = self._model_obj
+            if hasattr(m, "kind"):  # a registry.ModelKey
+                from lieavg.symbolic.registry import model_object
+
+                m = model_object(m)
             self._batch_source = emit_taylor.taylor_source(
-                self._model_obj, real=self.real, lanes=self.lanes, with_coeffs=False
+                m, real=self.real, lanes=self.lanes, with_coeffs=False
             )
         return self._batch_source
 
@@ -364,22 +369,6 @@ def _longest_first(est: np.ndarray, threads: int) -> list[np.ndarray]:
     return [np.array(q, dtype=int) for q in parts if q]
 
 
-def _model(model_name: str, order: int | None, gg: bool):
-    from lieavg.symbolic import model
-
-    if model_name in ("full_g", "full_piecewise"):
-        return model.MODELS[model_name]()
-    if model_name == "averaged":
-        from lieavg.symbolic.averaged_model import averaged_model
-
-        return averaged_model(order, gg=gg)
-    if model_name == "averaged_const":
-        from lieavg.symbolic.baseline_model import constant_area_model
-
-        return constant_area_model()
-    raise ValueError(f"no Taylor integrator for model {model_name!r}")
-
-
 @cache
 def taylor_integrator(
     model_name: str,
@@ -392,14 +381,18 @@ def taylor_integrator(
     """The compiled Taylor integrator of a named model (built once per process, cached on
     disk). ``order`` is the averaging order of the averaged model, not the Taylor order;
     ``lanes`` those of the batch kernel (default: `default_lanes`)."""
-    from lieavg.runtime.integrate import cached_source
-    from lieavg.symbolic import emit_taylor
+    from lieavg.runtime.integrate import source_of
+    from lieavg.symbolic.registry import model_key
 
-    m = _model(model_name, order, gg)
-    lanes = default_lanes(m) if lanes is None else lanes
+    key = model_key(model_name, order, gg)
+    lanes = default_lanes(key) if lanes is None else lanes
+
+    def emit(**kw):
+        from lieavg.symbolic import emit_taylor
+
+        return lambda mm: emit_taylor.taylor_source(mm, real=real, **kw)
+
     # the SymPy emission takes seconds (tens for the gravity-gradient averaged models): cached
-    single = cached_source(m, f"taylor-{real}-1", lambda mm: emit_taylor.taylor_source(
-        mm, real=real, lanes=1))  # fmt: skip
-    batch = cached_source(m, f"taylor-{real}-{lanes}-nocoeffs", lambda mm: (
-        emit_taylor.taylor_source(mm, real=real, lanes=lanes, with_coeffs=False)))  # fmt: skip
-    return TaylorIntegrator(single, batch, model=m, real=real, lanes=lanes)
+    single = source_of(key, f"taylor-{real}-1", emit(lanes=1))
+    batch = source_of(key, f"taylor-{real}-{lanes}-nocoeffs", emit(lanes=lanes, with_coeffs=False))
+    return TaylorIntegrator(single, batch, model=key, real=real, lanes=lanes)

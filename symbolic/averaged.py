@@ -28,35 +28,37 @@ delta sin 2theta at leading order (a force Eq. 33 misses).
 
 from __future__ import annotations
 
-import cmath
-import math
 from fractions import Fraction
-from functools import cache
 
-import numpy as np
 import sympy as sp
-from scipy import integrate
 
 from . import model
 from .derived_cache import disk_cached
 from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
 from .series import PoissonSeries
 from .series_convert import SeriesCombination, to_series
+from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-exported here)
+    SQRT2,
+    area_factor_paper,
+    area_factors_numeric,
+    check_order,
+    libration_action_limit,
+    mean_action,
+    mean_to_osculating,
+    osculating_to_mean,
+    pendulum_action,
+    python_source,
+)
 from .symbols import alpha, delta, eta, theta
 
 J = sp.Symbol("J", positive=True)
 psi = sp.Symbol("psi", real=True)
 
-SQRT2 = math.sqrt(2.0)
-
 # Ring parameter names -> the SymPy expressions they stand for.
 GG_PARAM_SYMPY: dict[str, sp.Expr] = {v: k for k, v in GG_PARAM_MAP.items()}
 
 
-def _check_order(order: int) -> int:
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
-        raise ValueError(f"order must be an integer >= 0, got {order!r}")
-    return int(order)
+_check_order = check_order
 
 
 @disk_cached
@@ -181,40 +183,18 @@ def averaged_factors(
 area_factors = averaged_factors
 
 
-@cache
-def _lambdified(order: int, gg: bool, delta_weight: str):
+@disk_cached
+def factor_source(order: int, gg: bool, delta_weight: str) -> str:
+    """Python code of (A_eff, A_perp, omega) in (J, alpha, eta, delta, theta) (series_numeric)."""
     A_eff, A_perp = _area_factors(order, gg, delta_weight)
     om = frequency(order, gg, Fraction(delta_weight))
-    args = (J, alpha, eta, delta, theta)
-    return tuple(sp.lambdify(args, e, "math") for e in (A_eff, A_perp, om))
+    return python_source((A_eff, A_perp, om), (J, alpha, eta, delta, theta))
 
 
-def area_factors_numeric(
-    action: float,
-    alpha_rad: float,
-    eta_value: float,
-    order: int,
-    delta_value: float = 0.0,
-    theta_value: float = 0.0,
-    delta_weight: object = 1,
-) -> tuple[float, float, float]:
-    """(A_eff, A_perp, omega) at mean action J; the gravity-gradient terms are used when
-    delta_value != 0."""
-    gg = delta_value != 0.0
-    fns = _lambdified(_check_order(order), gg, str(Fraction(str(delta_weight))))
-    vals = (action, alpha_rad, eta_value, delta_value, theta_value)
-    return tuple(float(f(*vals)) for f in fns)  # type: ignore[return-value]
-
-
-def area_factor_paper(action: float, alpha_rad: float, eta_value: float) -> float:
-    """Eq. 34 summed (a Bessel series): (2+eta) sin a J0(A) - eta sin 3a J0(3A), A = 2^(1/4)
-    sqrt(J)."""
-    from scipy.special import j0
-
-    A = 2**0.25 * math.sqrt(action)
-    return (2 + eta_value) * math.sin(alpha_rad) * j0(A) - eta_value * math.sin(3 * alpha_rad) * j0(
-        3 * A
-    )
+@disk_cached
+def mean_phibar_source(order: int) -> str:
+    """Python code of <Phibar>^(N)(J) (series_numeric.mean_phibar_function)."""
+    return python_source((averaged_observable(model.observables()["Phibar"], order),), (J,))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -231,97 +211,9 @@ def _maps(order: int, gg: bool, delta_weight: str, generator: str):
     return zmap, zinv, imap
 
 
-def _params(delta_value: float, theta_value: float) -> dict[str, float]:
-    return {
-        "delta": delta_value,
-        "c2t": math.cos(2 * theta_value),
-        "s2t": math.sin(2 * theta_value),
-    }
-
-
-def _maps_for(order, delta_value, delta_weight, generator):
-    gg = delta_value != 0.0
-    return _maps(_check_order(order), gg, str(Fraction(str(delta_weight))), generator)
-
-
-def mean_to_osculating(
-    action: float,
-    angle: float,
-    order: int,
-    delta_value: float = 0.0,
-    theta_value: float = 0.0,
-    delta_weight: object = 1,
-    generator: str = "zero_average",
-) -> tuple[float, float]:
-    """(phi, Phi) of the mean point (J, psi)."""
-    if action < 0:
-        raise ValueError("the action must be >= 0")
-    zmap, _, _ = _maps_for(order, delta_value, delta_weight, generator)
-    zo = zmap.evaluate(SQRT2 * action, angle, _params(delta_value, theta_value))
-    return zo.imag, SQRT2 * zo.real
-
-
-def osculating_to_mean(
-    phi_value: float,
-    Phi_value: float,
-    order: int,
-    delta_value: float = 0.0,
-    theta_value: float = 0.0,
-    delta_weight: object = 1,
-    generator: str = "zero_average",
-) -> tuple[float, float]:
-    """(J, psi) of the point (phi, Phi): J is the mean action (the adiabatic invariant)."""
-    _, zinv, imap = _maps_for(order, delta_value, delta_weight, generator)
-    zo = complex(Phi_value / SQRT2, phi_value)
-    p = _params(delta_value, theta_value)
-    zn = zinv.evaluate_z(zo, p)
-    In = imap.evaluate_z(zo, p).real
-    return In / SQRT2, cmath.phase(zn)
-
-
-def mean_action(
-    phi_value: float,
-    Phi_value: float,
-    order: int,
-    delta_value: float = 0.0,
-    theta_value: float = 0.0,
-    delta_weight: object = 1,
-) -> float:
-    """J of an initial condition (phi, Phi)."""
-    return osculating_to_mean(phi_value, Phi_value, order, delta_value, theta_value, delta_weight)[
-        0
-    ]
-
-
 def coordinate_maps(
     order: int, gg: bool = False, delta_weight: object = 1, generator: str = "zero_average"
 ) -> tuple[PoissonSeries, PoissonSeries, PoissonSeries]:
     """Exact series (z_old(z), z_new(z_old), I_new(z_old)), z = Phi/sqrt 2 + i phi = sqrt(I)
     e^{i psi} with I = sqrt(2) J."""
     return _maps(_check_order(order), bool(gg), str(Fraction(str(delta_weight))), generator)
-
-
-# ---------------------------------------------------------------------------------------------
-# The libration domain of G (frozen pendulum, delta = 0)
-
-
-def pendulum_action(phi_max: float) -> float:
-    """Exact action J = (1/2pi) closed integral of Phi dphi of the orbit of K_0 =
-    Phi^2/2 - cos(2 phi)/2 with amplitude phi_max (< pi/2)."""
-    if not 0 <= phi_max < math.pi / 2:
-        raise ValueError("phi_max must be in [0, pi/2)")
-    k = math.sin(phi_max)
-    # sin(phi) = k sin(xi): J = (2 sqrt2 k^2 / pi) int_0^{pi/2} cos^2 xi / sqrt(1 - k^2 sin^2 xi)
-    val, _ = integrate.quad(
-        lambda x: math.cos(x) ** 2 / math.sqrt(1 - (k * math.sin(x)) ** 2),
-        0,
-        math.pi / 2,
-        epsabs=0,
-        epsrel=1e-13,
-    )
-    return 2 * SQRT2 * k * k / math.pi * val
-
-
-def libration_action_limit(alpha_rad: float) -> float:
-    """The largest mean action whose pendulum orbit stays in G (|phi| < alpha)."""
-    return pendulum_action(min(alpha_rad, math.pi / 2 - 1e-12))

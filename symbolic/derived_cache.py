@@ -72,6 +72,21 @@ def _store(path: Path, value: object) -> None:
         pass  # a read-only or full cache, or a value that does not pickle: derived next time
 
 
+def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None):
+    """The value of ``name(*args, **kwargs)`` from the disk cache, ``compute()`` on a miss
+    (then stored). The key is the one `disk_cached` gives a function of that name, so a caller
+    that must not import the function's module (SymPy) reads the same file."""
+    if not enabled():
+        return compute()
+    path = _path(name, args, kwargs or {})
+    hit, value = _load(path)
+    if hit:
+        return value
+    value = compute()
+    _store(path, value)
+    return value
+
+
 def disk_cached(fn):
     """Memoise ``fn`` in the process and on disk (see the module docstring)."""
     name = f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__qualname__}"
@@ -79,14 +94,6 @@ def disk_cached(fn):
     @functools.cache
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        if not enabled():
-            return fn(*args, **kwargs)
-        path = _path(name, args, kwargs)
-        hit, value = _load(path)
-        if hit:
-            return value
-        value = fn(*args, **kwargs)
-        _store(path, value)
-        return value
+        return cached_result(name, args, lambda: fn(*args, **kwargs), kwargs)
 
     return wrapper

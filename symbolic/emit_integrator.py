@@ -9,7 +9,7 @@ and the SRP factors a_u, a_perp (so A_eff* = -<a_u>).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
@@ -17,19 +17,7 @@ from scipy.integrate._ivp import dop853_coefficients as dp
 from . import __version__, model
 from .codegen_common import sha256_text
 from .emit_c import emit_c, render
-
-
-@dataclass(frozen=True)
-class IntegratorSource:
-    """Everything the runtime needs to compile and call one model's integrator."""
-
-    model: str
-    state_names: tuple[str, ...]
-    param_names: tuple[str, ...]
-    quad_names: tuple[str, ...]
-    guard: bool
-    sources: dict[str, str]
-    input_hash: str
+from .sources import IntegratorSource
 
 
 def _lit(v: float) -> str:

@@ -20,7 +20,7 @@ from sympy.printing.c import C99CodePrinter
 from . import __version__, model
 from .codegen_common import sha256_text
 from .emit_c import environment
-from .emit_integrator import IntegratorSource
+from .sources import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
 
 PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)

@@ -9,29 +9,32 @@ A_eff^(N)(J*) with <Phibar>^(N)(J*) = <Phibar>_run, solved here.
 from __future__ import annotations
 
 import math
-from functools import cache
 
-import sympy as sp
-from scipy.optimize import brentq
-
-from . import averaged, model
-from .averaged_model import J
-
-
-@cache
-def _mean_phibar(order: int):
-    expr = averaged.averaged_observable(model.observables()["Phibar"], order)
-    return sp.lambdify(J, expr, "math")
+from .series_numeric import libration_action_limit, mean_phibar_function
 
 
 def action_of_mean_phibar(value: float, order: int, alpha_rad: float) -> float:
     """J* in [0, J_max(alpha)] with <Phibar>^(N)(J*) = value (nan if outside)."""
     if not math.isfinite(value) or value < 0:
         return math.nan
-    f = _mean_phibar(order)
-    hi = averaged.libration_action_limit(alpha_rad)
+    f = mean_phibar_function(order)
+    hi = libration_action_limit(alpha_rad)
     if value == 0:
         return 0.0
     if (f(hi) - value) < 0:
         return math.nan
-    return brentq(lambda j: f(j) - value, 0.0, hi, xtol=1e-15, rtol=1e-14)
+    return _bisect(lambda j: f(j) - value, 0.0, hi, xtol=1e-15, rtol=1e-14)
+
+
+def _bisect(g, lo: float, hi: float, xtol: float, rtol: float) -> float:
+    """A root of g in [lo, hi] with g(lo) <= 0 <= g(hi), to xtol + rtol |x| (bisection keeps
+    scipy.optimize off the start-up path of the commands that report J*)."""
+    while hi - lo > xtol + rtol * abs(hi):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if g(mid) <= 0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -29,17 +29,28 @@ from __future__ import annotations
 
 import cmath
 import math
+import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from fractions import Fraction
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import flint
-import sympy as sp
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 Rat = int | Fraction | flint.fmpq
 _Pair = tuple[flint.fmpq_mpoly, flint.fmpq_mpoly]
 
 RESERVED = ("z", "zb")
+
+
+def _is_sympy_rational(x: object) -> bool:
+    # SymPy is imported only by the code that builds series from expressions: a SymPy number
+    # can reach here only if it is loaded (evaluating cached series needs no SymPy)
+    sympy = sys.modules.get("sympy")
+    return sympy is not None and isinstance(x, sympy.Rational)
 
 
 def _fmpq(x: object) -> flint.fmpq:
@@ -48,7 +59,7 @@ def _fmpq(x: object) -> flint.fmpq:
         return x
     if isinstance(x, int):
         return flint.fmpq(x)
-    if isinstance(x, sp.Rational):
+    if _is_sympy_rational(x):
         return flint.fmpq(int(x.p), int(x.q))
     num, den = getattr(x, "numerator", None), getattr(x, "denominator", None)
     if num is None or den is None:
@@ -59,7 +70,7 @@ def _fmpq(x: object) -> flint.fmpq:
 def _frac(x: object) -> Fraction:
     if isinstance(x, flint.fmpq):
         return Fraction(int(x.p), int(x.q))
-    if isinstance(x, sp.Rational):
+    if _is_sympy_rational(x):
         return Fraction(int(x.p), int(x.q))
     return Fraction(x)  # type: ignore[arg-type]
 
@@ -539,6 +550,8 @@ class PoissonSeries:
         params: Mapping[str, sp.Expr] | None = None,
     ) -> sp.Expr:
         """Real SymPy expression in (action, angle) for a real series (I = action)."""
+        import sympy as sp
+
         if not self.is_real():
             raise ValueError("to_sympy needs a real series")
         params = params or {}

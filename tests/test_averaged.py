@@ -149,14 +149,31 @@ def test_maps_roundtrip(generator):
     _check_roundtrip(0.1, 0.4, 12, 1e-2, 0.7, generator=generator)
 
 
+# pendulum_action's relative rounding: its series (m <= 1/2: at most 60 positive terms, each
+# from the last by 5 roundings) or its arithmetic-geometric mean (m > 1/2: E and K to ~10 u,
+# E - (1 - m) K cancelling at most a factor 8)
+PENDULUM_ACTION_BOUND = gamma(360)
+PENDULUM_ACTION_WHY = "series: 60 terms x 5-rounding recurrence; AGM: 10 u, cancellation <= 8"
+
+
+@pytest.mark.parametrize("m", [1e-12, 0.1, 0.49, 0.5, 0.51, 0.9, 1 - 1e-9])
+def test_pendulum_action_is_the_closed_form(m):
+    pm = math.asin(math.sqrt(m))
+    with mp.workdps(40):
+        mm = mp.sin(mp.mpf(pm)) ** 2  # the m of the double pm
+        Jref = float(2 * mp.sqrt(2) / mp.pi * (mp.ellipe(mm) - (1 - mm) * mp.ellipk(mm)))
+    agree(av.pendulum_action(pm) / Jref - 1, 2 * PENDULUM_ACTION_BOUND,
+          bound=PENDULUM_ACTION_BOUND, label=f"m={m}", why=PENDULUM_ACTION_WHY)  # fmt: skip
+
+
 def test_mean_action_of_an_initial_condition_is_the_exact_action():
     for pm in (0.2, 0.5):
         Jx = av.pendulum_action(pm)
         with mp.workdps(30):  # the exact action in closed form: (2 sqrt2/pi)(E(m) - (1-m)K(m))
             m = mp.sin(mp.mpf(pm)) ** 2
             Jref = float(2 * mp.sqrt(2) / mp.pi * (mp.ellipe(m) - (1 - m) * mp.ellipk(m)))
-        agree(Jx / Jref - 1, 1e-13, bound=None, label=f"quadrature phi_max={pm}",
-              why="pendulum_action's quadrature requested to epsrel 1e-13")  # fmt: skip
+        agree(Jx / Jref - 1, 2 * PENDULUM_ACTION_BOUND, bound=PENDULUM_ACTION_BOUND,
+              label=f"pendulum action phi_max={pm}", why=PENDULUM_ACTION_WHY)  # fmt: skip
         # truncation: the change from order 18; rounding: the map's series, 2N roundings per
         # term on magnitudes summing to ~J, twice
         ma, ma18 = av.mean_action(pm, 0.0, 20), av.mean_action(pm, 0.0, 18)

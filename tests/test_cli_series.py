@@ -8,6 +8,7 @@ import math
 import pytest
 import sympy as sp
 from bounds import U, agree_rel, gamma
+from test_averaged import PENDULUM_ACTION_BOUND
 
 from lieavg.runtime.cli import main
 from lieavg.symbolic import averaged as av
@@ -121,15 +122,16 @@ def test_libration_limit_is_the_orbit_reaching_alpha():
     a = math.radians(30)
     jmax = av.libration_action_limit(a)
     assert jmax == av.pendulum_action(a)  # alpha < pi/2 - 1e-12: the same evaluation
-    # the mean action of the turning point phi = alpha is that limit: to quad's epsrel (1e-13),
-    # the map's next order and its rounding (gamma_2N: N terms, magnitudes summing to ~J)
+    # the mean action of the turning point phi = alpha is that limit: to pendulum_action's
+    # rounding (PENDULUM_ACTION_BOUND), the map's next order and its rounding (gamma_2N: N terms,
+    # magnitudes summing to ~J)
     jm = av.mean_action(a, 0.0, 20)
-    b = 1e-13 + abs(av.mean_action(a, 0.0, 21) / jm - 1) + gamma(40) + U
+    b = PENDULUM_ACTION_BOUND + abs(av.mean_action(a, 0.0, 21) / jm - 1) + gamma(40) + U
     agree_rel(
         jm,
         jmax,
         10 * b,
         bound=b,
         label="J of (alpha, 0) vs pendulum action",
-        why="quad epsrel + next order + rounding",
+        why="pendulum action's rounding + next order + rounding",
     )

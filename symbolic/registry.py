@@ -1,0 +1,64 @@
+"""One map from a model's identity to its model object: every integrator and study asks here.
+
+A model is named by a `ModelKey`: its kind (``full_g``, ``full_piecewise``, ``averaged``,
+``averaged_const``), the **averaging order** N of the Lie series (the averaged model only; not
+the Taylor integrator's order, which is chosen from the tolerance) and whether the averaged
+model carries the series' gravity-gradient terms. The key is also what the runtime's caches of
+generated sources are indexed by, so a cached integrator is found without building its model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+FULL_KINDS = ("full_g", "full_piecewise")
+AVERAGED_KINDS = ("averaged", "averaged_const")
+KINDS = FULL_KINDS + AVERAGED_KINDS
+
+
+@dataclass(frozen=True)
+class ModelKey:
+    kind: str
+    averaging_order: int | None = None
+    gg: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown model {self.kind!r}: allowed {', '.join(KINDS)}")
+        if self.kind == "averaged":
+            n = self.averaging_order
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ValueError(f"the averaged model needs an averaging order >= 1, not {n!r}")
+        elif self.averaging_order is not None or self.gg:
+            # only the averaged model depends on them: one key per model object
+            object.__setattr__(self, "averaging_order", None)
+            object.__setattr__(self, "gg", False)
+
+    @property
+    def full(self) -> bool:
+        """The full models: attitude states, fast time t; the averaged ones: slow time tau."""
+        return self.kind in FULL_KINDS
+
+    @property
+    def has_attitude(self) -> bool:
+        return self.full
+
+
+def model_key(kind: str, averaging_order: int | None = None, gg: bool = False) -> ModelKey:
+    return ModelKey(kind, averaging_order, bool(gg))
+
+
+def model_object(key: ModelKey):
+    """The `model.OdeModel` of a key (each built once per process; the derivations behind
+    them are cached on disk, see `derived_cache`)."""
+    if key.kind in FULL_KINDS:
+        from . import model
+
+        return model.MODELS[key.kind]()
+    if key.kind == "averaged":
+        from .averaged_model import averaged_model
+
+        return averaged_model(key.averaging_order, gg=key.gg)
+    from .baseline_model import constant_area_model
+
+    return constant_area_model()

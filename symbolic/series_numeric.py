@@ -1,0 +1,230 @@
+"""The series' numbers at a point, without SymPy: the mean action of an initial attitude, the
+maps between (phi, Phi) and the mean variables, the averaged area factors and frequency, the
+averaged Phibar, and the libration domain of G.
+
+What they evaluate is derived once (`averaged`, `lie`) and kept on disk (`derived_cache`): the
+maps as exact series, the area factors and <Phibar> as Python code generated from their SymPy
+expressions. A command that only evaluates them (``simulate`` checking a run against the
+series) then never imports SymPy; a miss derives through `averaged` and stores the result.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from fractions import Fraction
+from functools import cache
+
+import numpy as np
+
+from .derived_cache import cached_result
+
+SQRT2 = math.sqrt(2.0)
+FACTOR_ARGS = ("J", "alpha", "eta", "delta", "theta")
+
+
+def check_order(order: int) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
+        raise ValueError(f"order must be an integer >= 0, got {order!r}")
+    return int(order)
+
+
+def weight_text(delta_weight: object) -> str:
+    return str(Fraction(str(delta_weight)))
+
+
+# --- maps between (phi, Phi) and the mean variables (J, psi) -----------------------------------
+
+
+def maps(order: int, gg: bool, delta_weight: str, generator: str):
+    """(z_old(y), z_new(x), I_new(x)) as exact series (`averaged._maps`, the same cache file)."""
+
+    def derive():
+        from . import averaged
+
+        return averaged._maps(order, gg, delta_weight, generator)
+
+    return _memo_maps(order, gg, delta_weight, generator, derive)
+
+
+@cache
+def _memo_maps(order, gg, delta_weight, generator, derive):
+    return cached_result("averaged._maps", (order, gg, delta_weight, generator), derive)
+
+
+def _maps_for(order, delta_value, delta_weight, generator):
+    gg = delta_value != 0.0
+    return maps(check_order(order), gg, weight_text(delta_weight), generator)
+
+
+def ring_params(delta_value: float, theta_value: float) -> dict[str, float]:
+    return {
+        "delta": delta_value,
+        "c2t": math.cos(2 * theta_value),
+        "s2t": math.sin(2 * theta_value),
+    }
+
+
+def mean_to_osculating(
+    action: float,
+    angle: float,
+    order: int,
+    delta_value: float = 0.0,
+    theta_value: float = 0.0,
+    delta_weight: object = 1,
+    generator: str = "zero_average",
+) -> tuple[float, float]:
+    """(phi, Phi) of the mean point (J, psi)."""
+    if action < 0:
+        raise ValueError("the action must be >= 0")
+    zmap, _, _ = _maps_for(order, delta_value, delta_weight, generator)
+    zo = zmap.evaluate(SQRT2 * action, angle, ring_params(delta_value, theta_value))
+    return zo.imag, SQRT2 * zo.real
+
+
+def osculating_to_mean(
+    phi_value: float,
+    Phi_value: float,
+    order: int,
+    delta_value: float = 0.0,
+    theta_value: float = 0.0,
+    delta_weight: object = 1,
+    generator: str = "zero_average",
+) -> tuple[float, float]:
+    """(J, psi) of the point (phi, Phi): J is the mean action (the adiabatic invariant)."""
+    _, zinv, imap = _maps_for(order, delta_value, delta_weight, generator)
+    zo = complex(Phi_value / SQRT2, phi_value)
+    p = ring_params(delta_value, theta_value)
+    zn = zinv.evaluate_z(zo, p)
+    In = imap.evaluate_z(zo, p).real
+    return In / SQRT2, cmath.phase(zn)
+
+
+def mean_action(
+    phi_value: float,
+    Phi_value: float,
+    order: int,
+    delta_value: float = 0.0,
+    theta_value: float = 0.0,
+    delta_weight: object = 1,
+) -> float:
+    """J of an initial condition (phi, Phi)."""
+    J, _ = osculating_to_mean(phi_value, Phi_value, order, delta_value, theta_value, delta_weight)
+    return J
+
+
+# --- area factors, frequency, <Phibar>: generated code -----------------------------------------
+
+
+def python_source(exprs, args) -> str:
+    """``FUNCTIONS = [lambda args: expr, ...]`` in plain Python (``math`` only)."""
+    from sympy.printing.pycode import pycode
+
+    names = ", ".join(str(a) for a in args)
+    body = "".join(f"    lambda {names}: {pycode(e)},\n" for e in exprs)
+    return f"import math\n\nFUNCTIONS = [\n{body}]\n"
+
+
+@cache
+def _functions(source: str) -> tuple:
+    namespace: dict = {}
+    exec(compile(source, "<lieavg series>", "exec"), namespace)
+    return tuple(namespace["FUNCTIONS"])
+
+
+def _factor_functions(order: int, gg: bool, delta_weight: str):
+    def derive():
+        from . import averaged
+
+        return averaged.factor_source(order, gg, delta_weight)
+
+    src = cached_result("averaged.factor_source", (order, gg, delta_weight), derive)
+    return _functions(src)
+
+
+def area_factors_numeric(
+    action: float,
+    alpha_rad: float,
+    eta_value: float,
+    order: int,
+    delta_value: float = 0.0,
+    theta_value: float = 0.0,
+    delta_weight: object = 1,
+) -> tuple[float, float, float]:
+    """(A_eff, A_perp, omega) at mean action J; the gravity-gradient terms are used when
+    delta_value != 0."""
+    gg = delta_value != 0.0
+    fns = _factor_functions(check_order(order), gg, weight_text(delta_weight))
+    vals = (action, alpha_rad, eta_value, delta_value, theta_value)
+    return tuple(float(f(*vals)) for f in fns)  # type: ignore[return-value]
+
+
+def mean_phibar_function(order: int):
+    """J -> <Phibar>^(N)(J), the averaged Phibar of the frozen pendulum (no gravity gradient)."""
+
+    def derive():
+        from . import averaged
+
+        return averaged.mean_phibar_source(order)
+
+    (f,) = _functions(cached_result("averaged.mean_phibar_source", (order,), derive))
+    return f
+
+
+def area_factor_paper(action: float, alpha_rad: float, eta_value: float) -> float:
+    """Eq. 34 summed (a Bessel series): (2+eta) sin a J0(A) - eta sin 3a J0(3A), A = 2^(1/4)
+    sqrt(J)."""
+    from scipy.special import j0
+
+    A = 2**0.25 * math.sqrt(action)
+    return (2 + eta_value) * math.sin(alpha_rad) * j0(A) - eta_value * math.sin(3 * alpha_rad) * j0(
+        3 * A
+    )
+
+
+# --- the libration domain of G (frozen pendulum, delta = 0) ------------------------------------
+
+
+def pendulum_action(phi_max: float) -> float:
+    """Exact action J = (1/2pi) closed integral of Phi dphi of the orbit of K_0 =
+    Phi^2/2 - cos(2 phi)/2 with amplitude phi_max (< pi/2).
+
+    With sin(phi) = k sin(xi), m = k^2: J = (2 sqrt2 m / pi) I(m), I = int_0^{pi/2} cos^2 xi /
+    sqrt(1 - m sin^2 xi) dxi, summed as its hypergeometric series (pi/4) sum c_n m^n,
+    c_n = ((1/2)_n)^2 / (n! (n+1)!), for m <= 1/2, and as (E(m) - (1 - m) K(m)) / m with E, K
+    from the arithmetic-geometric mean above (where that difference loses at most a factor 2)."""
+    if not 0 <= phi_max < math.pi / 2:
+        raise ValueError("phi_max must be in [0, pi/2)")
+    m = math.sin(phi_max) ** 2
+    if m <= 0.5:
+        total, term, n = 0.0, 1.0, 0
+        while term > 1e-18 * total or n == 0:
+            total += term
+            term *= (n + 0.5) ** 2 / ((n + 1) * (n + 2)) * m
+            n += 1
+        integral = math.pi / 4 * total
+    else:
+        mc = math.cos(phi_max) ** 2  # 1 - m, exact near phi_max = pi/2 where m rounds to 1
+        K, E = _elliptic_KE(m, math.cos(phi_max))
+        integral = (E - mc * K) / m
+    return 2 * SQRT2 * m / math.pi * integral
+
+
+def _elliptic_KE(m: float, kc: float) -> tuple[float, float]:
+    """Complete elliptic integrals K(m), E(m) by the arithmetic-geometric mean; kc =
+    sqrt(1 - m) given separately (it is not 1 - m's root where m rounds to 1)."""
+    a, b = 1.0, kc
+    s, power = 0.5 * m, 0.5
+    for _ in range(64):  # quadratic convergence: fewer than 10 steps reach the ulp
+        a, b, c = 0.5 * (a + b), math.sqrt(a * b), 0.5 * (a - b)
+        power *= 2
+        s += power * c * c
+        if c <= 2.0**-53 * a:
+            break
+    K = math.pi / (2 * a)
+    return K, K * (1 - s)
+
+
+def libration_action_limit(alpha_rad: float) -> float:
+    """The largest mean action whose pendulum orbit stays in G (|phi| < alpha)."""
+    return pendulum_action(min(alpha_rad, math.pi / 2 - 1e-12))
