@@ -1,12 +1,13 @@
 """Start-up benchmark: wall time of CLI commands as a user runs them, each a separate process.
 
-    python bench/cli.py [--repeats 5] [--json]
+    python bench/cli.py [--repeats 5] [--baseline-python PY] [--json]
 
-For each command: the cold time (an empty cache folder: derivation, code generation and
-compilation included) once, and the median of ``--repeats`` warm runs (the same cache folder,
-filled by the cold run). The default cache is not touched: both use a temporary
-``XDG_CACHE_HOME``. The baseline in the same run is ``python -c pass`` (the interpreter's own
-start-up), so the ratios stand across machines.
+For each command: the cold time (a cache folder that only the commands before it filled: the
+first command pays the derivation, each its own code generation and compilation) once, and the
+median of ``--repeats`` warm runs. The default cache is not touched: a temporary
+``XDG_CACHE_HOME`` serves each interpreter. Baselines measured in the same run: ``python -c
+pass`` (the interpreter's own start-up) and, with ``--baseline-python``, the same commands
+through another installation of lieavg (an earlier version), reported as warm-time ratios.
 """
 
 from __future__ import annotations
@@ -22,14 +23,18 @@ import time
 
 from lieavg.runtime import isa
 
+# --alpha 45 everywhere: the paper's case, in a form earlier versions accept too
 COMMANDS = {
-    "constants": ["constants", "--json"],
-    "area-factor --order 8": ["area-factor", "--order", "8", "--action", "0.05", "--json"],
+    "constants": ["constants", "--alpha", "45", "--json"],
+    "area-factor --order 8": [
+        "area-factor", "--alpha", "45", "--order", "8", "--action", "0.05", "--json",
+    ],
     "simulate --model full --years 0.01": [
-        "simulate", "--model", "full", "--j", "0", "--years", "0.01", "--json",
+        "simulate", "--model", "full", "--alpha", "45", "--j", "0", "--years", "0.01", "--json",
     ],
     "simulate --model averaged --years 0.01": [
-        "simulate", "--model", "averaged", "--j", "0", "--years", "0.01", "--json",
+        "simulate", "--model", "averaged", "--alpha", "45", "--j", "0", "--years", "0.01",
+        "--json",
     ],
 }  # fmt: skip
 
@@ -43,29 +48,40 @@ def wall(argv: list[str], env: dict) -> float:
     return dt
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--json", action="store_true", help="print only the JSON")
-    args = ap.parse_args()
-    cli = [sys.executable, "-m", "lieavg.runtime.cli"]
+def measure(python: str, repeats: int, verbose: bool) -> dict:
+    cli = [python, "-m", "lieavg.runtime.cli"]
     results = {}
     with tempfile.TemporaryDirectory(prefix="lieavg-bench-cli-") as cache:
         env = os.environ | {"XDG_CACHE_HOME": cache}
-        base = statistics.median(
-            wall([sys.executable, "-c", "pass"], env) for _ in range(args.repeats)
-        )
         for name, argv in COMMANDS.items():
             cold = wall(cli + argv, env)
-            warm = [wall(cli + argv, env) for _ in range(args.repeats)]
+            warm = [wall(cli + argv, env) for _ in range(repeats)]
             results[name] = {"cold_s": cold, "warm_median_s": statistics.median(warm),
-                             "warm_s": warm, "warm_over_python_startup":
-                             statistics.median(warm) / base}  # fmt: skip
-            if not args.json:
-                print(f"{name:<42} cold {cold:7.2f} s   warm {statistics.median(warm):6.2f} s",
-                      file=sys.stderr)  # fmt: skip
+                             "warm_s": warm}  # fmt: skip
+            if verbose:
+                print(f"{python}: {name:<40} cold {cold:7.2f} s   warm "
+                      f"{statistics.median(warm):6.2f} s", file=sys.stderr)  # fmt: skip
+    return results
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--baseline-python", help="an interpreter with another lieavg installed")
+    ap.add_argument("--json", action="store_true", help="print only the JSON")
+    args = ap.parse_args()
+    env = dict(os.environ)
+    base = statistics.median(wall([sys.executable, "-c", "pass"], env) for _ in range(args.repeats))
+    results = measure(sys.executable, args.repeats, not args.json)
+    for r in results.values():
+        r["warm_over_python_startup"] = r["warm_median_s"] / base
     out = {"python_startup_s": base, "commands": results, "repeats": args.repeats,
            "machine": isa.describe()}  # fmt: skip
+    if args.baseline_python:
+        old = measure(args.baseline_python, args.repeats, not args.json)
+        out["baseline"] = {"python": args.baseline_python, "commands": old}
+        for name, r in results.items():
+            r["warm_speedup_vs_baseline"] = old[name]["warm_median_s"] / r["warm_median_s"]
     print(json.dumps(out, indent=2))
 
 
