@@ -33,6 +33,7 @@ from fractions import Fraction
 import sympy as sp
 
 from . import model
+from .cache_codec import RawJSON, tree
 from .derived_cache import disk_cached
 from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
 from .series import PoissonSeries
@@ -47,9 +48,8 @@ from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-export
     mean_to_osculating,
     osculating_to_mean,
     pendulum_action,
-    python_source,
 )
-from .symbols import alpha, delta, eta, theta
+from .symbols import delta, theta
 
 J = sp.Symbol("J", positive=True)
 psi = sp.Symbol("psi", real=True)
@@ -184,17 +184,17 @@ area_factors = averaged_factors
 
 
 @disk_cached
-def factor_source(order: int, gg: bool, delta_weight: str) -> str:
-    """Python code of (A_eff, A_perp, omega) in (J, alpha, eta, delta, theta) (series_numeric)."""
+def factor_trees(order: int, gg: bool, delta_weight: str):
+    """(A_eff, A_perp, omega) as encoded trees in J, alpha, eta, delta, theta (series_numeric)."""
     A_eff, A_perp = _area_factors(order, gg, delta_weight)
     om = frequency(order, gg, Fraction(delta_weight))
-    return python_source((A_eff, A_perp, om), (J, alpha, eta, delta, theta))
+    return RawJSON([tree(e) for e in (A_eff, A_perp, om)])
 
 
 @disk_cached
-def mean_phibar_source(order: int) -> str:
-    """Python code of <Phibar>^(N)(J) (series_numeric.mean_phibar_function)."""
-    return python_source((averaged_observable(model.observables()["Phibar"], order),), (J,))
+def mean_phibar_tree(order: int):
+    """<Phibar>^(N)(J) as an encoded tree in J (series_numeric.mean_phibar_function)."""
+    return RawJSON(tree(averaged_observable(model.observables()["Phibar"], order)))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,10 +1,11 @@
 """Derived symbolic results kept on disk, so that a command does not re-derive the model.
 
 `disk_cached` wraps a pure function of hashable arguments: the first call in a process looks for
-``$XDG_CACHE_HOME/lieavg/derived/<function>-<key>.pkl`` and derives only on a miss. The key
+``$XDG_CACHE_HOME/lieavg/derived/<function>-<key>.json`` and derives only on a miss. The key
 hashes the function's name, its arguments, the SymPy version and the code of the whole symbolic
-package, so an edited derivation never reads a stale result. A file that does not load (cut
-short, from another layout) is derived again and replaced; files are written atomically.
+package, so an edited derivation never reads a stale result. The files are data, never code
+(`cache_codec`: no pickle, no eval); one that does not decode (cut short, edited, from another
+layout) is derived again and replaced; files are written atomically.
 ``LIEAVG_DERIVED_CACHE=0`` switches the disk cache off (every process derives).
 """
 
@@ -13,8 +14,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.resources
+import json
 import os
-import pickle
 import tempfile
 from pathlib import Path
 
@@ -44,32 +45,42 @@ def enabled() -> bool:
 
 def _path(name: str, args: tuple, kwargs: dict) -> Path:
     key = hashlib.sha256(repr((name, args, sorted(kwargs.items()), code_hash())).encode())
-    return cache_root() / "derived" / f"{name}-{key.hexdigest()[:32]}.pkl"
+    return cache_root() / "derived" / f"{name}-{key.hexdigest()[:32]}.json"
 
 
 def _load(path: Path):
+    from .cache_codec import CodecError, decode
+
     try:
         with open(path, "rb") as fh:
-            return True, pickle.load(fh)
+            return True, decode(json.loads(fh.read()))
     except FileNotFoundError:
         return False, None
-    except Exception:  # truncated or foreign file: derive again and replace it
-        return False, None
+    except (OSError, ValueError, TypeError, KeyError, AttributeError, CodecError):
+        return False, None  # damaged or foreign: derive again and replace it
 
 
 def _store(path: Path, value: object) -> None:
+    from .cache_codec import CodecError, encode
+
+    try:
+        data = json.dumps(encode(value), separators=(",", ":")).encode()
+    except (CodecError, TypeError, ValueError):
+        return  # a value without a data form: derived again next time
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         try:
             with os.fdopen(fd, "wb") as fh:
-                pickle.dump(value, fh, protocol=pickle.HIGHEST_PROTOCOL)
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
             os.replace(tmp, path)
         finally:
             if os.path.exists(tmp):
                 os.unlink(tmp)
-    except (OSError, pickle.PicklingError, TypeError):
-        pass  # a read-only or full cache, or a value that does not pickle: derived next time
+    except OSError:
+        pass  # a read-only or full cache only costs the next process a derivation
 
 
 def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None):
@@ -77,14 +88,19 @@ def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None):
     (then stored). The key is the one `disk_cached` gives a function of that name, so a caller
     that must not import the function's module (SymPy) reads the same file."""
     if not enabled():
-        return compute()
+        from .cache_codec import RawJSON
+
+        value = compute()
+        return value.data if isinstance(value, RawJSON) else value
     path = _path(name, args, kwargs or {})
     hit, value = _load(path)
     if hit:
         return value
     value = compute()
     _store(path, value)
-    return value
+    from .cache_codec import RawJSON
+
+    return value.data if isinstance(value, RawJSON) else value  # as a hit would return it
 
 
 def disk_cached(fn):

@@ -13,8 +13,8 @@ from functools import cache
 from .derived_cache import disk_cached
 from .parameters import SailParameters
 
-# SymPy is imported only where an expression is built: evaluating the constants of a sail runs
-# code generated once from them (`constants_source`, cached on disk), so `lieavg constants`
+# SymPy is imported only where an expression is built: the constants of a sail are evaluated
+# from their expression trees, cached on disk as data (`constant_trees`), so `lieavg constants`
 # starts without importing SymPy.
 
 
@@ -77,25 +77,24 @@ def d_min():
 
 
 @disk_cached
-def constants_source() -> str:
-    """Python source of one function per constant of the physical values (``math`` only)."""
+def constant_trees():
+    """Every constant as an encoded expression tree in x0..x12 (the physical values in
+    `physical_values` order): data that `cache_codec.numeric_function` evaluates."""
     import sympy as sp
-    from sympy.printing.pycode import pycode
+
+    from .cache_codec import RawJSON, tree
 
     xs = sp.symbols(f"x0:{len(physical_symbols())}")
     sub = dict(zip(physical_symbols(), xs, strict=True))
-    args = ", ".join(map(str, xs))
-    lines = ["import math", "", "FUNCTIONS = {}"]
-    for name, e in symbolic_constants().items():
-        lines.append(f"FUNCTIONS[{name!r}] = lambda {args}: {pycode(e.subs(sub))}")
-    return "\n".join(lines) + "\n"
+    return RawJSON({name: tree(e.subs(sub)) for name, e in symbolic_constants().items()})
 
 
 @cache
 def _constant_functions() -> dict:
-    namespace: dict = {}
-    exec(compile(constants_source(), "<lieavg constants>", "exec"), namespace)
-    return namespace["FUNCTIONS"]
+    from .cache_codec import numeric_function
+
+    args = tuple(f"x{i}" for i in range(13))
+    return {name: numeric_function(t, args) for name, t in constant_trees().items()}
 
 
 @dataclass(frozen=True)

@@ -110,9 +110,6 @@ class SeriesRing:
     def __hash__(self) -> int:
         return hash((self.params, self.weights))
 
-    def __reduce__(self):  # flint contexts do not pickle: rebuild from the names and weights
-        return SeriesRing, (self.params, dict(zip(self.params, self.weights, strict=True)))
-
     def __repr__(self) -> str:
         w = dict(zip(self.params, map(str, self.weights), strict=True))
         return f"SeriesRing(params={self.params}, weights={w})"
@@ -269,13 +266,6 @@ class PoissonSeries:
         self.ring = ring
         self.comps = {g: c for g, c in comps.items() if not _is_zero(c)}
         self.shift = shift
-
-    def __reduce__(self):  # as exact integer numerators and denominators (see _series_from)
-        def terms(poly):
-            return [(m, int(c.p), int(c.q)) for m, c in poly.to_dict().items()]
-
-        comps = {g: (terms(re), terms(im)) for g, (re, im) in self.comps.items()}
-        return _series_from, (self.ring, comps, self.shift)
 
     # --- basic algebra -----------------------------------------------------------------------
     def _check(self, other: PoissonSeries) -> None:
@@ -617,12 +607,3 @@ def sum_series(items: Iterable[PoissonSeries], ring: SeriesRing) -> PoissonSerie
     for s in items:
         total = total + s
     return total
-
-
-def _series_from(ring: SeriesRing, comps: dict, shift: int) -> PoissonSeries:
-    """A PoissonSeries from `PoissonSeries.__reduce__`'s exact terms."""
-
-    def poly(terms):
-        return ring.ctx.from_dict({m: flint.fmpq(p, q) for m, p, q in terms})
-
-    return PoissonSeries(ring, {g: (poly(re), poly(im)) for g, (re, im) in comps.items()}, shift)

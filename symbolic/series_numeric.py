@@ -17,6 +17,7 @@ from functools import cache
 
 import numpy as np
 
+from .cache_codec import numeric_function
 from .derived_cache import cached_result
 
 SQRT2 = math.sqrt(2.0)
@@ -116,30 +117,15 @@ def mean_action(
 # --- area factors, frequency, <Phibar>: generated code -----------------------------------------
 
 
-def python_source(exprs, args) -> str:
-    """``FUNCTIONS = [lambda args: expr, ...]`` in plain Python (``math`` only)."""
-    from sympy.printing.pycode import pycode
-
-    names = ", ".join(str(a) for a in args)
-    body = "".join(f"    lambda {names}: {pycode(e)},\n" for e in exprs)
-    return f"import math\n\nFUNCTIONS = [\n{body}]\n"
-
-
 @cache
-def _functions(source: str) -> tuple:
-    namespace: dict = {}
-    exec(compile(source, "<lieavg series>", "exec"), namespace)
-    return tuple(namespace["FUNCTIONS"])
-
-
 def _factor_functions(order: int, gg: bool, delta_weight: str):
     def derive():
         from . import averaged
 
-        return averaged.factor_source(order, gg, delta_weight)
+        return averaged.factor_trees(order, gg, delta_weight)
 
-    src = cached_result("averaged.factor_source", (order, gg, delta_weight), derive)
-    return _functions(src)
+    trees = cached_result("averaged.factor_trees", (order, gg, delta_weight), derive)
+    return tuple(numeric_function(t, FACTOR_ARGS) for t in trees)
 
 
 def area_factors_numeric(
@@ -159,16 +145,16 @@ def area_factors_numeric(
     return tuple(float(f(*vals)) for f in fns)  # type: ignore[return-value]
 
 
+@cache
 def mean_phibar_function(order: int):
     """J -> <Phibar>^(N)(J), the averaged Phibar of the frozen pendulum (no gravity gradient)."""
 
     def derive():
         from . import averaged
 
-        return averaged.mean_phibar_source(order)
+        return averaged.mean_phibar_tree(order)
 
-    (f,) = _functions(cached_result("averaged.mean_phibar_source", (order,), derive))
-    return f
+    return numeric_function(cached_result("averaged.mean_phibar_tree", (order,), derive), ("J",))
 
 
 def area_factor_paper(action: float, alpha_rad: float, eta_value: float) -> float:

@@ -3,6 +3,7 @@ derived again, and the cached model equals the derived one."""
 
 from __future__ import annotations
 
+import json
 import pickle
 import subprocess
 import sys
@@ -44,7 +45,7 @@ def test_a_damaged_file_is_derived_again(tmp_path, monkeypatch):
     f.write_bytes(f.read_bytes()[:2])  # cut short
     _new_process()
     assert _square(3) == 9 and CALLS == [3, 3]
-    assert pickle.loads(f.read_bytes()) == 9  # replaced by a good one
+    assert json.loads(f.read_bytes()) == {"t": "int", "v": "9"}  # replaced by a good one
 
 
 def test_switched_off(tmp_path, monkeypatch):
@@ -65,7 +66,8 @@ def test_key_follows_the_symbolic_code():
 
 def test_cached_model_is_the_derived_one(tmp_path):
     # a fresh cache: the first process derives and stores; the second must load the same
-    # expressions without deriving (the harmonic analysis is made to fail there)
+    # expressions without deriving (the harmonic analysis is made to fail there); pickle
+    # carries them between the test's processes only
     env = {"XDG_CACHE_HOME": str(tmp_path)}
     derive = (
         "from lieavg.symbolic import model; import pickle, sys; "
@@ -87,10 +89,42 @@ def test_cached_model_is_the_derived_one(tmp_path):
     assert pickle.loads(first.stdout) == pickle.loads(second.stdout)
 
 
-def test_poisson_series_pickle_round_trip():
-    from lieavg.symbolic import averaged
+def test_codec_round_trips_what_the_derivation_produces():
+    from lieavg.symbolic import averaged, model
+    from lieavg.symbolic.cache_codec import decode, encode
 
-    nf = averaged.normalization(4, True)
-    back = pickle.loads(pickle.dumps(nf))
-    assert back.normal_form == nf.normal_form and back.ring == nf.ring
-    assert all(a == b for (_, a), (_, b) in zip(back.generators, nf.generators, strict=True))
+    for value in (model.full_piecewise(), averaged.normalization(4, True)):
+        text = json.dumps(encode(value))
+        assert decode(json.loads(text)) == value or _same_normalization(decode(json.loads(text)),
+                                                                        value)  # fmt: skip
+
+
+def _same_normalization(a, b) -> bool:
+    return a.normal_form == b.normal_form and all(
+        x == y for (_, x), (_, y) in zip(a.generators, b.generators, strict=True)
+    )
+
+
+def test_codec_refuses_what_it_does_not_know():
+    import pytest
+
+    from lieavg.symbolic.cache_codec import CodecError, decode
+
+    for bad in ({"t": "dc", "cls": "Popen", "v": {}}, {"t": "sp", "f": "Function"},
+                {"t": "sp", "f": "__import__", "a": []}, [1, 2], {"t": "exec"}):  # fmt: skip
+        with pytest.raises(CodecError):
+            decode(bad)
+
+
+def test_numeric_function_matches_lambdify():
+    import math
+
+    import sympy as sp
+
+    from lieavg.symbolic.cache_codec import numeric_function, tree
+
+    x, y = sp.symbols("x y", positive=True)
+    e = sp.sqrt(x) * sp.cos(3 * y) - sp.Rational(1, 6) * x**3 / (1 + y**2) + sp.atan2(y, x)
+    f, g = numeric_function(tree(e), ("x", "y")), sp.lambdify((x, y), e, "math")
+    for v in ((0.3, 0.7), (2.0, -1.1)):
+        assert math.isclose(f(*v), g(*v), rel_tol=64 * 2**-53)
