@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lieavg.runtime import validate
 from lieavg.runtime.case import Case, CaseError, paper
 from lieavg.runtime.errors import UsageError
 
@@ -83,10 +84,7 @@ def make_task(
         raise UsageError(f"model {model!r}: allowed {', '.join(MODEL_KINDS)}")
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
-    if isinstance(order, bool) or not isinstance(order, int) or order < 0:
-        raise UsageError(f"order {order!r} must be an integer >= 0")
-    if model == "averaged" and order < 1:
-        raise UsageError("the averaged model needs an averaging order >= 1")
+    validate.order(order, minimum=1 if model == "averaged" else 0)
     alpha = case.sail.alpha
     if (phi0 is None) == (j is None):
         raise UsageError("give exactly one of phi0 (initial attitude [rad]) or j (Eq. 36 index)")
@@ -98,10 +96,10 @@ def make_task(
         raise CaseError("phi0", phi0, "a finite number [rad]")
     elif model != "piecewise":
         case.check_attitude(phi0)
-    if not (isinstance(years, int | float) and math.isfinite(years) and years > 0):
-        raise UsageError(f"--years {years} must be positive")
-    if not 1e-15 <= tol <= 1e-3:
-        raise UsageError(f"--tol {tol} must be in [1e-15, 1e-3]")
+    elif not abs(phi0) <= math.pi:
+        raise CaseError("phi0", phi0, "an angle in [-pi, pi] rad")
+    validate.years(years)
+    validate.tolerance(tol)
     kind = MODEL_KINDS[model]
     return Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
                 order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
@@ -135,17 +133,14 @@ def area_factors(
     aperture and reflectance), and Eq. 34 at the same J."""
     import time
 
-    from lieavg.runtime.commands.series import MAX_ORDER
     from lieavg.runtime.commands.series import delta_weight as parse_weight
     from lieavg.symbolic import series_numeric as averaged
 
     case = _case(case)
-    if isinstance(order, bool) or not isinstance(order, int) or order < 0:
-        raise UsageError(f"--order {order!r} must be an integer >= 0")
-    if order > MAX_ORDER:
-        raise UsageError(f"--order {order} is too large; allowed 0..{MAX_ORDER}")
-    if delta < 0:
-        raise UsageError(f"--delta {delta} is negative; delta = eps^2 c2 / r^3 >= 0")
+    validate.order(order)
+    if not 0 <= delta <= 1:
+        raise UsageError(f"--delta {delta}: allowed [0, 1] (delta = eps^2 c2 / r^3, a small "
+                         "perturbation: negative delta is no gravity gradient)")  # fmt: skip
     w = parse_weight(delta_weight)
     a, eta = case.sail.alpha, case.sail.eta
     jmax = averaged.libration_action_limit(a)
@@ -186,13 +181,18 @@ def compare(
     case = _case(case)
     orders = sorted({int(o) for o in orders})
     if not orders or any(o < 1 or o > 40 for o in orders):
-        raise UsageError(f"orders {orders} must be integers in 1..40")
+        raise UsageError(f"--orders {orders} must be integers in 1..40")
     if not 1 <= ics <= 480:
         raise UsageError(f"--ics {ics} must be in 1..480")
-    if not 0 < years <= 10:
-        raise UsageError(f"--years {years} must be in (0, 10]")
+    validate.years(years, maximum=10)
+    validate.tolerance(tol)
     if gg and not gravity_gradient:
         raise UsageError("--gg and --no-gravity-gradient contradict each other")
+    if integrator not in INTEGRATORS:
+        raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
+    validate.scheduler(scheduler)
+    if out is not None:
+        out = validate.out_folder(out, marker="runs-*/manifest.json")
 
     def run(folder: Path) -> dict:
         study = Study(folder, years=years, tol=tol, gravity_gradient=gravity_gradient,

@@ -25,6 +25,8 @@ from lieavg.symbolic.parameters import ParameterError, SailParameters
 SAIL_KEYS = ("alpha_deg",) + tuple(
     f.name for f in fields(SailParameters) if f.name not in ("alpha", "lambda0")
 )
+HILL_RADIUS_KM = 1.5e6  # beyond it the Sun, not the Earth, holds the sail
+MAX_MAGNITUDE = 1e30  # of any [sail] value: the constants' products of up to ten stay finite
 WEAK_SEPARATION_EPS = 0.1  # above this eps, warn: the attitude is not much faster than the orbit
 
 SAIL_DOC = {
@@ -77,6 +79,10 @@ class Orbit:
             raise CaseError("orbit.a_km", self.a_km, "positive (an orbit that closes has a > 0)")
         if not 0 <= self.e < 1:
             raise CaseError("orbit.e", self.e, "in [0, 1): e >= 1 is an orbit that does not close")
+        if not self.a_km * (1 + self.e) <= HILL_RADIUS_KM:
+            raise CaseError("orbit.a_km", self.a_km, f"such that the apogee a (1 + e) is inside "
+                            f"the Earth's Hill sphere ({HILL_RADIUS_KM:g} km), where the "
+                            "Earth-centred model holds")  # fmt: skip
 
     def state(self, L: float) -> np.ndarray:
         """(x, y, vx, vy) of the orbit at the true anomaly nu, in units of L with mu = 1."""
@@ -119,6 +125,10 @@ class Case:
                 f"surface (R = {self.sail.R / 1e3:.6g} km)",
             )  # fmt: skip
         c = self.constants()
+        bad = [k for k, v in c.as_dict().items() if isinstance(v, float) and not math.isfinite(v)]
+        if c.stable and bad:
+            raise CaseError("sail", "(values)", f"a sail whose derived constants are finite "
+                            f"({', '.join(bad)} are not)")  # fmt: skip
         if not c.stable:
             raise CaseError(
                 "sail.d", self.sail.d,
@@ -175,6 +185,9 @@ class Case:
     def _build(cls, sail: dict, orbit: dict) -> Case:
         for k, v in sail.items():
             _check_real(f"sail.{k}", v)
+            if abs(v) > MAX_MAGNITUDE:
+                raise CaseError(f"sail.{k}", v, f"at most {MAX_MAGNITUDE:g} in magnitude (larger "
+                                "values overflow the derived constants)")  # fmt: skip
         alpha_deg = sail.pop("alpha_deg", 45.0)
         if not 0 < alpha_deg < 90:
             raise CaseError("sail.alpha_deg", alpha_deg, "in (0, 90) deg")

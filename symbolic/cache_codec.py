@@ -97,8 +97,11 @@ def _encode_sympy(e):
     if name in SYMPY_SINGLETONS:
         return {"t": "sp", "f": name}
     if name == "Symbol":
+        given = getattr(e, "_assumptions_orig", None)  # the keywords it was made with
+        if given is None:
+            given = e.assumptions0
         return {"t": "sp", "f": name, "name": e.name,
-                "assume": {k: v for k, v in e.assumptions0.items() if v is not None}}  # fmt: skip
+                "assume": {k: v for k, v in given.items() if v is not None}}  # fmt: skip
     if name == "Integer":
         return {"t": "sp", "f": name, "v": str(e.p)}
     if name == "Rational":

@@ -135,7 +135,8 @@ def constants(p: SailParameters) -> Constants:
     for name, fn in _constant_functions().items():
         try:
             vals[name] = float(fn(*args))
-        except (ValueError, ZeroDivisionError):  # sqrt of a negative c1
+        except (ValueError, ZeroDivisionError, OverflowError):  # sqrt of a negative c1, or
+            # values too large for double (a Case refuses those by name)
             vals[name] = math.nan
     fields_ = {k: vals[k] for k in ("k11", "k20", "k02", "C", "D", "c1", "c2", "c3", "c4")}
     return Constants(

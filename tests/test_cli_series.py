@@ -104,11 +104,11 @@ def test_area_factor_with_gravity_gradient(capsys):
         (["area-factor", "--alpha", "45", "--order", "2", "--action", "nan"], "finite"),
         (
             ["area-factor", "--alpha", "45", "--order", "2", "--action", "0.1", "--eta", "2"],
-            "[0, 1]",
+            "sail.eta",
         ),
         (
             ["area-factor", "--alpha", "45", "--order", "2", "--action", "0.1", "--delta", "-1"],
-            "negative",
+            "--delta",
         ),
     ],
 )

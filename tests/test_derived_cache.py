@@ -4,7 +4,6 @@ derived again, and the cached model equals the derived one."""
 from __future__ import annotations
 
 import json
-import pickle
 import subprocess
 import sys
 
@@ -66,12 +65,11 @@ def test_key_follows_the_symbolic_code():
 
 def test_cached_model_is_the_derived_one(tmp_path):
     # a fresh cache: the first process derives and stores; the second must load the same
-    # expressions without deriving (the harmonic analysis is made to fail there); pickle
-    # carries them between the test's processes only
+    # expressions without deriving (the harmonic analysis is made to fail there)
     env = {"XDG_CACHE_HOME": str(tmp_path)}
     derive = (
-        "from lieavg.symbolic import model; import pickle, sys; "
-        "sys.stdout.buffer.write(pickle.dumps((model.full_g().rhs, model.full_piecewise().rhs)))"
+        "from lieavg.symbolic import model; import sympy; "
+        "print(sympy.srepr((model.full_g().rhs, model.full_piecewise().rhs)))"
     )
     load = (
         "import lieavg.symbolic.trig as t\n"
@@ -86,7 +84,7 @@ def test_cached_model_is_the_derived_one(tmp_path):
     second = subprocess.run([sys.executable, "-c", load], env=os.environ | env,
                             capture_output=True, check=False)  # fmt: skip
     assert second.returncode == 0, second.stderr.decode()
-    assert pickle.loads(first.stdout) == pickle.loads(second.stdout)
+    assert first.stdout == second.stdout  # the same trees, symbols' assumptions included
 
 
 def test_codec_round_trips_what_the_derivation_produces():

@@ -91,7 +91,16 @@ def case_from_args(args: argparse.Namespace, warn: bool = True):
         if getattr(args, flag, None) is not None
     }
     if overrides:
-        case = case.replace(**overrides)
+        from lieavg.runtime.case import CaseError
+
+        try:
+            case = case.replace(**overrides)
+        except CaseError as exc:  # name the flag the value came from
+            flags = {f"sail.{key}": flag for flag, key in SAIL_FLAGS.items() if key in overrides}
+            if exc.name in flags:
+                raise CaseError(f"--{flags[exc.name]} ({exc.name})", exc.value, exc.allowed) \
+                    from None  # fmt: skip
+            raise
     if warn:
         case.warn()
     return case

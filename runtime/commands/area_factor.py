@@ -17,7 +17,6 @@ from lieavg.runtime.commands._common import (
     nonnegative_int,
     print_json,
 )
-from lieavg.runtime.errors import UsageError
 
 NAME = "area-factor"
 HELP = "averaged area factors A_eff, A_perp and frequency omega at mean action J, order N"
@@ -37,8 +36,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from lieavg.runtime.api import area_factors
 
-    if args.eta is not None and not 0.0 <= args.eta <= 1.0:
-        raise UsageError(f"--eta {args.eta} is outside the allowed range [0, 1]")
     r = area_factors(case_from_args(args), args.order, args.action, delta=args.delta,
                      theta=args.theta, delta_weight=args.delta_weight).to_dict()  # fmt: skip
     if args.json:

@@ -12,7 +12,6 @@ import argparse
 import json
 import math
 import time
-from pathlib import Path
 
 from lieavg.runtime.commands._common import add_case_arguments, case_from_args, finite_float
 
@@ -47,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.years <= 1:
         raise UsageError(f"--years {args.years} must be in (0, 1]")
     start = time.perf_counter()
-    out = Path(args.out)
+    from lieavg.runtime import validate
+
+    out = validate.out_folder(args.out, marker="runs-*/manifest.json")
     tc = torque_coefficients()
     g = model.full_g()
     p = case.sail

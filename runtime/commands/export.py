@@ -160,7 +160,17 @@ def export_bundle(model, out: Path, setup: dict, force: bool = False) -> list[st
 def run(args: argparse.Namespace) -> int:
     if (args.order is None) == (args.model is None):
         raise UsageError("give exactly one of --order N (averaged model) or --model NAME")
+    from lieavg.runtime import validate
+    from lieavg.symbolic.series_numeric import libration_action_limit
+
     case = case_from_args(args)  # validated before any model is built or file written
+    if args.order is not None:
+        validate.order(args.order, minimum=1)
+    validate.out_folder(args.out, force=args.force, marker=MARKER)
+    jmax = libration_action_limit(case.sail.alpha)
+    if not 0 <= args.J < jmax:
+        raise UsageError(f"--J {args.J}: allowed 0 <= J < {jmax:.10g} (the libration domain of G "
+                         f"for alpha = {case.alpha_deg:g} deg)")  # fmt: skip
     if args.model is not None:
         from lieavg.symbolic.model import MODELS
 

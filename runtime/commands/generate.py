@@ -129,17 +129,46 @@ def write_outputs(files: dict[str, bytes], out: Path, force: bool = False) -> li
     from lieavg.symbolic.codegen_common import write_atomic
 
     ensure_writable(out, force)
-    stale: list[str] = []
-    if is_lieavg_output(out):
-        old = json.loads((out / MANIFEST).read_text()).get("files", {})
-        stale = sorted(set(old) - set(files))
+    stale = stale_files(out, files)
     for rel, data in files.items():
         if rel != MANIFEST:
             write_atomic(out / rel, data)
-    for rel in stale:
-        (out / rel).unlink(missing_ok=True)
+    for path in stale:
+        path.unlink(missing_ok=True)
     write_atomic(out / MANIFEST, files[MANIFEST])  # last: it vouches for the rest
     return sorted(files)
+
+
+def stale_files(out: Path, files: dict[str, bytes]) -> list[Path]:
+    """Files an earlier manifest in ``out`` lists, this generation lacks, and that are provably
+    the earlier generation's: a relative path that stays inside ``out`` (no ``..``, no link
+    out), a regular file, with the content hash the manifest recorded. Anything else a manifest
+    names is left alone: a manifest is input, and may have been edited."""
+    from lieavg.symbolic.codegen_common import sha256_bytes
+
+    if not is_lieavg_output(out):
+        return []
+    try:
+        old = json.loads((out / MANIFEST).read_text()).get("files", {})
+    except (OSError, ValueError):
+        return []
+    if not isinstance(old, dict):
+        return []
+    root = out.resolve()
+    stale = []
+    for rel, digest in sorted(old.items()):
+        if rel in files or not isinstance(rel, str) or not isinstance(digest, str):
+            continue
+        path = out / rel
+        if Path(rel).is_absolute() or ".." in Path(rel).parts or path.is_symlink():
+            continue
+        try:
+            inside = path.resolve().is_relative_to(root)
+        except OSError:
+            continue
+        if inside and path.is_file() and sha256_bytes(path.read_bytes()) == digest:
+            stale.append(path)
+    return stale
 
 
 def differences(files: dict[str, bytes], out: Path) -> list[str]:
@@ -163,7 +192,13 @@ def run(args: argparse.Namespace) -> int:
     orders = tuple(args.order) if args.order else DEFAULT_ORDERS
     if args.out is None and not args.check:
         raise UsageError("--out DIR is required (the committed output: --out generated)")
+    from lieavg.runtime import validate
+
+    for n in orders:
+        validate.order(n, minimum=1)
     out = args.out if args.out is not None else default_out()
+    if not args.check:
+        validate.out_folder(out, force=args.force, marker=MANIFEST)
     model_list = models(orders, args.gg, full=not args.no_full)
     files = build_outputs(model_list, args.backend)
     if args.check:

@@ -38,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="apertures in degrees (35,40,45,60)",
     )
     p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty, non-lieavg dir")
     p.add_argument(
         "--integrator",
         choices=["auto", "dop853", "taylor"],
@@ -47,12 +48,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime import validate
     from lieavg.runtime.reproduce import reproduce
 
     if not 1 <= args.ics <= 480:
         raise UsageError(f"--ics {args.ics} must be in 1..480")
-    if not 0 < args.years <= 10:
-        raise UsageError(f"--years {args.years} must be in (0, 10]")
+    validate.years(args.years, maximum=10)
+    validate.scheduler(args.scheduler)
+    validate.out_folder(args.out, marker="runs-*/manifest.json", force=args.force)
     paths = reproduce(args.what, Path(args.out), ics=args.ics, years=args.years,
                       alphas=args.alphas, scheduler=args.scheduler,
                       integrator=args.integrator)  # fmt: skip

@@ -21,7 +21,7 @@ NAME = "series"
 HELP = "Lie-series normal form K~(J) = sum b_k J^k and frequency omega(J) = dK~/dJ to order N"
 ORDER = 30
 
-MAX_ORDER = 200
+from lieavg.runtime.validate import MAX_ORDER  # noqa: E402,F401  (one bound for every command)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -52,11 +52,14 @@ def task_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime import validate
     from lieavg.runtime.simulate import simulate
 
     task = task_from_args(args)
+    if args.out is not None:
+        validate.out_folder(args.out, marker="manifest.json")
     summary, arrays = simulate(task)
-    if args.out:
+    if args.out is not None:
         from lieavg.runtime.rundir import RunDir
 
         rd = RunDir(args.out, {"command": "simulate", "task": task.as_dict()})

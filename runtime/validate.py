@@ -1,0 +1,99 @@
+"""The ranges of the values a user gives, stated once for the CLI and the Python API alike.
+
+The sail and orbit are checked by `runtime.case`; this module holds the rest: orders,
+tolerances, spans, output folders and scheduler addresses. Every check raises `UsageError`
+naming the option, the value and what is allowed, before any work starts or anything is
+written.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from lieavg.runtime.errors import UsageError
+
+MAX_ORDER = 200  # averaging order: beyond it the normalization takes hours and the terms ~1e-100
+TOL_RANGE = (1e-15, 1e-3)  # below: under the rounding of double; above: not an accurate run
+MAX_YEARS = 100.0  # a crossing record per orbit: ~4e5 rows per trajectory at 100 years
+
+
+def order(value, name: str = "--order", minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= MAX_ORDER:
+        raise UsageError(f"{name} {value!r}: allowed integers {minimum}..{MAX_ORDER}")
+    return value
+
+
+def tolerance(value, name: str = "--tol") -> float:
+    lo, hi = TOL_RANGE
+    if not _real(value) or not lo <= value <= hi:
+        raise UsageError(f"{name} {value!r}: allowed [{lo:g}, {hi:g}]")
+    return float(value)
+
+
+def years(value, name: str = "--years", maximum: float = MAX_YEARS) -> float:
+    if not _real(value) or not 0 < value <= maximum:
+        raise UsageError(f"{name} {value!r}: allowed (0, {maximum:g}] years")
+    return float(value)
+
+
+def _real(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
+
+
+def out_folder(text, name: str = "--out", *, force: bool = False, marker: str | None = None):
+    """The output folder, refused before any work if it cannot be one: an empty name, an
+    existing file, a place this user cannot create or write, or (without ``force``) a
+    non-empty folder that holds no ``marker`` file of an earlier lieavg output."""
+    if text is None or str(text).strip() == "":
+        raise UsageError(f"{name}: an empty path names no folder")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{name} {path}: exists and is not a folder")
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not _can_create_in(probe):
+        raise UsageError(f"{name} {path}: {probe} is not a writable folder")
+    ours = marker is not None and path.is_dir() and any(path.glob(marker))
+    if path.is_dir() and any(path.iterdir()) and not force and not ours:
+        what = f"no lieavg {marker}" if marker else "files"
+        raise UsageError(f"{name} {path}: folder is not empty and holds {what}; "
+                         "choose another folder or remove it")  # fmt: skip
+    return path
+
+
+def _can_create_in(folder: Path) -> bool:
+    """Whether this process can create a folder in ``folder`` (tried and removed: permission
+    bits do not tell for root, nor for /proc and read-only mounts)."""
+    import tempfile
+
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".lieavg-probe-", dir=folder))
+    except OSError:
+        return False
+    return True
+
+
+def scheduler(address: str | None, timeout_s: float = 3.0) -> str | None:
+    """A Dask scheduler address that answers within ``timeout_s`` (None: local threads)."""
+    if address is None:
+        return None
+    import socket
+    from urllib.parse import urlparse
+
+    url = urlparse(address if "://" in address else f"tcp://{address}")
+    try:
+        port = url.port
+    except ValueError:
+        port = None
+    if not url.hostname or port is None:
+        raise UsageError(f"--scheduler {address!r}: expected tcp://HOST:PORT")
+    try:
+        with socket.create_connection((url.hostname, port), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise UsageError(f"--scheduler {address}: cannot be reached ({exc.strerror or exc})") \
+            from None  # fmt: skip
+    return address

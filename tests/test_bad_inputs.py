@@ -1,0 +1,78 @@
+"""Bad input through the command line: exit 2, one line on stderr naming the option, no
+traceback, and nothing created or changed, in a folder that holds a file and a foreign
+non-empty folder (as a user's working folder does)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+FULL = ["simulate", "--model", "full", "--j", "0", "--years", "0.001"]
+CASES = [
+    # values the derivation or the integrator cannot take
+    (["constants", "--alpha", "45", "--d", "1e308"], "--d"),
+    (["constants", "--alpha", "45", "--d", "-1e308"], "--d"),  # a negative exponent form
+    (
+        ["area-factor", "--alpha", "45", "--order", "2", "--action", "0.1", "--delta", "1e308"],
+        "--delta",
+    ),
+    (["simulate", "--model", "full", "--j", "0", "--years", "1e308"], "--years"),
+    (["simulate", "--model", "full", "--j", "0", "--years", "1e5"], "--years"),
+    (["simulate", "--model", "piecewise", "--phi0", "1e300", "--years", "0.001"], "phi0"),
+    (["simulate", "--model", "full", "--phi0", "0.9", "--years", "0.001"], "phi0"),  # not in G
+    ([*FULL, "--tol", "-1e-12"], "--tol"),
+    (["compare", "--tol", "0", "--out", "new"], "--tol"),
+    (["compare", "--tol", "-1", "--out", "new"], "--tol"),
+    (["compare", "--tol", "1", "--out", "new"], "--tol"),
+    (["compare", "--scheduler", "tcp://127.0.0.1:9", "--out", "new"], "--scheduler"),
+    # orders that would not finish
+    (["simulate", "--model", "full", "--j", "0", "--order", "10000"], "--order"),
+    (["simulate", "--model", "averaged", "--j", "0", "--order", "10000"], "--order"),
+    (["generate", "--order", "10000", "--out", "new"], "--order"),
+    (["export", "--order", "10000", "--out", "new"], "--order"),
+    # silently accepted before
+    (["area-factor", "--alpha", "45", "--order", "2", "--action", "0.1", "--eta", "0"], "--eta"),
+    (["simulate", "--model", "averaged", "--j", "0", "--order", "0"], "--order"),
+    (["export", "--order", "1", "--J", "-5", "--out", "new"], "--J"),
+    ([*FULL, "--out", ""], "--out"),
+    (["reproduce", "table2", "--out", ""], "--out"),
+    (["reproduce", "table2", "--out", "foreign"], "--out"),
+]
+OUT_COMMANDS = [
+    [*FULL],
+    ["compare", "--ics", "1", "--years", "0.001"],
+    ["reproduce", "table2"],
+    ["generate"],
+    ["export", "--order", "1"],
+    ["demo", "--years", "0.001"],
+]
+for cmd in OUT_COMMANDS:
+    CASES.append(([*cmd, "--out", "a_file.txt"], "--out"))  # an existing file
+    CASES.append(([*cmd, "--out", "/proc/lieavg-x"], "--out"))  # not writable
+    if cmd[0] not in ("generate", "export", "reproduce"):  # those take --force
+        CASES.append(([*cmd, "--out", "foreign"], "--out"))  # a foreign non-empty folder
+
+
+def _snapshot(root: Path) -> dict:
+    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None)
+            for p in sorted(root.rglob("*"))}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"), CASES, ids=lambda v: " ".join(v) if isinstance(v, list) else v
+)
+def test_refused_cleanly(tmp_path, argv, option):
+    (tmp_path / "a_file.txt").write_text("a user's file\n")
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("not lieavg's\n")
+    before = _snapshot(tmp_path)
+    proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", *argv], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert option in lines[0], lines[0]
+    assert _snapshot(tmp_path) == before
