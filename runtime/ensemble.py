@@ -147,11 +147,18 @@ def run_ensemble(
             pending[pool.submit(run_task, t)] = t
             if len(pending) >= 4 * workers:
                 break
-        while pending:
-            fut = next(as_completed(pending))
-            task = pending.pop(fut)
-            store(task, fut.result())
-            nxt = next(it, None)
-            if nxt is not None:
-                pending[pool.submit(run_task, nxt)] = nxt
+        try:
+            while pending:
+                fut = next(as_completed(pending))
+                task = pending.pop(fut)
+                store(task, fut.result())
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending[pool.submit(run_task, nxt)] = nxt
+        except KeyboardInterrupt:  # keep what finished: queued tasks are dropped, running
+            pool.shutdown(wait=True, cancel_futures=True)  # ones are waited for and saved
+            for fut, task in pending.items():
+                if fut.done() and not fut.cancelled() and fut.exception() is None:
+                    store(task, fut.result())
+            raise
     return finished

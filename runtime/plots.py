@@ -20,9 +20,13 @@ def pyplot():
 
 def save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(path)
+    import io
+
+    from lieavg.runtime.rundir import write_atomic
+
+    buf = io.BytesIO()  # no fixed temporary name in the output folder
+    fig.savefig(buf, format="png", dpi=110)
+    write_atomic(path, buf.getvalue())
     return path
 
 

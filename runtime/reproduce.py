@@ -5,13 +5,14 @@ Each ``make_*`` writes a PNG and the data behind it (CSV) into ``out`` and retur
 
 from __future__ import annotations
 
-import csv
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from lieavg.runtime import plots
+from lieavg.runtime.rundir import write_atomic, write_csv_atomic
 from lieavg.runtime.studies import PAPER_ALPHAS, Study, sigma_differences
 from lieavg.symbolic.parameters import DAY_S, SailParameters
 from lieavg.symbolic.scaling import constants
@@ -27,15 +28,11 @@ PRINTED = {  # Tables 2-3 as printed: c1, c2, c3, c4, eps, time unit [s]
            3.738547970136426e-6, 2.705424915355282e-2, 1.212025036217823e2),
 }  # fmt: skip
 ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
+MARKER = "lieavg-reproduce.json"  # says the folder is a reproduce output (it may be resumed)
 
 
 def _csv(path: Path, header: list[str], rows) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(rows)
-    return path
+    return write_csv_atomic(path, header, rows)
 
 
 def make_table(which: str, out: Path) -> list[Path]:
@@ -54,7 +51,7 @@ def make_table(which: str, out: Path) -> list[Path]:
     header = ["quantity"] + [
         f"{k}_alpha{a:g}" for a in alphas for k in ("lieavg", "paper", "rel_diff")
     ]
-    (out / f"{which}.md").write_text("\n".join(md) + "\n")
+    write_atomic(out / f"{which}.md", ("\n".join(md) + "\n").encode())
     return [_csv(out / f"{which}.csv", header, rows), out / f"{which}.md"]
 
 
@@ -213,6 +210,8 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
     from lieavg.runtime.studies import spread_indices
 
     out.mkdir(parents=True, exist_ok=True)
+    if not (out / MARKER).exists():  # what lets a later reproduce write here again
+        write_atomic(out / MARKER, json.dumps({"generator": "lieavg reproduce"}).encode())
     study = Study(out, years=years, workers=workers, scheduler=scheduler, integrator=integrator)
     js = spread_indices(ics)
     todo = ["table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"] if what == "all" \

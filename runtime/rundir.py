@@ -6,30 +6,31 @@ that finished, since every file appears under its final name only when complete.
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
-import os
 import platform
-import tempfile
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from lieavg.runtime.errors import UsageError
+from lieavg.symbolic.files import write_atomic
 
 MANIFEST = "manifest.json"
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+def write_csv_atomic(path: Path, header: list, rows) -> Path:
+    import csv
+    import io
+
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    write_atomic(path, buf.getvalue().encode())
+    return path
 
 
 def versions() -> dict[str, str]:
@@ -42,16 +43,39 @@ def versions() -> dict[str, str]:
             "python": platform.python_version()}  # fmt: skip
 
 
+def code_identity() -> dict[str, str]:
+    """What produced the results: the lieavg version and the hash of the symbolic code (which
+    derives the models and emits their C). A resume under another one would mix results."""
+    from lieavg.symbolic import __version__
+    from lieavg.symbolic.derived_cache import code_hash
+
+    return {"version": __version__, "code": code_hash()[:16]}
+
+
 class RunDir:
-    """A results folder. ``identity`` is what must match for a re-run to resume it."""
+    """A results folder. ``identity`` is what must match for a re-run to resume it (with the
+    code that produced it: `code_identity`). Each trajectory file has a checksum beside it;
+    a resume recomputes a file that is missing, damaged or unverified, and says so."""
 
     def __init__(self, path: str | Path, identity: dict, extra: dict | None = None):
         self.path = Path(path)
-        self.identity = identity
+        self.identity = {**identity, "lieavg": code_identity()}
         manifest = self.path / MANIFEST
         if manifest.exists():
-            old = json.loads(manifest.read_text())
-            if old.get("identity") != json.loads(json.dumps(identity)):
+            try:
+                old = json.loads(manifest.read_text()).get("identity", {})
+            except (OSError, ValueError, AttributeError):
+                raise UsageError(f"{manifest} is damaged: choose another --out or remove it") \
+                    from None  # fmt: skip
+            new = json.loads(json.dumps(self.identity))
+            if isinstance(old, dict) and old.get("lieavg") != new["lieavg"] and \
+                    {k: v for k, v in old.items() if k != "lieavg"} == identity:  # fmt: skip
+                raise UsageError(
+                    f"{self.path} holds results of lieavg {old.get('lieavg')}, this is "
+                    f"{new['lieavg']}: a resume would mix the two; choose another --out or "
+                    "remove it"
+                )
+            if old != new:
                 raise UsageError(
                     f"{self.path} holds a different run (its manifest differs); "
                     "choose another --out or remove it"
@@ -59,21 +83,52 @@ class RunDir:
         elif self.path.exists() and any(self.path.iterdir()):
             raise UsageError(f"{self.path} exists, is not empty and is not a lieavg run")
         else:
-            body = {"identity": identity, "versions": versions(), **(extra or {})}
+            body = {"identity": self.identity, "versions": versions(), **(extra or {})}
             write_atomic(manifest, json.dumps(body, indent=2, sort_keys=True).encode())
 
     def file(self, key: str) -> Path:
         return self.path / f"{key}.npz"
 
+    def _checksum_file(self, key: str) -> Path:
+        return self.path / f"{key}.npz.sha256"
+
     def done(self, key: str) -> bool:
-        return self.file(key).exists()
+        """Whether the trajectory is stored and intact (its checksum matches and it loads); a
+        damaged one is removed, to be recomputed, with a line on stderr."""
+        path = self.file(key)
+        if not path.exists():
+            return False
+        why = self._damage(key)
+        if why is None:
+            return True
+        print(f"lieavg: {path} is damaged ({why}): recomputing it", file=sys.stderr)
+        path.unlink(missing_ok=True)
+        self._checksum_file(key).unlink(missing_ok=True)
+        return False
+
+    def _damage(self, key: str) -> str | None:
+        try:
+            data = self.file(key).read_bytes()
+            recorded = self._checksum_file(key).read_text().strip()
+        except FileNotFoundError:
+            return "no checksum"
+        except OSError as exc:
+            return str(exc)
+        if hashlib.sha256(data).hexdigest() != recorded:
+            return "checksum mismatch"
+        try:
+            with np.load(io.BytesIO(data)) as z:
+                json.loads(str(z["summary"]))
+        except Exception as exc:  # any failure to read it back is damage
+            return f"unreadable: {type(exc).__name__}"
+        return None
 
     def save(self, key: str, arrays: dict[str, np.ndarray], summary: dict) -> None:
-        import io
-
         buf = io.BytesIO()
         np.savez(buf, summary=np.array(json.dumps(summary, sort_keys=True)), **arrays)
-        write_atomic(self.file(key), buf.getvalue())
+        data = buf.getvalue()
+        write_atomic(self.file(key), data)  # then its checksum: a file without one is redone
+        write_atomic(self._checksum_file(key), hashlib.sha256(data).hexdigest().encode())
 
     def load_summary(self, key: str) -> dict:
         with np.load(self.file(key)) as z:

@@ -42,10 +42,17 @@ def _real(value) -> bool:
     return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
 
 
-def out_folder(text, name: str = "--out", *, force: bool = False, marker: str | None = None):
+def out_folder(
+    text,
+    name: str = "--out",
+    *,
+    force: bool | None = None,
+    marker: str | tuple[str, ...] | None = None,
+):
     """The output folder, refused before any work if it cannot be one: an empty name, an
     existing file, a place this user cannot create or write, or (without ``force``) a
-    non-empty folder that holds no ``marker`` file of an earlier lieavg output."""
+    non-empty folder that holds no ``marker`` (globs) of an earlier lieavg output. ``force``
+    None: the command has no --force."""
     if text is None or str(text).strip() == "":
         raise UsageError(f"{name}: an empty path names no folder")
     path = Path(text)
@@ -56,11 +63,13 @@ def out_folder(text, name: str = "--out", *, force: bool = False, marker: str | 
         probe = probe.parent
     if not probe.is_dir() or not _can_create_in(probe):
         raise UsageError(f"{name} {path}: {probe} is not a writable folder")
-    ours = marker is not None and path.is_dir() and any(path.glob(marker))
+    markers = (marker,) if isinstance(marker, str) else tuple(marker or ())
+    ours = path.is_dir() and any(any(path.glob(m)) for m in markers)
     if path.is_dir() and any(path.iterdir()) and not force and not ours:
-        what = f"no lieavg {marker}" if marker else "files"
-        raise UsageError(f"{name} {path}: folder is not empty and holds {what}; "
-                         "choose another folder or remove it")  # fmt: skip
+        what = f"no lieavg {markers[0]}" if markers else "files"
+        hint = "pass --force to write into it" if force is not None else \
+            "choose another folder or remove it"  # fmt: skip
+        raise UsageError(f"{name} {path}: folder is not empty and holds {what}; {hint}")
     return path
 
 

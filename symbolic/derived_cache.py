@@ -11,12 +11,12 @@ layout) is derived again and replaced; files are written atomically.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.resources
 import json
 import os
-import tempfile
 from pathlib import Path
 
 
@@ -67,20 +67,11 @@ def _store(path: Path, value: object) -> None:
         data = json.dumps(encode(value), separators=(",", ":")).encode()
     except (CodecError, TypeError, ValueError):
         return  # a value without a data form: derived again next time
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-    except OSError:
-        pass  # a read-only or full cache only costs the next process a derivation
+    from .files import write_atomic
+
+    # a read-only or full cache only costs the next process a derivation
+    with contextlib.suppress(OSError):
+        write_atomic(path, data)
 
 
 def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None):

@@ -7,7 +7,7 @@ import pytest
 
 from lieavg.runtime.ensemble import Task, run_ensemble
 from lieavg.runtime.errors import UsageError
-from lieavg.runtime.rundir import RunDir
+from lieavg.runtime.rundir import RunDir, code_identity
 
 
 def _tasks(n=3, years=0.002):
@@ -21,7 +21,8 @@ def test_local_ensemble_writes_one_file_each_and_resumes(tmp_path):
     ran = run_ensemble(tasks, rd, workers=2)
     assert sorted(ran) == ["t0", "t1", "t2"]
     manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
-    assert manifest["identity"] == {"test": 1} and "numpy" in manifest["versions"]
+    assert manifest["identity"] == {"test": 1, "lieavg": code_identity()}
+    assert "numpy" in manifest["versions"]
     with np.load(rd.file("t1")) as z:  # readable without lieavg
         assert z["records"].shape[1] == 1 + 7 + 3 + 3
         summary = json.loads(str(z["summary"]))
@@ -32,6 +33,38 @@ def test_local_ensemble_writes_one_file_each_and_resumes(tmp_path):
     rd.file("t2").unlink()
     assert run_ensemble(tasks, RunDir(tmp_path / "run", {"test": 1})) == ["t2"]
     assert not list((tmp_path / "run").glob(".*tmp"))
+
+
+@pytest.mark.parametrize("damage", ["truncate", "corrupt", "no checksum"])
+def test_a_damaged_trajectory_is_recomputed_on_resume(tmp_path, capsys, damage):
+    tasks = _tasks()
+    rd = RunDir(tmp_path / "run", {"test": 1})
+    run_ensemble(tasks, rd, workers=2)
+    good = rd.file("t1").read_bytes()
+    with np.load(rd.file("t1")) as z:
+        records = z["records"]
+    if damage == "truncate":
+        rd.file("t1").write_bytes(good[: len(good) // 2])
+    elif damage == "corrupt":  # same length, one byte changed inside the arrays
+        rd.file("t1").write_bytes(good[:-100] + bytes([good[-100] ^ 0xFF]) + good[-99:])
+    else:
+        (tmp_path / "run" / "t1.npz.sha256").unlink()
+    capsys.readouterr()
+    assert run_ensemble(tasks, RunDir(tmp_path / "run", {"test": 1})) == ["t1"]
+    err = capsys.readouterr().err
+    assert "t1.npz is damaged" in err and "recomputing" in err
+    with np.load(rd.file("t1")) as z:  # deterministic: the same numbers again
+        assert np.array_equal(z["records"], records)
+
+
+def test_a_resume_under_other_code_is_refused(tmp_path):
+    RunDir(tmp_path / "run", {"a": 1})
+    manifest = tmp_path / "run" / "manifest.json"
+    body = json.loads(manifest.read_text())
+    body["identity"]["lieavg"] = {"version": "0.0.9", "code": "0123456789abcdef"}
+    manifest.write_text(json.dumps(body))
+    with pytest.raises(UsageError, match="results of lieavg .*0.0.9.* would mix"):
+        RunDir(tmp_path / "run", {"a": 1})
 
 
 def test_run_directory_refuses_a_different_run(tmp_path):

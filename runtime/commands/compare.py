@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from pathlib import Path
 
@@ -57,15 +56,14 @@ def run(args: argparse.Namespace) -> int:
                          gg=args.gg, gravity_gradient=not args.no_gravity_gradient,
                          integrator=args.integrator, scheduler=args.scheduler,
                          out=out).to_dict()  # fmt: skip
-    (out / "compare.json").write_text(json.dumps(result, indent=2))
-    with open(out / "compare.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        keys = ["area_factor_error", "max_da", "max_de", "max_dgamma"]
-        w.writerow(["row", *keys])
-        for r in result["orders"]:
-            w.writerow([f"order {r['order']}", *(r[k] for k in keys)])
-        w.writerow(["baseline A_eff*", *(result["baseline"][k] for k in keys)])
-        w.writerow(["baseline Eq. 34", *(result["baseline_eq34"][k] for k in keys)])
+    from lieavg.runtime.rundir import write_atomic, write_csv_atomic
+
+    write_atomic(out / "compare.json", json.dumps(result, indent=2).encode())
+    keys = ["area_factor_error", "max_da", "max_de", "max_dgamma"]
+    rows = [[f"order {r['order']}", *(r[k] for k in keys)] for r in result["orders"]]
+    rows.append(["baseline A_eff*", *(result["baseline"][k] for k in keys)])
+    rows.append(["baseline Eq. 34", *(result["baseline_eq34"][k] for k in keys)])
+    write_csv_atomic(out / "compare.csv", ["row", *keys], rows)
     plots.order_study(result, out / "compare.png")
     if args.json:
         print_json(result)

@@ -108,7 +108,9 @@ def run(args: argparse.Namespace) -> int:
               f"{r['max_da']:>11.2e}{r['max_de']:>11.2e}{r['max_dgamma']:>11.2e}")  # fmt: skip
     result = {"alpha_deg": alpha_deg, "case": case.to_dict(), "j": args.j, "years": args.years,
               "measured": measured, "rows": rows, "full": s}  # fmt: skip
-    (out / "demo.json").write_text(json.dumps(result, indent=2))
+    from lieavg.runtime.rundir import write_atomic
+
+    write_atomic(out / "demo.json", json.dumps(result, indent=2).encode())
 
     plt = plots.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from lieavg.runtime.commands._common import comma_list, finite_float
 from lieavg.runtime.errors import UsageError
+from lieavg.runtime.reproduce import MARKER as REPRODUCE_MARKER
 
 NAME = "reproduce"
 HELP = "reproduce the paper's tables and figures (PNG + CSV) from lieavg's own runs"
@@ -55,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--ics {args.ics} must be in 1..480")
     validate.years(args.years, maximum=10)
     validate.scheduler(args.scheduler)
-    validate.out_folder(args.out, marker="runs-*/manifest.json", force=args.force)
+    validate.out_folder(args.out, marker=(REPRODUCE_MARKER, "runs-*/manifest.json"),
+                        force=args.force)  # fmt: skip
     paths = reproduce(args.what, Path(args.out), ics=args.ics, years=args.years,
                       alphas=args.alphas, scheduler=args.scheduler,
                       integrator=args.integrator)  # fmt: skip
