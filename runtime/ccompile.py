@@ -91,11 +91,13 @@ def compile_shared(
         h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
     key = h.hexdigest()
     target_dir = Path(out_dir) if out_dir is not None else cache_dir()
-    target_dir.mkdir(parents=True, exist_ok=True)
+    _trusted(target_dir)
     lib = target_dir / f"lib{key[:32]}.so"
-    if lib.exists():
-        return lib
-    with tempfile.TemporaryDirectory(prefix="lieavg-cc-") as tmp:
+    stamp = target_dir / f"lib{key[:32]}.sha256"  # the library's hash, written after it
+    if lib.exists() and _intact(lib, stamp):
+        return lib  # else damaged or not vouched for: built again below, renamed over it
+    _remove_stale(target_dir)
+    with tempfile.TemporaryDirectory(prefix="lieavg-cc-", dir=target_dir) as tmp:
         tmpdir = Path(tmp)
         for name, text in sources.items():
             (tmpdir / name).write_text(text)
@@ -109,8 +111,51 @@ def compile_shared(
         if proc.returncode != 0:
             os.unlink(partial)
             raise CompilerError(f"{' '.join(cmd[:1])} failed:\n{proc.stderr.strip()}")
+        from lieavg.symbolic.files import write_atomic
+
+        os.chmod(partial, 0o755)  # whatever the umask: a group-writable library is not trusted
+        # the stamp first: whoever sees the library also sees its hash
+        write_atomic(stamp, hashlib.sha256(Path(partial).read_bytes()).hexdigest())
         os.replace(partial, lib)
     return lib
+
+
+def _trusted(folder: Path) -> None:
+    from lieavg.symbolic.derived_cache import UntrustedCacheError, trusted_dir
+
+    try:
+        trusted_dir(folder)
+    except UntrustedCacheError as exc:
+        raise CompilerError(str(exc)) from None
+
+
+def _intact(lib: Path, stamp: Path) -> bool:
+    """The cached library is this user's, not writable by others, and has the content its
+    builder recorded (a library cut short by a crash, or replaced, is rebuilt)."""
+    from lieavg.symbolic.derived_cache import UntrustedCacheError, check_owned
+
+    try:
+        check_owned(lib)
+        return stamp.read_text().strip() == hashlib.sha256(lib.read_bytes()).hexdigest()
+    except (OSError, UntrustedCacheError):
+        return False
+
+
+STALE_AFTER_S = 3600.0  # a compile takes minutes at most: older temporaries are orphans
+
+
+def _remove_stale(folder: Path) -> None:
+    """Temporaries of compiles that were killed (partial libraries, build folders)."""
+    import shutil
+    import time
+
+    now = time.time()
+    for p in list(folder.glob(".lib*.so.*.tmp")) + list(folder.glob("lieavg-cc-*")):
+        try:
+            if now - p.lstat().st_mtime > STALE_AFTER_S:
+                shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
+        except OSError:
+            pass
 
 
 def load(sources: dict[str, str], **kwargs: object) -> ctypes.CDLL:

@@ -154,7 +154,11 @@ def _generator_code() -> dict[str, str]:
 
 
 def _source_path(key: str):
-    return ccompile.cache_dir() / "sources" / f"{key}.json"
+    """Where a generated source is cached: a folder only this user can write (its C is
+    compiled and run)."""
+    folder = ccompile.cache_dir() / "sources"
+    ccompile._trusted(folder)
+    return folder / f"{key}.json"
 
 
 def _read_source(path):

@@ -26,6 +26,32 @@ def cache_root() -> Path:
     return Path(root) / "lieavg"
 
 
+class UntrustedCacheError(RuntimeError):
+    """A cache folder or file that someone else could have written: its code is not run."""
+
+
+def trusted_dir(path: Path) -> Path:
+    """``path`` created (mode 0700) if missing, and refused unless it and the cache root belong
+    to this user and are not writable by group or others: what is in them is compiled, loaded
+    and evaluated, so whoever can write them could run code as this user."""
+    path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    root = cache_root()
+    for p in {path, root} if path.is_relative_to(root) else {path}:
+        check_owned(p)
+    return path
+
+
+def check_owned(p: Path) -> None:
+    """Refuse a file or folder that is not this user's or that group or others may write."""
+    st = p.lstat()
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        raise UntrustedCacheError(f"{p} belongs to another user: lieavg will not use it")
+    if st.st_mode & 0o022:
+        mode = f"{st.st_mode & 0o777:o}"
+        raise UntrustedCacheError(f"{p} is writable by group or others (mode {mode}): lieavg "
+                                  f"will not use it; chmod go-w {p}")  # fmt: skip
+
+
 @functools.cache
 def code_hash() -> str:
     """sha256 of the symbolic package's sources and the SymPy version."""

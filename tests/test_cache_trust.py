@@ -1,0 +1,51 @@
+"""The compile cache runs only what this user built: folders writable by others are refused, a
+library that does not match its recorded hash is rebuilt, and killed compiles' temporaries are
+removed."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+
+from lieavg.runtime import ccompile
+
+SRC = {"f.c": "int lieavg_f(void);\nint lieavg_f(void) { return 42; }\n"}
+
+
+def test_a_world_writable_cache_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    root = tmp_path / "lieavg"
+    root.mkdir(mode=0o700)
+    os.chmod(root, 0o777)
+    with pytest.raises(ccompile.CompilerError, match="writable by group or others"):
+        ccompile.compile_shared(SRC)
+    assert not list(root.glob("lib*"))
+
+
+def test_a_replaced_library_is_rebuilt(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    lib = ccompile.compile_shared(SRC)
+    good = lib.read_bytes()
+    lib.write_bytes(b"\x7fELF not what was built")
+    assert ccompile.compile_shared(SRC) == lib and lib.read_bytes() == good
+    assert ccompile.load(SRC).lieavg_f() == 42
+
+
+def test_temporaries_of_killed_compiles_are_removed(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    root = tmp_path / "lieavg"
+    root.mkdir(mode=0o700)
+    partial = root / ".libdeadbeef.so.abc123.tmp"
+    partial.write_bytes(b"")
+    build = root / "lieavg-cc-old"
+    build.mkdir()
+    (build / "f.c").write_text("int x;\n")
+    fresh = root / ".libfeedface.so.def456.tmp"  # a compile running now: left alone
+    fresh.write_bytes(b"")
+    old = time.time() - 2 * ccompile.STALE_AFTER_S
+    for p in (partial, build):
+        os.utime(p, (old, old))
+    ccompile.compile_shared(SRC)
+    assert not partial.exists() and not build.exists() and fresh.exists()
