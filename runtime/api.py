@@ -137,7 +137,9 @@ def area_factors(
     from lieavg.symbolic import series_numeric as averaged
 
     case = _case(case)
-    validate.order(order)
+    order = validate.order(order)
+    if not (isinstance(theta, int | float) and math.isfinite(theta)):
+        raise UsageError(f"--theta {theta!r}: a finite angle [rad]")
     if not 0 <= delta <= 1:
         raise UsageError(f"--delta {delta}: allowed [0, 1] (delta = eps^2 c2 / r^3, a small "
                          "perturbation: negative delta is no gravity gradient)")  # fmt: skip
@@ -179,7 +181,7 @@ def compare(
     from lieavg.runtime.studies import Study, compare_orders, spread_indices
 
     case = _case(case)
-    orders = sorted({int(o) for o in orders})
+    orders = sorted({validate.order(o, "--orders") for o in orders})
     if not orders or any(o < 1 or o > 40 for o in orders):
         raise UsageError(f"--orders {orders} must be integers in 1..40")
     if not 1 <= ics <= 480:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lieavg.symbolic.parameters import ParameterError, SailParameters
+from lieavg.symbolic.parameters import ParameterError, SailParameters, cube_inertia
 
 # [sail] keys: SailParameters' fields, alpha in degrees, lambda0 moved to [orbit]
 SAIL_KEYS = ("alpha_deg",) + tuple(
@@ -111,10 +111,12 @@ class Case:
     alpha_deg: float | None = None  # the aperture as given (degrees(radians(x)) may not be x)
 
     def __post_init__(self) -> None:
-        if self.alpha_deg is None:
+        if self.alpha_deg is None:  # built from a SailParameters: its alpha is the truth
             object.__setattr__(self, "alpha_deg", self.sail.alpha_deg)
-        if math.radians(self.alpha_deg) != self.sail.alpha:
+        elif math.radians(self.alpha_deg) != self.sail.alpha:
             raise ValueError("Case: alpha_deg and sail.alpha disagree")
+        if self.sail.I_zeta_b != cube_inertia(self.sail.m_b, self.sail.bus_side):
+            object.__setattr__(self, "inertia_given", True)  # not the cube's: keep it
         if self.sail.lambda0 != math.radians(self.orbit.lambda0_deg):
             raise ValueError("Case: sail.lambda0 must come from orbit.lambda0_deg")
         perigee = self.orbit.a_km * 1e3 * (1 - self.orbit.e)

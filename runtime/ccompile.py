@@ -150,7 +150,9 @@ def _remove_stale(folder: Path) -> None:
     import time
 
     now = time.time()
-    for p in list(folder.glob(".lib*.so.*.tmp")) + list(folder.glob("lieavg-cc-*")):
+    stale = [*folder.glob(".lib*.so.*.tmp"), *folder.glob(".lib*.sha256.*.tmp"),
+             *folder.glob("lieavg-cc-*")]  # fmt: skip
+    for p in stale:
         try:
             if now - p.lstat().st_mtime > STALE_AFTER_S:
                 shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()

@@ -3,6 +3,7 @@ or on a Dask cluster, streaming each finished trajectory to its own file."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -97,6 +98,30 @@ class Progress:
             self.stream.flush()
 
 
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Within: a first SIGINT is recorded (the list yielded is then non-empty), a second one
+    interrupts at once. Only in the main thread (elsewhere signals cannot be handled)."""
+    import signal
+    import threading
+
+    got: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+
+    def note(signum, frame):
+        got.append(signum)
+        if len(got) > 1:
+            raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGINT, note)
+    try:
+        yield got
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def run_ensemble(
     tasks: Iterable[Task],
     rundir: RunDir,
@@ -134,10 +159,14 @@ def run_ensemble(
                     store(t, r)
                 fut.release()
         return finished
-    # lane batches use every core inside the C call; one at a time keeps memory bounded
-    for b in lane_batches:
-        for t, r in zip(b, run_batch(b), strict=True):
-            store(t, r)
+    # lane batches use every core inside the C call; one at a time keeps memory bounded. A
+    # SIGINT during one is held until that batch is saved (the C call cannot be stopped)
+    with _sigint_deferred() as interrupted:
+        for b in lane_batches:
+            for t, r in zip(b, run_batch(b), strict=True):
+                store(t, r)
+            if interrupted:
+                raise KeyboardInterrupt
     workers = workers or os.cpu_count() or 1
     with ThreadPoolExecutor(max_workers=workers) as pool:
         # bounded submission: at most 4 tasks per worker in flight, so memory stays flat
@@ -150,8 +179,8 @@ def run_ensemble(
         try:
             while pending:
                 fut = next(as_completed(pending))
-                task = pending.pop(fut)
-                store(task, fut.result())
+                store(pending[fut], fut.result())
+                del pending[fut]  # after the store: an interrupt in between loses nothing
                 nxt = next(it, None)
                 if nxt is not None:
                     pending[pool.submit(run_task, nxt)] = nxt

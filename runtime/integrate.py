@@ -217,10 +217,12 @@ def _identity_key(kind: str, key) -> str:
     templates determine the source as fully as the equations do."""
     import hashlib
     import importlib.resources
+    from importlib.metadata import version
 
     from lieavg.symbolic.derived_cache import code_hash
 
-    h = hashlib.sha256(repr((kind, key)).encode() + code_hash().encode())
+    libs = [version(name) for name in ("scipy", "jinja2")]  # DOP853 tables, the templates' engine
+    h = hashlib.sha256(repr((kind, key, libs)).encode() + code_hash().encode())
     root = importlib.resources.files("lieavg.templates")
     for p in sorted(root.iterdir(), key=lambda q: q.name):
         if p.name.endswith(".j2"):

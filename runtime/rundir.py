@@ -46,10 +46,17 @@ def versions() -> dict[str, str]:
 def code_identity() -> dict[str, str]:
     """What produced the results: the lieavg version and the hash of the symbolic code (which
     derives the models and emits their C). A resume under another one would mix results."""
+    import importlib.resources
+
     from lieavg.symbolic import __version__
     from lieavg.symbolic.derived_cache import code_hash
 
-    return {"version": __version__, "code": code_hash()[:16]}
+    h = hashlib.sha256(code_hash().encode())
+    root = importlib.resources.files("lieavg.templates")  # the C comes from these too
+    for p in sorted(root.iterdir(), key=lambda q: q.name):
+        if p.name.endswith(".j2"):
+            h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    return {"version": __version__, "code": h.hexdigest()[:16]}
 
 
 class RunDir:

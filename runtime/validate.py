@@ -20,9 +20,15 @@ MAX_YEARS = 100.0  # a crossing record per orbit: ~4e5 rows per trajectory at 10
 
 
 def order(value, name: str = "--order", minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= MAX_ORDER:
+    import operator
+
+    try:
+        n = operator.index(value)  # int and numpy integers, not floats or bools
+    except TypeError:
+        n = None
+    if isinstance(value, bool) or n is None or not minimum <= n <= MAX_ORDER:
         raise UsageError(f"{name} {value!r}: allowed integers {minimum}..{MAX_ORDER}")
-    return value
+    return n
 
 
 def tolerance(value, name: str = "--tol") -> float:

@@ -157,10 +157,22 @@ def decode(obj):
         classes = _dataclasses()
         if obj["cls"] not in classes:
             raise CodecError(f"unknown class {obj['cls']!r}")
-        return classes[obj["cls"]](**{k: decode(v) for k, v in obj["v"].items()})
+        fields = {k: decode(v) for k, v in obj["v"].items()}
+        if "name" in fields:  # model and region names become C identifiers and file names
+            _identifier(fields["name"])
+        return classes[obj["cls"]](**fields)
     if t == "sp":
         return _decode_sympy(obj)
     raise CodecError(f"unknown tag {t!r}")
+
+
+def _identifier(name) -> str:
+    """A name that goes into generated C must be a C identifier (so no code can ride in it)."""
+    import re
+
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise CodecError(f"not an identifier: {name!r}")
+    return name
 
 
 def _decode_sympy(obj):
@@ -170,7 +182,7 @@ def _decode_sympy(obj):
     if f in SYMPY_SINGLETONS:
         return getattr(sp.S, f)
     if f == "Symbol":
-        return sp.Symbol(obj["name"], **{k: bool(v) for k, v in obj["assume"].items()})
+        return sp.Symbol(_identifier(obj["name"]), **{k: bool(v) for k, v in obj["assume"].items()})
     if f == "Integer":
         return sp.Integer(int(obj["v"]))
     if f == "Rational":

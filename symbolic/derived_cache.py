@@ -34,16 +34,25 @@ def trusted_dir(path: Path) -> Path:
     """``path`` created (mode 0700) if missing, and refused unless it and the cache root belong
     to this user and are not writable by group or others: what is in them is compiled, loaded
     and evaluated, so whoever can write them could run code as this user."""
-    path.mkdir(parents=True, exist_ok=True, mode=0o700)
     root = cache_root()
-    for p in {path, root} if path.is_relative_to(root) else {path}:
+    levels = [path]
+    if path.is_relative_to(root):  # every level from the root down is made private
+        levels = [root, *(root / Path(*path.relative_to(root).parts[: i + 1])
+                          for i in range(len(path.relative_to(root).parts)))]  # fmt: skip
+    for p in levels:
+        if not p.exists():
+            p.parent.mkdir(parents=True, exist_ok=True)
+            with contextlib.suppress(FileExistsError):  # another process made it meanwhile
+                p.mkdir(mode=0o700)
+                os.chmod(p, 0o700)  # whatever the umask
         check_owned(p)
     return path
 
 
 def check_owned(p: Path) -> None:
-    """Refuse a file or folder that is not this user's or that group or others may write."""
-    st = p.lstat()
+    """Refuse a file or folder that is not this user's or that group or others may write (a
+    link is judged by what it points to)."""
+    st = p.stat()
     if hasattr(os, "getuid") and st.st_uid != os.getuid():
         raise UntrustedCacheError(f"{p} belongs to another user: lieavg will not use it")
     if st.st_mode & 0o022:
@@ -74,16 +83,30 @@ def _path(name: str, args: tuple, kwargs: dict) -> Path:
     return cache_root() / "derived" / f"{name}-{key.hexdigest()[:32]}.json"
 
 
-def _load(path: Path):
-    from .cache_codec import CodecError, decode
+def _trusted_folder(path: Path) -> bool:
+    """Whether the derived cache's folder may be read and written: what it holds becomes
+    models whose C is compiled and run (see `trusted_dir`)."""
+    try:
+        trusted_dir(path.parent)
+    except (OSError, UntrustedCacheError):
+        return False
+    return True
+
+
+def _load(path: Path, check=None):
+    from .cache_codec import decode
 
     try:
+        check_owned(path)
         with open(path, "rb") as fh:
-            return True, decode(json.loads(fh.read()))
+            value = decode(json.loads(fh.read()))
+        if check is not None:
+            check(value)
+        return True, value
     except FileNotFoundError:
         return False, None
-    except (OSError, ValueError, TypeError, KeyError, AttributeError, CodecError):
-        return False, None  # damaged or foreign: derive again and replace it
+    except Exception:  # damaged, foreign or not ours in any way: derive again and replace it
+        return False, None
 
 
 def _store(path: Path, value: object) -> None:
@@ -100,28 +123,37 @@ def _store(path: Path, value: object) -> None:
         write_atomic(path, data)
 
 
-def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None):
+def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None, check=None):
     """The value of ``name(*args, **kwargs)`` from the disk cache, ``compute()`` on a miss
     (then stored). The key is the one `disk_cached` gives a function of that name, so a caller
-    that must not import the function's module (SymPy) reads the same file."""
+    that must not import the function's module (SymPy) reads the same file. ``check(value)``
+    raising makes a hit a miss (a file that decodes but is not usable). A cache folder that
+    others could write is not used at all."""
     if not enabled():
         from .cache_codec import RawJSON
 
         value = compute()
         return value.data if isinstance(value, RawJSON) else value
+    from .cache_codec import RawJSON
+
     path = _path(name, args, kwargs or {})
-    hit, value = _load(path)
+    usable = _trusted_folder(path)
+    hit, value = _load(path, check) if usable else (False, None)
     if hit:
         return value
+    if usable:  # a damaged file goes first: compute() may read the same key again
+        with contextlib.suppress(OSError):
+            path.unlink()
     value = compute()
-    _store(path, value)
-    from .cache_codec import RawJSON
+    if usable:
+        _store(path, value)
 
     return value.data if isinstance(value, RawJSON) else value  # as a hit would return it
 
 
 def disk_cached(fn):
-    """Memoise ``fn`` in the process and on disk (see the module docstring)."""
+    """Memoise ``fn`` in the process and on disk (see the module docstring). ``.uncached`` is
+    ``fn`` itself: what a `cached_result` of the same key computes on a miss."""
     name = f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__qualname__}"
 
     @functools.cache
@@ -129,4 +161,5 @@ def disk_cached(fn):
     def wrapper(*args, **kwargs):
         return cached_result(name, args, lambda: fn(*args, **kwargs), kwargs)
 
+    wrapper.uncached = fn
     return wrapper

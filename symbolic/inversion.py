@@ -21,7 +21,7 @@ def action_of_mean_phibar(value: float, order: int, alpha_rad: float) -> float:
     hi = libration_action_limit(alpha_rad)
     if value == 0:
         return 0.0
-    if (f(hi) - value) < 0:
+    if not f(hi) - value >= 0:  # below the value, or nan
         return math.nan
     return _bisect(lambda j: f(j) - value, 0.0, hi, xtol=1e-15, rtol=1e-14)
 

@@ -94,7 +94,14 @@ def _constant_functions() -> dict:
     from .cache_codec import numeric_function
 
     args = tuple(f"x{i}" for i in range(13))
-    return {name: numeric_function(t, args) for name, t in constant_trees().items()}
+
+    def build(trees):
+        return {name: numeric_function(t, args) for name, t in trees.items()}
+
+    from .derived_cache import cached_result
+
+    trees = cached_result("scaling.constant_trees", (), constant_trees.uncached, check=build)
+    return build(trees)
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,7 @@ def maps(order: int, gg: bool, delta_weight: str, generator: str):
     def derive():
         from . import averaged
 
-        return averaged._maps(order, gg, delta_weight, generator)
+        return averaged._maps.uncached(order, gg, delta_weight, generator)
 
     return _memo_maps(order, gg, delta_weight, generator, derive)
 
@@ -54,7 +54,7 @@ def _memo_maps(order, gg, delta_weight, generator, derive):
 
 
 def _maps_for(order, delta_value, delta_weight, generator):
-    gg = delta_value != 0.0
+    gg = bool(delta_value != 0.0)  # a plain bool: it is part of the cache key
     return maps(check_order(order), gg, weight_text(delta_weight), generator)
 
 
@@ -122,10 +122,13 @@ def _factor_functions(order: int, gg: bool, delta_weight: str):
     def derive():
         from . import averaged
 
-        return averaged.factor_trees(order, gg, delta_weight)
+        return averaged.factor_trees.uncached(order, gg, delta_weight)
 
-    trees = cached_result("averaged.factor_trees", (order, gg, delta_weight), derive)
-    return tuple(numeric_function(t, FACTOR_ARGS) for t in trees)
+    def build(trees):
+        return tuple(numeric_function(t, FACTOR_ARGS) for t in trees)
+
+    trees = cached_result("averaged.factor_trees", (order, gg, delta_weight), derive, check=build)
+    return build(trees)
 
 
 def area_factors_numeric(
@@ -139,7 +142,7 @@ def area_factors_numeric(
 ) -> tuple[float, float, float]:
     """(A_eff, A_perp, omega) at mean action J; the gravity-gradient terms are used when
     delta_value != 0."""
-    gg = delta_value != 0.0
+    gg = bool(delta_value != 0.0)
     fns = _factor_functions(check_order(order), gg, weight_text(delta_weight))
     vals = (action, alpha_rad, eta_value, delta_value, theta_value)
     return tuple(float(f(*vals)) for f in fns)  # type: ignore[return-value]
@@ -152,9 +155,12 @@ def mean_phibar_function(order: int):
     def derive():
         from . import averaged
 
-        return averaged.mean_phibar_tree(order)
+        return averaged.mean_phibar_tree.uncached(order)
 
-    return numeric_function(cached_result("averaged.mean_phibar_tree", (order,), derive), ("J",))
+    def build(t):
+        return numeric_function(t, ("J",))
+
+    return build(cached_result("averaged.mean_phibar_tree", (order,), derive, check=build))
 
 
 def area_factor_paper(action: float, alpha_rad: float, eta_value: float) -> float:

@@ -64,6 +64,17 @@ def test_bus_inertia_follows_the_bus_mass_unless_given():
     assert paper().replace(m_b=80.0).sail.I_zeta_b == 80.0 / 6.0
 
 
+def test_a_case_built_from_sail_parameters():
+    from lieavg.runtime.case import Orbit
+    from lieavg.symbolic.parameters import SailParameters
+
+    c = Case(sail=SailParameters.from_degrees(3.0), orbit=Orbit())  # radians(degrees(a)) != a
+    assert c.sail.alpha == SailParameters.from_degrees(3.0).alpha
+    given = Case(sail=SailParameters(I_zeta_b=20.0), orbit=Orbit())
+    assert Case.from_toml_text(given.to_toml()).sail.I_zeta_b == 20.0
+    assert given.replace(m_b=50.0).sail.I_zeta_b == 20.0
+
+
 def test_flags_override_the_case(my_case, capsys):
     assert main(["constants", "--case", str(my_case), "--alpha", "40", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -126,3 +126,54 @@ def test_numeric_function_matches_lambdify():
     f, g = numeric_function(tree(e), ("x", "y")), sp.lambdify((x, y), e, "math")
     for v in ((0.3, 0.7), (2.0, -1.1)):
         assert math.isclose(f(*v), g(*v), rel_tol=64 * 2**-53)
+
+
+def test_a_tree_that_does_not_compile_is_derived_again(tmp_path, monkeypatch):
+    # decodes as data, but is not a usable expression: the numeric path must not crash
+    import json as _json
+    import subprocess as sp_
+
+    env = {"XDG_CACHE_HOME": str(tmp_path)}
+    import os
+
+    run = [sys.executable, "-m", "lieavg.runtime.cli", "constants", "--json"]
+    first = sp_.run(run, env=os.environ | env, capture_output=True, check=True)
+    (f,) = (tmp_path / "lieavg" / "derived").glob("scaling.constant_trees-*.json")
+    body = _json.loads(f.read_text())
+    body["v"]["c1"] = {"t": "sp", "f": "Symbol", "name": "not_an_argument", "assume": {}}
+    f.write_text(_json.dumps(body))
+    again = sp_.run(run, env=os.environ | env, capture_output=True, check=False)
+    assert again.returncode == 0, again.stderr.decode()
+    assert _json.loads(again.stdout)["c1"] == _json.loads(first.stdout)["c1"]
+
+
+def test_a_group_writable_derived_folder_is_not_used(tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    CALLS.clear()
+    _new_process()
+    _square(4)
+    folder = tmp_path / "lieavg" / "derived"
+    os.chmod(folder, 0o775)
+    _new_process()
+    assert _square(4) == 16 and CALLS == [4, 4]  # derived again, the file not read
+
+
+def test_umask_002_still_makes_private_folders(tmp_path, monkeypatch):
+    import os
+    import stat
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    old = os.umask(0o002)
+    try:
+        CALLS.clear()
+        _new_process()
+        _square(5)
+    finally:
+        os.umask(old)
+    for p in (tmp_path / "cache" / "lieavg", tmp_path / "cache" / "lieavg" / "derived"):
+        assert stat.S_IMODE(p.stat().st_mode) == 0o700, p
+    _new_process()
+    _square(5)
+    assert CALLS == [5]  # and the next process reads it
