@@ -57,6 +57,14 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ParameterError) as exc:
         print(f"lieavg: error: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:  # the environment, not the input: a cache others can write
+        from lieavg.runtime.ccompile import CompilerError
+        from lieavg.symbolic.derived_cache import UntrustedCacheError
+
+        if isinstance(exc, CompilerError | UntrustedCacheError) and "\n" not in str(exc):
+            print(f"lieavg: error: {exc}", file=sys.stderr)
+            return 1
+        raise
     except KeyboardInterrupt:
         print("lieavg: interrupted", file=sys.stderr)
         return 130

@@ -49,3 +49,18 @@ def test_temporaries_of_killed_compiles_are_removed(tmp_path, monkeypatch):
         os.utime(p, (old, old))
     ccompile.compile_shared(SRC)
     assert not partial.exists() and not build.exists() and fresh.exists()
+
+
+def test_the_cli_says_why_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    root = tmp_path / "lieavg"
+    root.mkdir()
+    os.chmod(root, 0o777)
+    argv = [sys.executable, "-m", "lieavg.runtime.cli", "simulate", "--model", "full", "--j", "0",
+            "--years", "0.001"]  # fmt: skip
+    env = os.environ | {"XDG_CACHE_HOME": str(tmp_path)}
+    proc = subprocess.run(argv, capture_output=True, text=True, env=env, check=False)
+    (line,) = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and "writable by group or others" in line and "chmod" in line
