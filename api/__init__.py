@@ -14,7 +14,8 @@ Names resolve on first use, so ``import lieavg`` stays light.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from lieavg.symbolic import __version__ as __version__  # one version string, no SymPy import
+
 __all__ = ["Case", "CaseError", "Orbit", "Result", "area_factors", "compare", "simulate"]
 
 _FROM = {

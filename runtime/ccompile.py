@@ -91,7 +91,7 @@ def compile_shared(
         h.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
     key = h.hexdigest()
     target_dir = Path(out_dir) if out_dir is not None else cache_dir()
-    _trusted(target_dir)
+    trusted_folder(target_dir)
     lib = target_dir / f"lib{key[:32]}.so"
     stamp = target_dir / f"lib{key[:32]}.sha256"  # the library's hash, written after it
     if lib.exists() and _intact(lib, stamp):
@@ -120,7 +120,8 @@ def compile_shared(
     return lib
 
 
-def _trusted(folder: Path) -> None:
+def trusted_folder(folder: Path) -> None:
+    """`derived_cache.trusted_dir` as a CompilerError: code is compiled and loaded from here."""
     from lieavg.symbolic.derived_cache import UntrustedCacheError, trusted_dir
 
     try:

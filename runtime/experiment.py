@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from lieavg.runtime.case import Orbit
 from lieavg.symbolic.parameters import YEAR_S, SailParameters
 from lieavg.symbolic.scaling import Constants, constants
 
-A0_M, E0 = 9000e3, 0.25  # perigee of a0 = 9000 km, e0 = 0.25, omega0 = Omega0 = 0
+# §4.2: perigee of a0 = 9000 km, e0 = 0.25, omega0 = Omega0 = 0 (the default Orbit)
+A0_M, E0 = Orbit().a_km * 1e3, Orbit().e
 N_PAPER_ICS = 480
 
 
@@ -24,9 +26,7 @@ def model_parameters(p: SailParameters, c: Constants | None = None, *, gravity_g
 def orbit_initial_state(p: SailParameters, case=None) -> np.ndarray:
     """(x, y, vx, vy) of the case's initial orbit (default: the perigee of the §4.2 orbit),
     adimensional (mu = 1, length p.L)."""
-    from lieavg.runtime.case import Orbit
-
-    orbit = case.orbit if case is not None else Orbit(a_km=A0_M / 1e3, e=E0)
+    orbit = case.orbit if case is not None else Orbit()
     return orbit.state(p.L)
 
 

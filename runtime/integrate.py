@@ -157,7 +157,7 @@ def _source_path(key: str):
     """Where a generated source is cached: a folder only this user can write (its C is
     compiled and run)."""
     folder = ccompile.cache_dir() / "sources"
-    ccompile._trusted(folder)
+    ccompile.trusted_folder(folder)
     return folder / f"{key}.json"
 
 

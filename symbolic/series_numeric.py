@@ -37,19 +37,16 @@ def weight_text(delta_weight: object) -> str:
 # --- maps between (phi, Phi) and the mean variables (J, psi) -----------------------------------
 
 
+@cache
 def maps(order: int, gg: bool, delta_weight: str, generator: str):
-    """(z_old(y), z_new(x), I_new(x)) as exact series (`averaged._maps`, the same cache file)."""
+    """(z_old(y), z_new(x), I_new(x)) as exact series (`averaged._maps`, the same cache file);
+    read once per process."""
 
     def derive():
         from . import averaged
 
         return averaged._maps.uncached(order, gg, delta_weight, generator)
 
-    return _memo_maps(order, gg, delta_weight, generator, derive)
-
-
-@cache
-def _memo_maps(order, gg, delta_weight, generator, derive):
     return cached_result("averaged._maps", (order, gg, delta_weight, generator), derive)
 
 

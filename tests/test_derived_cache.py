@@ -58,9 +58,18 @@ def test_switched_off(tmp_path, monkeypatch):
     assert CALLS == [2, 2] and not (tmp_path / "lieavg").exists()
 
 
-def test_key_follows_the_symbolic_code():
-    h = derived_cache.code_hash()
-    assert len(h) == 64 and h == derived_cache.code_hash()
+def test_key_covers_every_symbolic_source_and_sympy():
+    # recomputed here from the files on disk: a module left out of the key would differ
+    import hashlib
+    from importlib.metadata import version
+    from pathlib import Path
+
+    import lieavg.symbolic
+
+    h = hashlib.sha256(version("sympy").encode())
+    for p in sorted(Path(lieavg.symbolic.__file__).parent.glob("*.py"), key=lambda q: q.name):
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    assert derived_cache.code_hash() == h.hexdigest()
 
 
 def test_cached_model_is_the_derived_one(tmp_path):
