@@ -8,7 +8,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -122,6 +122,35 @@ def _sigint_deferred():
         signal.signal(signal.SIGINT, old)
 
 
+def _run_singles(singles: list[Task], store, workers: int, interrupted: list) -> None:
+    """Tasks one per thread, at most 4 per worker in flight (memory stays flat); once
+    ``interrupted`` is non-empty, queued tasks are dropped and running ones stored."""
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        pending: dict = {}
+        it = iter(singles)
+
+        def refill() -> None:
+            while len(pending) < 4 * workers and not interrupted:
+                task = next(it, None)
+                if task is None:
+                    return
+                pending[pool.submit(run_task, task)] = task
+
+        refill()
+        while pending:
+            # the timeout only bounds how late an interrupt is seen; results come at once
+            done, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            for fut in done:
+                task = pending.pop(fut)
+                if not fut.cancelled():
+                    store(task, fut.result())
+            if interrupted:
+                for fut in pending:
+                    fut.cancel()  # queued ones; running ones finish and are stored
+            else:
+                refill()
+
+
 def run_ensemble(
     tasks: Iterable[Task],
     rundir: RunDir,
@@ -160,34 +189,17 @@ def run_ensemble(
                 fut.release()
         return finished
     # lane batches use every core inside the C call; one at a time keeps memory bounded. A
-    # SIGINT during one is held until that batch is saved (the C call cannot be stopped)
+    # first SIGINT is held: what is running finishes and is saved, nothing new starts, then
+    # KeyboardInterrupt (the C call cannot be stopped, and a signal handled between a submit
+    # and its bookkeeping would lose a finished trajectory)
     with _sigint_deferred() as interrupted:
         for b in lane_batches:
+            if interrupted:
+                break
             for t, r in zip(b, run_batch(b), strict=True):
                 store(t, r)
-            if interrupted:
-                raise KeyboardInterrupt
-    workers = workers or os.cpu_count() or 1
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        # bounded submission: at most 4 tasks per worker in flight, so memory stays flat
-        pending: dict = {}
-        it = iter(singles)
-        for t in it:
-            pending[pool.submit(run_task, t)] = t
-            if len(pending) >= 4 * workers:
-                break
-        try:
-            while pending:
-                fut = next(as_completed(pending))
-                store(pending[fut], fut.result())
-                del pending[fut]  # after the store: an interrupt in between loses nothing
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending[pool.submit(run_task, nxt)] = nxt
-        except KeyboardInterrupt:  # keep what finished: queued tasks are dropped, running
-            pool.shutdown(wait=True, cancel_futures=True)  # ones are waited for and saved
-            for fut, task in pending.items():
-                if fut.done() and not fut.cancelled() and fut.exception() is None:
-                    store(task, fut.result())
-            raise
+        if not interrupted:
+            _run_singles(singles, store, workers or os.cpu_count() or 1, interrupted)
+    if interrupted:
+        raise KeyboardInterrupt
     return finished

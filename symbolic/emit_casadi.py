@@ -237,7 +237,8 @@ def casadi_functions(model: OdeModel) -> dict[str, ca.Function]:
 
 
 def save_functions(functions: Mapping[str, ca.Function], out_dir: Path) -> dict[str, Path]:
-    """Function.save each into out_dir/<name>.casadi (written under a temp name, then renamed)."""
+    """Function.save each into out_dir/<name>.casadi (written under a temp name in out_dir,
+    fsynced, then renamed, as `files.write_atomic` does for the files written from bytes)."""
     import os
     import tempfile
 
@@ -250,6 +251,8 @@ def save_functions(functions: Mapping[str, ca.Function], out_dir: Path) -> dict[
         os.close(fd)
         try:
             functions[name].save(tmp)
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
             os.chmod(tmp, 0o644)
             os.replace(tmp, target)
         except BaseException:
