@@ -79,6 +79,28 @@ def out_folder(
     return path
 
 
+def out_file(text, name: str = "--out", *, suffix: str, ours=None) -> Path:
+    """An output file, refused before any work: an empty name, a wrong suffix, a folder, a
+    place this user cannot write, or an existing file that ``ours(path)`` does not recognise
+    as an earlier output of the same command (it is then replaced)."""
+    if text is None or str(text).strip() == "":
+        raise UsageError(f"{name}: an empty path names no file")
+    path = Path(text)
+    if path.suffix != suffix:
+        raise UsageError(f"{name} {path}: the file name must end in {suffix}")
+    if path.is_dir():
+        raise UsageError(f"{name} {path}: is a folder, not a {suffix} file")
+    if path.exists() and not (ours and ours(path)):
+        raise UsageError(f"{name} {path}: exists and is not an earlier lieavg export; "
+                         "choose another name or remove it")  # fmt: skip
+    probe = path.parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not _can_create_in(probe):
+        raise UsageError(f"{name} {path}: {probe} is not a writable folder")
+    return path
+
+
 def _can_create_in(folder: Path) -> bool:
     """Whether this process can create a folder in ``folder`` (tried and removed: permission
     bits do not tell for root, nor for /proc and read-only mounts)."""

@@ -25,10 +25,12 @@ from lieavg.runtime.commands._common import (
 from lieavg.runtime.errors import UsageError
 
 NAME = "export"
-HELP = "write a self-contained C bundle (sources, Makefile, CMake, example) of one model"
+HELP = ("write a self-contained C bundle (sources, Makefile, CMake, example) of one model, or "
+        "an FMU (--format fmu)")  # fmt: skip
 ORDER = 51
 
 MARKER = "lieavg-bundle.json"
+FORMATS = ("c", "fmu")
 FULL_MODELS = ("full_g", "full_piecewise")
 
 
@@ -36,9 +38,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", type=nonnegative_int, help="averaging order N >= 1")
     p.add_argument("--gg", action="store_true", help="averaged model with gravity-gradient terms")
     p.add_argument("--model", choices=FULL_MODELS, help="export a full model instead")
-    p.add_argument("--out", type=Path, required=True, help="bundle folder")
+    p.add_argument("--format", choices=FORMATS, default="c",
+                   help="c (default): a C bundle folder; fmu: a source FMU (FMI 3.0 or 2.0, "
+                   "Model Exchange and Co-Simulation) written to --out PATH.fmu")  # fmt: skip
+    p.add_argument("--fmi", type=int, choices=(3, 2), default=3, help="FMI version (fmu)")
+    p.add_argument("--out", type=Path, required=True, help="bundle folder, or PATH.fmu")
     add_case_arguments(p, ("alpha", "eta", "d"))
-    p.add_argument("--J", type=finite_float, default=0.05, help="example's J (averaged)")
+    p.add_argument("--J", type=finite_float, default=0.05, help="example's J (averaged, c)")
+    ic = p.add_mutually_exclusive_group()
+    ic.add_argument("--j", type=int, help="fmu: start attitude, Eq. 36 index 0..479 (default 0)")
+    ic.add_argument("--phi0", type=finite_float, help="fmu: start phi [rad], Phi0 = 0")
+    p.add_argument(
+        "--binary",
+        action="store_true",
+        help="fmu: add a binary for this platform, built with the system compiler",
+    )
     p.add_argument("--force", action="store_true", help="write into a non-bundle, non-empty dir")
 
 
@@ -166,6 +180,14 @@ def run(args: argparse.Namespace) -> int:
     case = case_from_args(args)  # validated before any model is built or file written
     if args.order is not None:
         validate.order(args.order, minimum=1)
+    if args.format == "fmu":
+        return _run_fmu(args, case)
+    for flag in ("j", "phi0"):
+        if getattr(args, flag) is not None:
+            raise UsageError(f"--{flag} sets an FMU's start attitude: it needs --format fmu "
+                             "(the C bundle's example takes --J)")  # fmt: skip
+    if args.binary:
+        raise UsageError("--binary needs --format fmu")
     validate.out_folder(args.out, force=args.force, marker=MARKER)
     jmax = libration_action_limit(case.sail.alpha)
     if not 0 <= args.J < jmax:
@@ -183,4 +205,26 @@ def run(args: argparse.Namespace) -> int:
         model = averaged_model(args.order, gg=args.gg)
     setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
     export_bundle(model, args.out, setup, force=args.force)
+    return 0
+
+
+def _run_fmu(args: argparse.Namespace, case) -> int:
+    from lieavg.runtime import fmu, validate
+    from lieavg.runtime.api import make_task
+
+    validate.out_file(args.out, suffix=".fmu", ours=fmu.is_lieavg_fmu)
+    kind = "averaged" if args.order is not None else \
+        {"full_g": "full", "full_piecewise": "piecewise"}[args.model]  # fmt: skip
+    j = 0 if args.j is None and args.phi0 is None else args.j
+    task = make_task(case, kind, order=args.order or 1, phi0=args.phi0, j=j, years=0.01)
+    if args.model is not None:
+        from lieavg.symbolic.model import MODELS
+
+        model = MODELS[args.model]()
+    else:
+        from lieavg.symbolic.averaged_model import averaged_model
+
+        model = averaged_model(args.order, gg=args.gg)
+    start = fmu.setup(model, case, task.phi0, order=args.order, averaged_gg=args.gg)
+    fmu.export_fmu(model, args.out, start, fmi=args.fmi, binary=args.binary)
     return 0

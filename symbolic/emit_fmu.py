@@ -1,0 +1,487 @@
+"""A source FMU (FMI 3.0 or 2.0, Model Exchange and Co-Simulation) of one model.
+
+The FMU's independent variable is time in seconds. Its states are the model's (adimensional:
+lengths in L, slow-time velocities in L / T_s, fast-time rates in 1 / time unit), and every
+SI quantity a system simulation needs is an output. The physical parameters of the sail and
+the orbit's environment are tunable; the model's constants (eps, c2, c3, c4, nsun, ...) are
+calculated parameters, computed in C from the same SymPy expressions as `scaling.constants`,
+so setting alpha or m_s changes every constant that depends on it, as ``lieavg simulate
+--alpha`` does. Co-Simulation steps with the runtime's DOP853 integrator (the same generated
+translation unit, events located on its dense output); Model Exchange reports Sigma, the G
+guard and the piecewise switching functions as event indicators.
+
+Everything that names a variable (the C glue and both model descriptions) is rendered from
+one table, `variables`.
+"""
+
+from __future__ import annotations
+
+import uuid
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+from . import __version__
+from .codegen_common import cse_program, sha256_text
+from .emit_c import _Printer, render
+from .emit_integrator import integrator_source, with_quadratures
+from .model import OdeModel
+from .scaling import physical_symbols, symbolic_constants
+
+GLUE = "lieavg_fmu.c"
+FMI_VERSIONS = (3, 2)
+
+# the sail's physical parameters: (FMU name, symbol name in `physical_symbols`, SI unit,
+# description); names as in a case file's [sail] table, alpha in radians
+PHYSICAL = (
+    ("alpha", "alpha", "rad", "aperture angle of the two panels"),
+    ("d", "d", "m", "offset of the bus from the panels' hinge"),
+    ("eta", "eta", "1", "reflectance of the panels"),
+    ("m_b", "m_b", "kg", "mass of the bus"),
+    ("m_s", "m_s", "kg", "mass of the sail"),
+    ("w", "w", "m", "width of a panel"),
+    ("h", "h", "m", "height of a panel"),
+    ("I_zeta_b", "I_zeta_b", "kg.m2", "moment of inertia of the bus about its axis"),
+    ("p_SR", "p_SR", "Pa", "solar radiation pressure at 1 au"),
+    ("mu", "mu", "m3/s2", "gravitational parameter of the Earth"),
+    ("J2", "J2", "1", "the Earth's J2"),
+    ("R", "R_E", "m", "the Earth's equatorial radius"),
+    ("L", "L", "m", "length unit of the adimensional states"),
+)
+# calculated parameters, in the order they are computed (name, unit, description)
+CALCULATED = (
+    ("k11", "1", "torque coefficient k11 (positive for a helio-stable sail)"),
+    ("k20", "1", "torque coefficient k20"),
+    ("k02", "1", "torque coefficient k02"),
+    ("eps", "1", "ratio of attitude to orbit time scales"),
+    ("c2", "1", "gravity-gradient constant (0 with gravity_gradient false)"),
+    ("c3", "1", "J2 constant"),
+    ("c4", "1", "SRP acceleration constant"),
+    ("T_s", "s", "slow (orbit) time unit sqrt(L^3 / mu)"),
+    ("time_unit_s", "s", "fast (attitude) time unit eps T_s"),
+    ("nsun", "1", "the Sun's mean motion in slow-time units"),
+    ("k20_k11", "1", "k20 / k11"),
+    ("k02_k11", "1", "k02 / k11"),
+)
+STATE_UNITS = {
+    "phi": ("rad", "attitude angle of the sail from the Sun line"),
+    "Phi": ("rad/t_unit", "attitude rate d phi / dt in fast time"),
+    "x": ("L", "position x in the orbit plane"),
+    "y": ("L", "position y in the orbit plane"),
+    "vx": ("L/T_s", "velocity x in slow time"),
+    "vy": ("L/T_s", "velocity y in slow time"),
+    "lam": ("rad", "longitude of the Sun"),
+}
+OUTPUTS = (
+    ("r_x_m", "m", "position x"),
+    ("r_y_m", "m", "position y"),
+    ("v_x_mps", "m/s", "velocity x"),
+    ("v_y_mps", "m/s", "velocity y"),
+    ("a_m", "m", "osculating semi-major axis (Kepler, mu)"),
+    ("e", "1", "osculating eccentricity"),
+    ("gamma", "rad", "osculating longitude of the perigee omega + Omega"),
+    (
+        "a_srp_x_mps2",
+        "m/s2",
+        "SRP acceleration x (the acceleration other than the Earth's point mass and J2)",
+    ),
+    ("a_srp_y_mps2", "m/s2", "SRP acceleration y"),
+)
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable; ``vr`` is its value reference (unique over all types, as FMI 3
+    requires; FMI 2 uses the same numbers)."""
+
+    name: str
+    vr: int
+    type: str  # "Float64", "Int32" or "Boolean"
+    causality: str
+    variability: str
+    initial: str | None
+    start: float | int | bool | None
+    unit: str | None
+    description: str
+    derivative: int | None = None  # vr of the state this is the derivative of
+
+
+@dataclass(frozen=True)
+class Units:
+    """Adimensional units named as such, with their SI factors at the export's case."""
+
+    factors: dict[str, tuple[dict[str, int], float]]
+
+    @staticmethod
+    def of(L: float, T_s: float, time_unit_s: float) -> Units:
+        base = {
+            "s": ({"s": 1}, 1.0),
+            "m": ({"m": 1}, 1.0),
+            "m/s": ({"m": 1, "s": -1}, 1.0),
+            "m/s2": ({"m": 1, "s": -2}, 1.0),
+            "kg": ({"kg": 1}, 1.0),
+            "kg.m2": ({"kg": 1, "m": 2}, 1.0),
+            "Pa": ({"kg": 1, "m": -1, "s": -2}, 1.0),
+            "m3/s2": ({"m": 3, "s": -2}, 1.0),
+            "rad": ({"rad": 1}, 1.0),
+            "1": ({}, 1.0),
+            "L": ({"m": 1}, L),
+            "L/T_s": ({"m": 1, "s": -1}, L / T_s),
+            "rad/t_unit": ({"rad": 1, "s": -1}, 1.0 / time_unit_s),
+        }
+        for name in {u for u, _ in STATE_UNITS.values()}:  # the derivatives' units
+            dims, f = base[name]
+            base[_per_second(name)] = ({**dims, "s": dims.get("s", 0) - 1}, f)
+        return Units(base)
+
+
+def _per_second(unit: str) -> str:
+    return "1/s" if unit == "1" else f"{unit}/s"
+
+
+def variables(model: OdeModel, setup: dict) -> list[Variable]:
+    """Every variable of the FMU of ``model`` with the start values of ``setup`` (keys
+    ``physical`` {FMU name: value}, ``x0`` {state: value}, ``J``, ``tolerance``)."""
+    out: list[Variable] = []
+
+    def add(*args, **kw) -> Variable:
+        v = Variable(args[0], len(out), *args[1:], **kw)
+        out.append(v)
+        return v
+
+    add("time", "Float64", "independent", "continuous", None, None, "s", "time")
+    for name in model.state_names:
+        unit, desc = STATE_UNITS[name]
+        st = add(
+            name, "Float64", "output", "continuous", "exact", float(setup["x0"][name]), unit, desc
+        )
+        add(
+            f"der({name})",
+            "Float64",
+            "local",
+            "continuous",
+            "calculated",
+            None,
+            _per_second(unit),
+            f"time derivative of {name}",
+            derivative=st.vr,
+        )
+    for name, _, unit, desc in PHYSICAL:
+        add(
+            name,
+            "Float64",
+            "parameter",
+            "tunable",
+            "exact",
+            float(setup["physical"][name]),
+            unit,
+            desc,
+        )
+    add(
+        "n_sun",
+        "Float64",
+        "parameter",
+        "tunable",
+        "exact",
+        float(setup["physical"]["n_sun"]),
+        "rad/s",
+        "mean motion of the Sun",
+    )
+    if "J" in model.param_names:
+        add(
+            "J",
+            "Float64",
+            "parameter",
+            "tunable",
+            "exact",
+            float(setup["J"]),
+            "1",
+            "mean action of the attitude libration (the averaged model's invariant)",
+        )
+    add(
+        "tolerance",
+        "Float64",
+        "parameter",
+        "tunable",
+        "exact",
+        float(setup["tolerance"]),
+        "1",
+        "Co-Simulation: rtol = atol of the DOP853 steps inside doStep",
+    )
+    for name, unit, desc in CALCULATED:
+        add(name, "Float64", "calculatedParameter", "tunable", "calculated", None, unit, desc)
+    for name, unit, desc in OUTPUTS:
+        add(name, "Float64", "output", "continuous", "calculated", None, unit, desc)
+    for name, desc in event_indicators(model):
+        add(name, "Float64", "local", "continuous", "calculated", None, "1", desc)
+    add(
+        "n_sigma",
+        "Int32",
+        "output",
+        "discrete",
+        "calculated",
+        None,
+        None,
+        "number of crossings of Sigma = {x = 0, y < 0} since the start",
+    )
+    add(
+        "gravity_gradient",
+        "Boolean",
+        "parameter",
+        "tunable",
+        "exact",
+        bool(setup["gg"]),
+        None,
+        "gravity-gradient torque on (c2 as derived) or off (c2 = 0)",
+    )
+    return out
+
+
+def event_indicators(model: OdeModel) -> list[tuple[str, str]]:
+    """(variable name, description) of the Model Exchange event indicators, in order."""
+    out = [("z_sigma", "x: Sigma's line; a crossing with y < 0 counts in n_sigma")]
+    if model.guards:
+        out += [
+            ("z_guard_plus", "alpha - phi: the G guard (the simulation ends at 0)"),
+            ("z_guard_minus", "alpha + phi: the G guard (the simulation ends at 0)"),
+        ]
+    if model.switching:
+        out += [
+            (f"z_switch_{k}", f"switching function s{k} (a panel turns lit or dark)")
+            for k in range(len(model.switching))
+        ]
+    return out
+
+
+def constants_c(names: dict[str, str]) -> list[str]:
+    """C statements: the calculated parameters from the physical ones (``names``: symbol name
+    -> C expression of its value), CSE'd; each result assigned to ``out_<name>``."""
+    exprs = symbolic_constants()
+    wanted = ("k11", "k20", "k02", "eps", "c2", "c3", "c4", "T_s", "time_unit_s")
+    syms = {s: names[s.name] for s in physical_symbols()}
+    pr = _Printer(syms)
+    defs, reduced = cse_program([], [exprs[k] for k in wanted], "u")
+    lines = [f"const double {s.name} = {pr.doprint(e)};" for s, e in defs]
+    lines += [f"out_{k} = {pr.doprint(e)};" for k, e in zip(wanted, reduced, strict=True)]
+    return lines
+
+
+def instantiation_token(model: OdeModel, table: list[Variable], fmi: int) -> str:
+    digest = sha256_text(
+        model.name,
+        fmi,
+        [(v.name, v.vr, v.type, v.start) for v in table],
+        integrator_source(model).input_hash,
+    )
+    return "{" + str(uuid.UUID(digest[:32])) + "}"
+
+
+def _fmt(v: float | int | bool) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    return repr(float(v))
+
+
+def glue_source(
+    model: OdeModel, table: list[Variable], fmi: int, identifier: str, token: str
+) -> str:
+    """The C of the FMI functions (``lieavg_fmu.c``), which includes the integrator's unit."""
+    vr = {v.name: v.vr for v in table}
+    floats = [v for v in table if v.type == "Float64"]
+    assert [v.vr for v in floats] == list(range(len(floats)))  # Float64 vrs come first
+    quad, _ = with_quadratures(model)
+    names = {sym: f"c->v[{vr[fmu]}]" for fmu, sym, _, _ in PHYSICAL}
+    indicators = event_indicators(model)
+    states = list(model.state_names)
+    ctx = {
+        "version": __version__,
+        "fmi": fmi,
+        "identifier": identifier,
+        "token": token,
+        "model": model.name,
+        "amodel": f"{model.name}_q" if quad else model.name,
+        "unit": f"lieavg_{model.name}_dop853.c",
+        "ns": len(states),
+        "nq": len(quad),
+        "np": len(model.param_names),
+        "nv": len(floats),
+        "vr": vr,
+        "state_vrs": [vr[s] for s in states],
+        "der_vrs": [vr[f"der({s})"] for s in states],
+        "starts": [(v.vr, _fmt(v.start)) for v in floats if v.start is not None],
+        "gg_start": "1" if next(v for v in table if v.name == "gravity_gradient").start else "0",
+        "params": [(i, vr[n]) for i, n in enumerate(model.param_names)],
+        "constants": constants_c({k: v for k, v in names.items()}),
+        "calculated": [n for n, _, _ in CALCULATED],
+        "outputs": [n for n, _, _ in OUTPUTS],
+        "indicators": [n for n, _ in indicators],
+        "slow": model.time.name == "tau",
+        "ix": states.index("x"),
+        "iy": states.index("y"),
+        "ivx": states.index("vx"),
+        "ivy": states.index("vy"),
+        "guard": bool(model.guards),
+        "piecewise": bool(model.regions),
+        "iphi": states.index("phi") if "phi" in states else -1,
+        "iPhi": states.index("Phi") if "Phi" in states else -1,
+        "n_switch": len(model.switching),
+        "gg_vr": vr["gravity_gradient"],
+        "n_sigma_vr": vr["n_sigma"],
+    }
+    return render("fmu.c.j2", **ctx)
+
+
+def _unit_definitions(root: ET.Element, units: Units, used: set[str]) -> None:
+    defs = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted(used):
+        dims, factor = units.factors[name]
+        u = ET.SubElement(defs, "Unit", name=name)
+        attrs = {k: str(v) for k, v in dims.items()}
+        if factor != 1.0:
+            attrs["factor"] = repr(factor)
+        ET.SubElement(u, "BaseUnit", attrs)
+
+
+def model_description(
+    model: OdeModel,
+    table: list[Variable],
+    fmi: int,
+    identifier: str,
+    token: str,
+    units: Units,
+    experiment: dict,
+) -> bytes:
+    """modelDescription.xml for FMI ``fmi``."""
+    common = {
+        "fmiVersion": "3.0" if fmi == 3 else "2.0",
+        "modelName": identifier,
+        "description": model.description,
+        "generationTool": f"lieavg {__version__}",
+        "variableNamingConvention": "structured",
+    }
+    n_ind = len(event_indicators(model))
+    if fmi == 3:
+        root = ET.Element("fmiModelDescription", {**common, "instantiationToken": token})
+        ET.SubElement(
+            root,
+            "ModelExchange",
+            modelIdentifier=identifier,
+            needsCompletedIntegratorStep="true",
+            canGetAndSetFMUState="false",
+            canSerializeFMUState="false",
+        )
+        ET.SubElement(
+            root,
+            "CoSimulation",
+            modelIdentifier=identifier,
+            canHandleVariableCommunicationStepSize="true",
+            canGetAndSetFMUState="false",
+            canSerializeFMUState="false",
+            hasEventMode="false",
+        )
+    else:
+        root = ET.Element(
+            "fmiModelDescription", {**common, "guid": token, "numberOfEventIndicators": str(n_ind)}
+        )
+        for kind, extra in (
+            ("ModelExchange", {}),
+            ("CoSimulation", {"canHandleVariableCommunicationStepSize": "true"}),
+        ):
+            el = ET.SubElement(root, kind, modelIdentifier=identifier, **extra)
+            ET.SubElement(ET.SubElement(el, "SourceFiles"), "File", name=GLUE)
+    _unit_definitions(root, units, {v.unit for v in table if v.unit})
+    ET.SubElement(
+        root,
+        "DefaultExperiment",
+        startTime="0.0",
+        stopTime=repr(float(experiment["stop_time"])),
+        tolerance=repr(float(experiment["tolerance"])),
+    )
+    mv = ET.SubElement(root, "ModelVariables")
+    index = {}  # FMI 2: 1-based index in ModelVariables
+    for v in table:
+        attrs = {
+            "name": v.name,
+            "valueReference": str(v.vr),
+            "description": v.description,
+            "causality": v.causality,
+            "variability": v.variability,
+        }
+        if v.initial and not (fmi == 2 and v.causality == "independent"):
+            attrs["initial"] = v.initial
+        typed = {}
+        if v.unit and v.type == "Float64":
+            typed["unit"] = v.unit
+        if v.start is not None:
+            typed["start"] = _fmt(v.start)
+        if v.derivative is not None:
+            typed["derivative"] = str(v.derivative if fmi == 3 else index[v.derivative])
+        if fmi == 3:
+            ET.SubElement(mv, v.type, {**attrs, **typed})
+        else:
+            sv = ET.SubElement(mv, "ScalarVariable", attrs)
+            ET.SubElement(
+                sv, {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}[v.type], typed
+            )
+        index[v.vr] = len(index) + 1
+    ms = ET.SubElement(root, "ModelStructure")
+    outputs = [v for v in table if v.causality == "output"]
+    derivs = [v for v in table if v.derivative is not None]
+    initial = [
+        v
+        for v in table
+        if v.initial == "calculated" and v.causality != "local" or v.derivative is not None
+    ]
+    if fmi == 3:
+        for tag, vs in (
+            ("Output", outputs),
+            ("ContinuousStateDerivative", derivs),
+            ("InitialUnknown", initial),
+            ("EventIndicator", [v for v in table if v.name.startswith("z_")]),
+        ):
+            for v in vs:
+                ET.SubElement(ms, tag, valueReference=str(v.vr))
+    else:
+        for tag, vs in (
+            ("Outputs", outputs),
+            ("Derivatives", derivs),
+            ("InitialUnknowns", initial),
+        ):
+            group = ET.SubElement(ms, tag)
+            for v in vs:
+                ET.SubElement(group, "Unknown", index=str(index[v.vr]))
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+
+
+def build_description(identifier: str) -> bytes:
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    bc = ET.SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    fs = ET.SubElement(bc, "SourceFileSet", language="C99")
+    ET.SubElement(fs, "SourceFile", name=GLUE)
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+
+
+def fmu_files(model: OdeModel, setup: dict, fmi: int = 3) -> dict[str, bytes]:
+    """{path inside the .fmu: bytes} of the source FMU of ``model``."""
+    if fmi not in FMI_VERSIONS:
+        raise ValueError(f"FMI {fmi}: offered {', '.join(map(str, FMI_VERSIONS))}")
+    identifier = f"lieavg_{model.name}"
+    table = variables(model, setup)
+    token = instantiation_token(model, table, fmi)
+    unit = integrator_source(model)
+    ((unit_name, unit_text),) = unit.sources.items()
+    c = setup["constants"]
+    units = Units.of(setup["physical"]["L"], c["T_s"], c["time_unit_s"])
+    files = {
+        "modelDescription.xml": model_description(
+            model, table, fmi, identifier, token, units, setup["experiment"]
+        ),
+        f"sources/{GLUE}": glue_source(model, table, fmi, identifier, token).encode(),
+        f"sources/{unit_name}": unit_text.encode(),
+    }
+    if fmi == 3:
+        files["sources/buildDescription.xml"] = build_description(identifier)
+    return files

@@ -1,0 +1,280 @@
+"""The exported FMUs, checked by a real consumer: FMPy validates them, builds each source FMU
+with its own CMake project and the system compiler, and simulates it in Co-Simulation and in
+Model Exchange; the results are compared with ``lieavg simulate`` on the same case."""
+
+import ctypes
+import math
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+from bounds import U, agree, agree_rel, rounding_K
+
+from lieavg.runtime import api, fmu
+from lieavg.runtime.case import paper
+from lieavg.symbolic.averaged_model import averaged_model
+from lieavg.symbolic.model import MODELS
+from lieavg.symbolic.parameters import YEAR_S
+from lieavg.symbolic.scaling import PHYSICAL_SYMBOLS, physical_values, symbolic_constants
+
+fmpy = pytest.importorskip("fmpy", reason="fmpy is not installed (pip install fmpy)")
+from fmpy import read_model_description, simulate_fmu  # noqa: E402
+from fmpy.build import build_platform_binary  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+YEARS = 0.01
+STOP = YEARS * YEAR_S
+ORBIT = ("x", "y", "vx", "vy")
+# CS: DOP853 inside doStep (restarted at each of 500 communication points) against lieavg at
+# its defaults: 1e-9 is the export's stated accuracy
+CS_POSITION_TOL = 1e-9
+ME_POSITION_TOL = 1e-7  # FMPy's CVode (BDF) at rtol 1e-10, attitude resolved (full model)
+
+
+def _model(name: str):
+    return averaged_model(8) if name == "averaged_n8" else MODELS[name]()
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """{(model, fmi): (path of the .fmu, folder it is unpacked and built in)}, made on demand."""
+    made: dict = {}
+    case = paper()
+    phi0 = api.make_task(case, "full", j=0, years=YEARS).phi0
+
+    def get(name: str, fmi: int = 3):
+        if (name, fmi) not in made:
+            root = tmp_path_factory.mktemp(f"{name}_{fmi}")
+            model = _model(name)
+            start = fmu.setup(model, case, phi0, order=8 if "averaged" in name else None)
+            path = root / f"{name}.fmu"
+            fmu.export_fmu(model, path, start, fmi=fmi)
+            unzipped = root / "unzipped"
+            zipfile.ZipFile(path).extractall(unzipped)
+            build_platform_binary(unzipped)
+            made[name, fmi] = (path, unzipped)
+        return made[name, fmi]
+
+    return get
+
+
+def _reference(kind: str, **kw):
+    return api.simulate(paper(), kind, years=YEARS, **kw)
+
+
+def _close_to_lieavg(got: np.ndarray, kind: str, label: str, case=None, **kw) -> None:
+    """``got`` (the FMU's final orbit state) within CS_POSITION_TOL of ``lieavg simulate``
+    at its default tolerance. The bound: both integrations' errors, each estimated against
+    lieavg at tol 1e-14 (the FMU adds no error of its own, so they explain the difference)."""
+    case = case or paper()
+    ref = api.simulate(case, kind, years=YEARS, **kw)
+    tight = api.simulate(case, kind, years=YEARS, tol=1e-14, **kw)
+    want = np.array([ref.final_state[n] for n in ORBIT])
+    best = np.array([tight.final_state[n] for n in ORBIT])
+    bound = float(np.max(np.abs(want - best)) + np.max(np.abs(got - best)))
+    agree(np.abs(got - want), CS_POSITION_TOL, bound=bound, label=label,
+          why="both integrations' errors, estimated against lieavg at tol 1e-14")  # fmt: skip
+
+
+def _final(result, names=ORBIT) -> np.ndarray:
+    return np.array([result[n][-1] for n in names])
+
+
+def _simulate(folder: Path, fmi_type: str, points: int = 500, **kw):
+    return simulate_fmu(str(folder), fmi_type=fmi_type, stop_time=STOP,
+                        output_interval=STOP / points, output=[*ORBIT, "n_sigma", "r_x_m"],
+                        **kw)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["full_g", "full_piecewise", "averaged_n8"])
+@pytest.mark.parametrize("fmi", [3, 2])
+def test_the_fmu_passes_fmpys_validation(built, name, fmi):
+    path, _ = built(name, fmi)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    names = {v.name: v for v in md.modelVariables}
+    for v in ("alpha", "eta", "m_s", "L", "n_sun", "gravity_gradient"):
+        assert names[v].causality == "parameter" and names[v].variability == "tunable"
+    for v in ("eps", "c2", "c3", "c4", "nsun"):
+        assert names[v].causality == "calculatedParameter"
+    for v in ("r_x_m", "r_y_m", "v_x_mps", "v_y_mps", "a_m", "e", "gamma", "a_srp_x_mps2"):
+        assert names[v].causality == "output" and names[v].unit
+    assert names["x"].unit == "L" and names["r_x_m"].unit == "m"
+    assert all(v.description for v in md.modelVariables)
+
+
+@pytest.mark.parametrize(("name", "fmi"), [("full_g", 3), ("full_g", 2), ("averaged_n8", 3),
+                                           ("averaged_n8", 2), ("full_piecewise", 3)])  # fmt: skip
+def test_co_simulation_matches_lieavg_simulate(built, name, fmi):
+    _, folder = built(name, fmi)
+    kind = {"full_g": "full", "full_piecewise": "piecewise", "averaged_n8": "averaged"}[name]
+    ref = _reference(kind, j=0, order=8)
+    res = _simulate(folder, "CoSimulation")
+    assert res["time"][-1] == pytest.approx(STOP, rel=1e-15)
+    _close_to_lieavg(_final(res), kind, f"fmu cs {name} {fmi}", j=0, order=8)
+    assert res["n_sigma"][-1] == ref.crossings  # every Sigma crossing, as lieavg records them
+    case = paper()
+    assert res["r_x_m"][-1] == pytest.approx(res["x"][-1] * case.sail.L, rel=4 * U)
+
+
+@pytest.mark.parametrize("fmi", [3, 2])
+def test_model_exchange_with_cvode_matches_lieavg_simulate(built, fmi):
+    """Positions after 0.01 year within 1e-7 (the export's stated accuracy in Model Exchange at
+    rtol 1e-10). The bound is CVode's own global error there, estimated from a run at rtol
+    1e-12 (whose error is far smaller): the FMU must add nothing to it."""
+    _, folder = built("full_g", fmi)
+    ref = _reference("full", j=0)
+    res = _simulate(folder, "ModelExchange", solver="CVode", relative_tolerance=1e-10)
+    fine = _simulate(
+        folder, "ModelExchange", points=5000, solver="CVode", relative_tolerance=1e-12
+    )  # CVode's 500 steps per output point suffice
+    want = np.array([ref.final_state[n] for n in ("x", "y")])
+    got, best = _final(res, ("x", "y")), _final(fine, ("x", "y"))
+    cvode_error = float(np.max(np.abs(got - best)) + np.max(np.abs(best - want)))
+    agree(np.abs(got - want), ME_POSITION_TOL, bound=cvode_error, label=f"fmu me full_g {fmi}",
+          why="CVode's global error at rtol 1e-10, estimated against its run at 1e-12")  # fmt: skip
+    assert res["n_sigma"][-1] == ref.crossings
+
+
+def test_model_exchange_derivatives_of_the_averaged_fmu_are_the_models(built):
+    """The averaged FMU's Model Exchange interface, through FMPy's FMU3Model, integrated by
+    fixed-step RK4 against the same steps on the model's CasADi right-hand side (an
+    independent evaluation) with time scaled by T_s: the two differ by rounding only. (FMPy's
+    CVode is BDF only, whose global error on this smooth orbit is far above its tolerance:
+    docs/export.md.)"""
+    import casadi
+    from fmpy.fmi3 import FMU3Model
+
+    from lieavg.runtime.experiment import model_parameters
+
+    _, folder = built("averaged_n8", 3)
+    md = read_model_description(str(folder))
+    inst = FMU3Model(guid=md.guid, unzipDirectory=str(folder),
+                     modelIdentifier=md.modelExchange.modelIdentifier,
+                     instanceName="me")  # fmt: skip
+    inst.instantiate()
+    inst.enterInitializationMode()
+    inst.exitInitializationMode()
+    inst.enterContinuousTimeMode()
+    n = md.numberOfContinuousStates
+    buf = (ctypes.c_double * n)()
+    inst.getContinuousStates(buf, n)
+    x0 = np.array(buf[:])
+
+    def fmu_rhs(t, x):
+        inst.setTime(t)
+        inst.setContinuousStates((ctypes.c_double * n)(*x), n)
+        out = (ctypes.c_double * n)()
+        inst.getContinuousStateDerivatives(out, n)
+        return np.array(out[:])
+
+    case = paper()
+    c = case.constants()
+    pars = model_parameters(case.sail, c) | {"J": fmu.setup(_model("averaged_n8"), case,
+        api.make_task(case, "full", j=0, years=YEARS).phi0, order=8)["J"]}  # fmt: skip
+    model = _model("averaged_n8")
+    rhs = casadi.Function.load(str(Path(__file__).parents[1] / "generated" / "casadi"
+                                   / "averaged_n8_rhs.casadi"))  # fmt: skip
+    pvec = [pars[name] for name in model.param_names]
+
+    def model_rhs(t, x):
+        return np.array(rhs(t / c.T_s, x, pvec)).ravel() / c.T_s
+
+    def rk4(f, steps=2000):
+        x, h = x0.copy(), STOP / steps
+        for k in range(steps):
+            t = k * h
+            k1 = f(t, x)
+            k2 = f(t + h / 2, x + h / 2 * k1)
+            k3 = f(t + h / 2, x + h / 2 * k2)
+            k4 = f(t + h, x + h * k3)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x
+
+    a, b = rk4(fmu_rhs), rk4(model_rhs)
+    inst.terminate()
+    inst.freeInstance()
+    # rounding: each rhs within ~1e-15 relative over 8000 evaluations, the difference
+    # growing along 37 orbits (a phase drift, linear in time)
+    agree(np.abs(a - b), 1e-10, bound=None, label="fmu me averaged",
+          why="the same RK4 steps on two evaluations of one rhs: rounding apart")  # fmt: skip
+
+
+def test_cvode_on_the_averaged_fmu_converges_and_counts_every_crossing(built):
+    _, folder = built("averaged_n8", 3)
+    ref = _reference("averaged", j=0, order=8)
+    want = np.array([ref.final_state[n] for n in ORBIT])
+    errors = []
+    for rtol in (1e-8, 1e-10):
+        res = _simulate(folder, "ModelExchange", solver="CVode", relative_tolerance=rtol)
+        errors.append(np.max(np.abs(_final(res) - want)))
+        assert res["n_sigma"][-1] == ref.crossings
+    assert errors[1] < errors[0] / 10  # the solver's error, falling with its tolerance
+
+
+def test_a_tunable_alpha_changes_the_result_as_lieavg_simulate_does(built):
+    _, folder = built("full_g", 3)
+    case = paper()
+    phi0 = api.make_task(case, "full", j=0, years=YEARS).phi0
+    alpha = math.radians(50.0)
+    res = _simulate(folder, "CoSimulation", start_values={"alpha": alpha})
+    ref = api.simulate(case.replace(alpha_deg=50.0), "full", phi0=phi0, years=YEARS)
+    base = _reference("full", j=0)
+    want = np.array([ref.final_state[n] for n in ORBIT])
+    moved = np.max(np.abs(want - np.array([base.final_state[n] for n in ORBIT])))
+    assert moved > 1e3 * CS_POSITION_TOL  # the change is visible
+    # eps, c2, c3, c4 recomputed in C from alpha, as lieavg derives them
+    _close_to_lieavg(_final(res), "full", "fmu alpha 50", case.replace(alpha_deg=50.0),
+                     phi0=phi0)  # fmt: skip
+
+
+def test_a_tunable_mean_action_changes_the_averaged_result_as_lieavg_simulate_does(built):
+    _, folder = built("averaged_n8", 3)
+    ref = _reference("averaged", j=240, order=8)
+    res = _simulate(folder, "CoSimulation", start_values={"J": ref.J})
+    want = np.array([ref.final_state[n] for n in ORBIT])
+    base = _reference("averaged", j=0, order=8)
+    moved = np.max(np.abs(want - np.array([base.final_state[n] for n in ORBIT])))
+    assert moved > 1e3 * CS_POSITION_TOL
+    _close_to_lieavg(_final(res), "averaged", "fmu J", j=240, order=8)
+
+
+def test_calculated_parameters_are_the_derived_constants(built):
+    """eps, c2, ... evaluated in the FMU's C (CSE'd) and by lieavg (expression trees): each
+    within first-order rounding of the exact value, so apart by at most twice that."""
+    _, folder = built("full_piecewise", 3)
+    names = ["k11", "k20", "k02", "eps", "c2", "c3", "c4", "T_s", "time_unit_s"]
+    res = simulate_fmu(str(folder), fmi_type="CoSimulation", stop_time=1.0, output=names)
+    p = paper().sail
+    sub = dict(zip(PHYSICAL_SYMBOLS, physical_values(p), strict=True))
+    exprs = symbolic_constants()
+    for name in names:
+        value, K = rounding_K(sp.sympify(exprs[name]), sub)
+        bound = 2 * U * K / abs(value) + 8 * U
+        agree_rel(res[name][0], value, 10 * bound, bound=bound, label=f"fmu constant {name}",
+                  why="two evaluations, each within u K of the exact value")  # fmt: skip
+
+
+def test_a_binary_fmu_runs_without_building(tmp_path):
+    model = MODELS["full_g"]()
+    case = paper()
+    phi0 = api.make_task(case, "full", j=0, years=YEARS).phi0
+    path = tmp_path / "full_g.fmu"
+    names = fmu.export_fmu(model, path, fmu.setup(model, case, phi0), binary=True)
+    assert any(n.startswith("binaries/") for n in names)
+    assert [p.name for p in tmp_path.iterdir()] == ["full_g.fmu"]  # no build folder left
+    res = simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=STOP / 10,
+                       output=["x", "n_sigma"])  # fmt: skip
+    assert res["n_sigma"][-1] > 0
+
+
+def test_the_same_export_gives_the_same_bytes(tmp_path):
+    model = averaged_model(2)
+    case = paper()
+    start = fmu.setup(model, case, 0.01, order=2)
+    fmu.export_fmu(model, tmp_path / "a.fmu", start)
+    fmu.export_fmu(model, tmp_path / "b.fmu", start)
+    assert (tmp_path / "a.fmu").read_bytes() == (tmp_path / "b.fmu").read_bytes()
+    assert fmu.is_lieavg_fmu(tmp_path / "a.fmu")
