@@ -41,6 +41,21 @@ CASES = [
     (["reproduce", "table2", "--out", ""], "--out"),
     (["reproduce", "table2", "--out", "foreign"], "--out"),
 ]
+FMU = ["export", "--format", "fmu"]
+CASES += [  # the FMU export
+    (["export", "--format", "zip", "--order", "1", "--out", "m.fmu"], "--format"),
+    ([*FMU, "--fmi", "1", "--order", "1", "--out", "m.fmu"], "--fmi"),
+    ([*FMU, "--model", "full_x", "--out", "m.fmu"], "--model"),
+    ([*FMU, "--model", "full_g", "--out", "theirs.fmu"], "--out"),  # not an earlier export
+    ([*FMU, "--model", "full_g", "--out", "a_file.txt"], "--out"),
+    ([*FMU, "--model", "full_g", "--out", "foreign"], "--out"),
+    ([*FMU, "--model", "full_g", "--out", "/proc/lieavg-x.fmu"], "--out"),
+    ([*FMU, "--model", "full_g", "--out", "m.fmu", "--j", "1000"], "--j"),
+    ([*FMU, "--model", "full_g", "--out", "m.fmu", "--phi0", "0.9"], "phi0"),  # not in G
+    ([*FMU, "--order", "0", "--out", "m.fmu"], "--order"),
+    (["export", "--order", "1", "--out", "new", "--j", "3"], "--j"),  # the C bundle
+    (["export", "--order", "1", "--out", "new", "--binary"], "--binary"),
+]
 OUT_COMMANDS = [
     [*FULL],
     ["compare", "--ics", "1", "--years", "0.001"],
@@ -68,6 +83,7 @@ def test_refused_cleanly(tmp_path, argv, option):
     (tmp_path / "a_file.txt").write_text("a user's file\n")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "notes.txt").write_text("not lieavg's\n")
+    (tmp_path / "theirs.fmu").write_bytes(b"PK another tool's FMU")
     before = _snapshot(tmp_path)
     proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", *argv], cwd=tmp_path,
                           capture_output=True, text=True, timeout=120, check=False)  # fmt: skip

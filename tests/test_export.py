@@ -227,3 +227,46 @@ def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
           label="fixed-order Taylor vs any-order")  # fmt: skip
     other = subprocess.run(["./taylor", t_end, "1e-12"], cwd=out, capture_output=True, text=True)
     assert other.returncode == 1 and "LIEAVG_FIXED_ORDER" in other.stderr
+
+
+def _venv_with_only(packages: tuple[str, ...], root) -> str:
+    """A fresh venv (no pip) whose site-packages holds links to ``packages`` alone (their
+    folders, ``.libs`` and dist-info from this interpreter's installation): its python."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(root)], check=True)
+    (site,) = Path(root).glob("lib/python*/site-packages")
+    for name in packages:
+        spec = importlib.util.find_spec(name)
+        here = Path(spec.origin).parent
+        for item in here.parent.iterdir():
+            if item.name == name or item.name.startswith((f"{name}.libs", f"{name}-")):
+                (site / item.name).symlink_to(item)
+    return str(Path(root) / "bin" / "python")
+
+
+def test_casadi_example_runs_with_only_casadi_and_numpy(tmp_path) -> None:
+    """The bundle's casadi_example.py, in a venv that has casadi and numpy and nothing else,
+    integrates the averaged model from the .casadi Functions and agrees with the C example
+    to 1e-10; its bound is RK4's truncation (Richardson) plus CVODES' error."""
+    import re
+
+    model = averaged_model(8)
+    setup, out, traj = _run_bundle(model, tmp_path)
+    (out / "e1.txt").write_text(
+        subprocess.run(["./example"], cwd=out, check=True, capture_output=True, text=True).stdout
+    )
+    twice = [repr(float(traj[-1, 0])), str(2 * setup["n_steps"]), str(setup["n_print"])]
+    (out / "e2.txt").write_text(subprocess.run(["./example", *twice], cwd=out, check=True,
+                                               capture_output=True, text=True).stdout)  # fmt: skip
+    python = _venv_with_only(("casadi", "numpy"), tmp_path / "venv")
+    alone = subprocess.run([python, "-I", "-c", "import lieavg"], capture_output=True)
+    assert alone.returncode != 0  # the venv does not see lieavg
+    proc = subprocess.run([python, "-I", "casadi_example.py", "e1.txt", "e2.txt"], cwd=out,
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    diff, bound = map(float, re.search(r"= (\S+) over .* \(bound (\S+)\)", proc.stdout).groups())
+    agree(diff, 1e-10, bound=bound, label="casadi example vs C example",
+          why="RK4's truncation (Richardson) plus CVODES' error (a run 10x looser)")  # fmt: skip

@@ -1,11 +1,14 @@
-"""``lieavg export``: a self-contained C bundle of one model that builds and runs without Python.
+"""``lieavg export``: a self-contained C bundle of one model that builds and runs without Python,
+or (``--format fmu``) an FMU of it (`runtime.fmu`, `symbolic.emit_fmu`).
 
 The bundle holds the model's source and header, an example ``main.c`` (fixed-step RK4 over the
 prepared-cache ABI, printing the trajectory), the runtime's adaptive DOP853 integrator with its
 events (``lieavg_<model>_dop853.c``, one translation unit with the model inlined) and its
 driver ``integrate_main.c``, the Taylor integrator in SIMD lanes (``lieavg_<model>_taylor.c``)
-and its driver ``taylor_main.c``, a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's
-parameters are the paper's sail (alpha 45 deg by default, d = 0, eta = 0.8, constants from
+and its driver ``taylor_main.c``, the model's CasADi Functions (``casadi/``) with
+``casadi_example.py`` (a consumer that needs only casadi and numpy and checks itself against
+the C example), a ``Makefile``, a ``CMakeLists.txt`` and a README. The example's parameters
+are the paper's sail (alpha 45 deg by default, d = 0, eta = 0.8, constants from
 `scaling.constants`); the initial orbit is circular at r = 1. Every file is written
 atomically; a non-empty folder that is not an earlier bundle is refused unless ``--force``.
 """
@@ -138,6 +141,12 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     files["taylor_main.c"] = render(
         "taylor_main.c.j2", **ctx_values, n_quad=len(taylor.quad_names), lanes=DEFAULT_LANES
     ).encode()
+    # the model's CasADi Functions and a consumer that needs only casadi and numpy
+    from lieavg.symbolic.emit_casadi import casadi_functions, serialized
+
+    for name, data in serialized(casadi_functions(model)).items():
+        files[f"casadi/{name}"] = data
+    files["casadi_example.py"] = render("casadi_example.py.j2", **ctx_values).encode()
     files["Makefile"] = render("Makefile.j2", **ctx).encode()
     files["CMakeLists.txt"] = render("CMakeLists.txt.j2", **ctx).encode()
     from lieavg.symbolic.emit_taylor import order_gain, taylor_order
