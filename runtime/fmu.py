@@ -27,6 +27,7 @@ def setup(
     """Start values of the FMU of ``model`` for ``case`` and the initial attitude ``phi0``
     (for an averaged model: its averaged state and mean action J of that full state)."""
     from lieavg.runtime import experiment as xp
+    from lieavg.runtime.case import SAIL_DOC
     from lieavg.symbolic.averaged_model import full_to_averaged
     from lieavg.symbolic.emit_fmu import PHYSICAL
     from lieavg.symbolic.parameters import YEAR_S
@@ -37,9 +38,12 @@ def setup(
     physical["n_sun"] = float(p.n_sun)
     x_full = xp.full_initial_state(p, phi0, case=case)
     full = "phi" in model.state_names
+    doc = {name: SAIL_DOC[name] for name in physical if name in SAIL_DOC}
+    doc["alpha"] = "aperture angle of each panel, in (0, pi/2) rad"
     out = {
         "physical": physical,
         "gg": True,
+        "doc": doc,
         "constants": {"T_s": c.T_s, "time_unit_s": c.time_unit_s},
         "experiment": {"stop_time": YEAR_FRACTION_DEFAULT * YEAR_S},
     }

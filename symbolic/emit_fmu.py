@@ -63,7 +63,7 @@ CALCULATED = (
     ("k02_k11", "1", "k02 / k11"),
 )
 STATE_UNITS = {
-    "phi": ("rad", "attitude angle of the sail from the Sun line"),
+    "phi": ("rad", "attitude angle phi = varphi - lam (the sail axis from the Sun direction)"),
     "Phi": ("rad/t_unit", "attitude rate d phi / dt in fast time"),
     "x": ("L", "position x in the orbit plane"),
     "y": ("L", "position y in the orbit plane"),
@@ -140,7 +140,8 @@ def _per_second(unit: str) -> str:
 
 def variables(model: OdeModel, setup: dict) -> list[Variable]:
     """Every variable of the FMU of ``model`` with the start values of ``setup`` (keys
-    ``physical`` {FMU name: value}, ``x0`` {state: value}, ``J``, ``tolerance``)."""
+    ``physical`` {FMU name: value}, ``x0`` {state: value}, ``J``, ``tolerance``, ``gg``;
+    optionally ``doc`` {FMU name: description}, the case file's)."""
     out: list[Variable] = []
 
     def add(*args, **kw) -> Variable:
@@ -165,7 +166,9 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
             f"time derivative of {name}",
             derivative=st.vr,
         )
+    doc = setup.get("doc", {})
     for name, _, unit, desc in PHYSICAL:
+        desc = doc.get(name, desc)
         add(
             name,
             "Float64",
@@ -184,7 +187,7 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
         "exact",
         float(setup["physical"]["n_sun"]),
         "rad/s",
-        "mean motion of the Sun",
+        doc.get("n_sun", "mean motion of the Sun"),
     )
     if "J" in model.param_names:
         add(

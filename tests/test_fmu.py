@@ -278,3 +278,20 @@ def test_the_same_export_gives_the_same_bytes(tmp_path):
     fmu.export_fmu(model, tmp_path / "b.fmu", start)
     assert (tmp_path / "a.fmu").read_bytes() == (tmp_path / "b.fmu").read_bytes()
     assert fmu.is_lieavg_fmu(tmp_path / "a.fmu")
+
+
+def test_docs_export_lists_every_variable():
+    """docs/export.md's variable table is the union of the three model kinds' variables."""
+    import re
+
+    from lieavg.symbolic.emit_fmu import variables
+
+    text = (Path(__file__).parents[1] / "docs" / "export.md").read_text()
+    documented = set(re.findall(r"^\| `([^`]+)` \|", text, flags=re.M))
+    case = paper()
+    names = set()
+    for name in ("full_g", "full_piecewise", "averaged_n8"):
+        model = _model(name)
+        start = fmu.setup(model, case, 0.001, order=8 if "averaged" in name else None)
+        names |= {v.name for v in variables(model, start)}
+    assert documented == names
