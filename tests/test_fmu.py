@@ -138,6 +138,41 @@ def test_model_exchange_with_cvode_matches_lieavg_simulate(built, fmi):
     assert res["n_sigma"][-1] == ref.crossings
 
 
+def test_model_exchange_of_the_piecewise_fmu_converges_to_lieavg_across_switches(tmp_path):
+    """From phi0 = 1.2 rad (outside G) the attitude crosses the switching manifolds over a
+    thousand times in 0.01 year. CVode's result approaches lieavg's as its tolerance
+    tightens: the region changes at each located root, whichever side of it CVode reports."""
+    model = MODELS["full_piecewise"]()
+    case = paper()
+    path = tmp_path / "pw.fmu"
+    fmu.export_fmu(model, path, fmu.setup(model, case, 1.2))
+    folder = tmp_path / "unzipped"
+    zipfile.ZipFile(path).extractall(folder)
+    build_platform_binary(folder)
+    ref = api.simulate(case, "piecewise", phi0=1.2, years=YEARS)
+    assert ref.region_switches > 1000
+    names = ("x", "y", "phi")
+    want = np.array([ref.final_state[n] for n in names])
+    errors = []
+    for rtol, points in ((1e-10, 500), (1e-12, 20000)):
+        res = simulate_fmu(str(folder), fmi_type="ModelExchange", stop_time=STOP,
+                           output_interval=STOP / points, output=[*names, "n_sigma"],
+                           solver="CVode", relative_tolerance=rtol)  # fmt: skip
+        errors.append(np.abs(_final(res, names) - want))
+        assert res["n_sigma"][-1] == ref.crossings
+    assert np.all(errors[1] < errors[0] / 10), errors  # converging
+    # an event handled on the wrong side of its root keeps the wrong panels' torque until the
+    # next one: the attitude then drifts by O(1) (it did, before the FMU judged the region
+    # ahead of the located root); here CVode's own error, after 1144 restarts at order 1
+    agree(
+        errors[1],
+        1e-3,
+        bound=None,
+        label="fmu me piecewise, rtol 1e-12",
+        why="CVode's error across 1144 switches; a mishandled switch moves phi by O(1)",
+    )
+
+
 def test_model_exchange_derivatives_of_the_averaged_fmu_are_the_models(built):
     """The averaged FMU's Model Exchange interface, through FMPy's FMU3Model, integrated by
     fixed-step RK4 against the same steps on the model's CasADi right-hand side (an
