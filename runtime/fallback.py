@@ -13,7 +13,7 @@ import sys
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from lieavg.runtime.integrate import Trajectory
+from lieavg.runtime.trajectory import Trajectory
 
 
 class FallbackIntegrator:
@@ -30,7 +30,7 @@ class FallbackIntegrator:
         self.quad_names = tuple(quad)
         self.ns, self.nq = len(m.states), len(quad)
         self._rhs = casadi_functions(aug)[f"{aug.name}_rhs"]
-        self.guard = "phi" in m.state_names
+        self.guard = bool(m.guards)
         if reason:
             print(f"lieavg: {reason}; integrating {m.name} with the CasADi backend and scipy "
                   "(slower)", file=sys.stderr)  # fmt: skip

@@ -37,7 +37,7 @@ def setup(
     physical = {name: float(getattr(p, name)) for name, _, _, _ in PHYSICAL}
     physical["n_sun"] = float(p.n_sun)
     x_full = xp.full_initial_state(p, phi0, case=case)
-    full = "phi" in model.state_names
+    full = model.has_attitude
     doc = {name: SAIL_DOC[name] for name in physical if name in SAIL_DOC}
     doc["alpha"] = "aperture angle of each panel, in (0, pi/2) rad"
     out = {

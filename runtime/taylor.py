@@ -16,7 +16,7 @@ from functools import cache
 import numpy as np
 
 from lieavg.runtime import ccompile, isa
-from lieavg.runtime.integrate import STOP_REASONS, Trajectory
+from lieavg.runtime.trajectory import STOP_REASONS, Trajectory
 
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
@@ -381,7 +381,7 @@ def taylor_integrator(
     """The compiled Taylor integrator of a named model (built once per process, cached on
     disk). ``order`` is the averaging order of the averaged model, not the Taylor order;
     ``lanes`` those of the batch kernel (default: `default_lanes`)."""
-    from lieavg.runtime.integrate import source_of
+    from lieavg.runtime.source_cache import source_of
     from lieavg.symbolic.registry import model_key
 
     key = model_key(model_name, order, gg)

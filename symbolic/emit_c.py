@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib.resources
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import jinja2
 import sympy as sp
@@ -189,8 +190,23 @@ def jacobian(rhs: Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> list[sp.Exp
     return list(sp.Matrix(list(rhs)).jacobian(list(states)))
 
 
+@dataclass(frozen=True)
+class EmittedC:
+    """A model's C files and what a caller needs to know about them without reading the C."""
+
+    sources: dict[str, str]  # {lieavg_<model>.h, lieavg_<model>.c: text}
+    header: str
+    source: str
+    n_cache: int  # doubles of the parameter cache (lieavg_<model>_n_cache)
+
+
 def emit_c(model: OdeModel, *, comment: str = "", extra_hash: object = None) -> dict[str, str]:
     """{filename: text} for lieavg_<model>.h and lieavg_<model>.c."""
+    return emit_c_program(model, comment=comment, extra_hash=extra_hash).sources
+
+
+def emit_c_program(model: OdeModel, *, comment: str = "", extra_hash: object = None) -> EmittedC:
+    """The C files of ``model`` with their metadata."""
     n = len(model.states)
     cache: list[tuple[sp.Symbol, sp.Expr]] = []
     piecewise = bool(model.regions)
@@ -247,7 +263,10 @@ def emit_c(model: OdeModel, *, comment: str = "", extra_hash: object = None) -> 
         "switching_text": [sp.sstr(e) for e in model.switching],
         "switching_body": switching,
     }
-    return {
-        f"lieavg_{model.name}.h": render("model.h.j2", **ctx),
-        f"lieavg_{model.name}.c": render("model.c.j2", **ctx),
-    }
+    header, source = f"lieavg_{model.name}.h", f"lieavg_{model.name}.c"
+    return EmittedC(
+        sources={header: render("model.h.j2", **ctx), source: render("model.c.j2", **ctx)},
+        header=header,
+        source=source,
+        n_cache=len(cache),
+    )

@@ -1,14 +1,12 @@
 """C source of the runtime's DOP853 integrator for one model, from ``templates/dop853.c.j2``.
 
 The integrator is compiled in one translation unit with the model's generated C (so the
-compiler can inline the right-hand side). It carries quadrature states, time integrals of
-observables of the model, used for time averages: for the full model in G these are Phibar
-and the SRP factors a_u, a_perp (so A_eff* = -<a_u>).
+compiler can inline the right-hand side). It carries the quadratures the model declares
+(`model.OdeModel.quadratures`: time integrals for averages over a run) as extra states.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import replace
 
 import sympy as sp
@@ -16,7 +14,7 @@ from scipy.integrate._ivp import dop853_coefficients as dp
 
 from . import __version__, model
 from .codegen_common import sha256_text
-from .emit_c import emit_c, render
+from .emit_c import emit_c_program, render
 from .sources import IntegratorSource
 
 
@@ -39,30 +37,22 @@ def _augmented(m: model.OdeModel, quad: dict[str, sp.Expr], region_quad) -> mode
 
 
 def with_quadratures(m: model.OdeModel) -> tuple[dict[str, sp.Expr], model.OdeModel]:
-    """The quadratures of a model ({name: integrand}) and the model augmented with them.
-
-    Full models carry Phibar and the SRP factors a_u, a_perp (so A_eff* = -<a_u>); in the
-    piecewise model the SRP factor is that of the region's lit panels. Averaged models: none.
-    """
-    if "phi" not in m.state_names:
+    """The quadratures the model declares ({name: integrand}) and the model augmented with
+    them (a piecewise model's regions with their own integrands)."""
+    if not m.quadratures:
         return {}, m
-    a_u, a_perp = model.srp_factors_g()
-    quad = {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}
-    return quad, _augmented(m, quad, lambda r: (m.observables["Phibar"], *r.srp))
+    quad = dict(m.quadratures)
+    return quad, _augmented(m, quad, lambda r: r.quadratures)
 
 
 def integrator_source(m: model.OdeModel) -> IntegratorSource:
     """Render the integrator for ``m`` (full_g, full_piecewise or an averaged model)."""
     names = m.state_names
-    full = "phi" in names
+    full = m.has_attitude
     piecewise = bool(m.regions)
     quad, aug = with_quadratures(m)
-    aug_sources = emit_c(aug)
-    header, csrc = f"lieavg_{aug.name}.h", f"lieavg_{aug.name}.c"
-    # the cache size, a compile-time constant here (the header exports it as a variable)
-    found = re.search(rf"const int lieavg_{aug.name}_n_cache = (\d+);", aug_sources[csrc])
-    if found is None:
-        raise RuntimeError(f"no n_cache in the generated source of {aug.name}")
+    emitted = emit_c_program(aug)
+    aug_sources, header, csrc = emitted.sources, emitted.header, emitted.source
     ctx = {
         "version": __version__,
         "model": m.name,
@@ -70,7 +60,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "ns": len(names),
         "nq": len(quad),
         "quad_names": list(quad) or ["none"],
-        "n_cache": max(1, int(found.group(1))),
+        "n_cache": max(1, emitted.n_cache),  # a compile-time constant here
         "piecewise": piecewise,
         "n_regions": len(m.regions),
         "region_lit": [[int(v) for v in r.lit] for r in m.regions],
@@ -78,7 +68,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "iy": names.index("y"),
         "x_name": "x",
         "y_name": "y",
-        "guard": full and not piecewise,
+        "guard": bool(m.guards),
         "iphi": names.index("phi") if full else -1,
         "ifreq": names.index("Phi") if full else -1,
         "guard_alpha_index": m.param_names.index("alpha") if full else -1,
@@ -99,7 +89,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         state_names=names,
         param_names=m.param_names,
         quad_names=tuple(quad),
-        guard=full and not piecewise,
+        guard=bool(m.guards),
         sources={f"lieavg_{m.name}_dop853.c": unit},
         input_hash=ctx["input_hash"],
     )

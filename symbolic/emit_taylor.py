@@ -43,8 +43,8 @@ def local_error_log(tol: float) -> float:
 
 
 def has_attitude(m: model.OdeModel) -> bool:
-    """Whether the attitude (phi, Phi) is a state: the full models, not the averaged ones."""
-    return "Phi" in m.state_names
+    """Whether the attitude (phi, Phi) is a state (`model.OdeModel.has_attitude`)."""
+    return m.has_attitude
 
 
 def order_gain(m: model.OdeModel) -> float:
@@ -312,18 +312,9 @@ class _Code:
 
 
 def model_for_taylor(m: model.OdeModel) -> tuple[dict[str, sp.Expr], bool]:
-    """Quadrature integrands (as the DOP853 path) and whether the model has the G guard.
-
-    For the piecewise model the integrands are region 0's (the others come from its regions).
-    """
-    full = "phi" in m.state_names
-    if m.regions:
-        r0 = m.regions[0]
-        return {"Phibar": m.observables["Phibar"], "a_u": r0.srp[0], "a_perp": r0.srp[1]}, False
-    if full:
-        a_u, a_perp = model.srp_factors_g()
-        return {"Phibar": m.observables["Phibar"], "a_u": a_u, "a_perp": a_perp}, True
-    return {}, False
+    """The quadratures the model declares (for the piecewise model its model-level ones, region
+    0's: each region gives its own) and whether it has the G guard."""
+    return dict(m.quadratures), bool(m.guards)
 
 
 def taylor_source(
@@ -348,7 +339,7 @@ def taylor_source(
         outs = {"switch": list(m.switching)}
         for r in regions:
             outs[f"rhs{r.index}"] = list(r.rhs)
-            outs[f"quad{r.index}"] = [m.observables["Phibar"], *r.srp]
+            outs[f"quad{r.index}"] = list(r.quadratures)
         keys = [k for k in outs if k != "switch"]
         d = decompose(m.states, m.params, regions[0].rhs, outs,
                       alt_rhs=[r.rhs for r in regions], node_outputs=keys)  # fmt: skip

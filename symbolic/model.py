@@ -69,6 +69,7 @@ class Region:
     rhs: tuple[sp.Expr, ...]
     M1: sp.Expr
     srp: tuple[sp.Expr, sp.Expr]  # (a_u, a_perp)
+    quadratures: tuple[sp.Expr, ...] = ()  # this region's integrands of OdeModel.quadratures
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,14 @@ class OdeModel:
     switching: tuple[sp.Expr, ...] = ()  # n+.u and n-.u: a panel is lit where positive
     guards: tuple[sp.Expr, ...] = ()  # functions whose zero ends the model's validity
     observables: dict[str, sp.Expr] = field(default_factory=dict)
+    # time integrals the integrators carry along (not error-controlled), for averages over a
+    # run: {name: integrand}; a piecewise model's regions give their own integrands
+    quadratures: dict[str, sp.Expr] = field(default_factory=dict)
+
+    @property
+    def has_attitude(self) -> bool:
+        """Whether the attitude (phi, Phi) is a state: the full models, not the averaged."""
+        return "phi" in self.state_names
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -148,6 +157,12 @@ def observables() -> dict[str, sp.Expr]:
     return {"Phibar": (2 * phi**2 + Phi**2) / (2 * sp.sqrt(2))}
 
 
+def full_quadratures(a_u: sp.Expr, a_perp: sp.Expr) -> dict[str, sp.Expr]:
+    """What the full models integrate along a run: the Poincare action Phibar and the SRP
+    factors a_u, a_perp (so A_eff* = -<a_u>, A_perp* = <a_perp>)."""
+    return {"Phibar": observables()["Phibar"], "a_u": a_u, "a_perp": a_perp}
+
+
 def switching_functions() -> tuple[sp.Expr, sp.Expr]:
     """n+.u = sin(alpha - phi) and n-.u = sin(alpha + phi), from the derivation."""
     from .derivation import panel
@@ -170,6 +185,7 @@ def full_g() -> OdeModel:
         rhs=rhs,
         guards=(alpha - phi, alpha + phi),
         observables=observables(),
+        quadratures=full_quadratures(a_u, a_perp),
     )
 
 
@@ -194,6 +210,7 @@ def full_piecewise() -> OdeModel:
                 rhs=_rhs(M1[name], a_u, a_perp),
                 M1=M1[name],
                 srp=(a_u, a_perp),
+                quadratures=tuple(full_quadratures(a_u, a_perp).values()),
             )
         )
     s_plus, s_minus = switching_functions()
@@ -214,6 +231,7 @@ def full_piecewise() -> OdeModel:
         regions=tuple(regions),
         switching=(s_plus, s_minus),
         observables=observables(),
+        quadratures=full_quadratures(*srp_factors_g()),  # the regions' own below
     )
 
 

@@ -148,25 +148,25 @@ def test_crossings_per_year(setup45):
 def test_integrator_source_cache_reuses_and_keys_on_inputs(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from lieavg.runtime import integrate
+    from lieavg.runtime import source_cache
     from lieavg.symbolic.averaged_model import averaged_model
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     m = averaged_model(1)
-    first = integrate.cached_source(m)
+    first = source_cache.cached_source(m)
     files = list((tmp_path / "lieavg" / "sources").glob("*.json"))
     assert len(files) == 1
-    again = integrate.cached_source(m)
+    again = source_cache.cached_source(m)
     assert again == first
     # another right-hand side is another key, never the stale source
     other = replace(m, rhs=m.rhs[:4] + (2 * m.rhs[4],))
-    assert integrate.cached_source(other).sources != first.sources
+    assert source_cache.cached_source(other).sources != first.sources
     assert len(list((tmp_path / "lieavg" / "sources").glob("*.json"))) == 2
     # an emitter changed in place is another key too (its output may differ)
-    code = dict(integrate._generator_code())
+    code = dict(source_cache._generator_code())
     code["emit_taylor.py"] += "\n# changed\n"
-    monkeypatch.setattr(integrate, "_generator_code", lambda: code)
+    monkeypatch.setattr(source_cache, "_generator_code", lambda: code)
     built = []
-    integrate.cached_source(m, build=lambda mm: built.append(1) or first)
+    source_cache.cached_source(m, build=lambda mm: built.append(1) or first)
     assert built == [1]
     assert len(list((tmp_path / "lieavg" / "sources").glob("*.json"))) == 3

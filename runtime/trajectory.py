@@ -1,0 +1,59 @@
+"""The result of one integration, whichever integrator ran it (DOP853, Taylor or the
+no-compiler fallback): final state, Sigma records, counters and the averages built on them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+STOP_REASONS = ("done", "guard", "max_steps", "step_underflow", "records_full", "rhs_error",
+                "nonfinite")  # fmt: skip
+
+
+@dataclass
+class Trajectory:
+    """One integration: final state, Sigma records and counters (times in the model's units)."""
+
+    model: str
+    state_names: tuple[str, ...]
+    quad_names: tuple[str, ...]
+    t0: float
+    t_end: float
+    y_end: np.ndarray
+    records: np.ndarray  # (n, 1 + ns + 2 nq): t, state, quadratures, integrands at Sigma
+    samples: np.ndarray  # (n_out, n_states + n_quad) at the requested times
+    stop_reason: str
+    steps: int
+    rejected: int
+    nfev: int
+    phi_upcrossings: int = 0
+    t_first_up: float = float("nan")
+    t_last_up: float = float("nan")
+    region_switches: int = 0
+    final_region: int = 0
+    extra: dict = field(default_factory=dict)
+
+    def state(self, name: str) -> float:
+        return float(self.y_end[self.state_names.index(name)])
+
+    def quad_average(self, name: str) -> float:
+        """Time average of a quadrature integrand over [t0, t_end]."""
+        i = len(self.state_names) + self.quad_names.index(name)
+        return float(self.y_end[i] / (self.t_end - self.t0))
+
+    def period_average(self, name: str) -> float:
+        """Average of a quadrature integrand over the whole attitude periods of the run
+        (between the first and the last upward zero crossing of Phi): no windowing error."""
+        if self.phi_upcrossings < 2:
+            return float("nan")
+        k = self.quad_names.index(name)
+        dq = self.extra["quad_last_up"][k] - self.extra["quad_first_up"][k]
+        return float(dq / (self.t_last_up - self.t_first_up))
+
+    @property
+    def omega_measured(self) -> float:
+        """Attitude angular frequency from the upward zero crossings of Phi."""
+        if self.phi_upcrossings < 2:
+            return float("nan")
+        return 2 * np.pi * (self.phi_upcrossings - 1) / (self.t_last_up - self.t_first_up)
