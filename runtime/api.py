@@ -24,6 +24,8 @@ INTEGRATORS = ("auto", "dop853", "taylor")
 class Result:
     """A command's result: ``r.A_eff``, ``r["A_eff"]``, ``r.arrays["records"]``, ``r.to_dict()``."""
 
+    task: object = None  # the validated `ensemble.Task` a simulate result came from
+
     def __init__(self, fields: dict, arrays: dict[str, np.ndarray] | None = None):
         self._fields = dict(fields)
         self.arrays = dict(arrays or {})

@@ -12,6 +12,7 @@ import importlib
 import pkgutil
 import re
 import sys
+from typing import NoReturn
 
 from lieavg.runtime import commands as _commands
 from lieavg.runtime.errors import UsageError
@@ -24,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
         # knows no exponent)
         self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
-    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, no usage dump
         raise UsageError(f"{self.prog}: {message}")
 
 

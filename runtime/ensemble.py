@@ -15,6 +15,7 @@ import numpy as np
 
 from lieavg.runtime.case import Case, paper
 from lieavg.runtime.rundir import RunDir
+from lieavg.runtime.simulate import BATCH_KEYS, resolve_integrator, simulate, simulate_batch
 
 
 @dataclass(frozen=True)
@@ -45,25 +46,19 @@ class Task:
 
 def run_task(task: Task) -> tuple[dict, dict[str, np.ndarray]]:
     """Integrate one task; returns (summary, arrays). Pure: safe on any worker."""
-    from lieavg.runtime.simulate import simulate
-
     return simulate(task)
 
 
 def run_batch(tasks: list[Task]) -> list[tuple[dict, dict[str, np.ndarray]]]:
     """Integrate a batch of compatible tasks in SIMD lanes. Pure: safe on any worker."""
-    from lieavg.runtime.simulate import simulate_batch
-
     return simulate_batch(tasks)
 
 
-BATCH_KEYS = ("model", "case", "years", "tol", "order", "averaged_gg", "gravity_gradient")
 BATCH_SIZE = 16  # two 8-lane batches: both cores busy, a bounded number of results in memory
 
 
 def batches(tasks: list[Task]) -> tuple[list[list[Task]], list[Task]]:
     """(batches for one lane-parallel Taylor call each, tasks to run one by one)."""
-    from lieavg.runtime.simulate import resolve_integrator
 
     groups: dict[tuple, list[Task]] = {}
     singles: list[Task] = []

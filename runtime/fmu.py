@@ -40,7 +40,7 @@ def setup(
     full = model.has_attitude
     doc = {name: SAIL_DOC[name] for name in physical if name in SAIL_DOC}
     doc["alpha"] = "aperture angle of each panel, in (0, pi/2) rad"
-    out = {
+    out: dict = {
         "physical": physical,
         "gg": True,
         "doc": doc,

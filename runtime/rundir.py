@@ -132,7 +132,7 @@ class RunDir:
 
     def save(self, key: str, arrays: dict[str, np.ndarray], summary: dict) -> None:
         buf = io.BytesIO()
-        np.savez(buf, summary=np.array(json.dumps(summary, sort_keys=True)), **arrays)
+        np.savez(buf, summary=np.array(json.dumps(summary, sort_keys=True)), **arrays)  # type: ignore[arg-type]
         data = buf.getvalue()
         write_atomic(self.file(key), data)  # then its checksum: a file without one is redone
         write_atomic(self._checksum_file(key), hashlib.sha256(data).hexdigest().encode())

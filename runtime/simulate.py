@@ -55,6 +55,8 @@ def averaged_initial_state(task, p: SailParameters, pars: dict) -> tuple[np.ndar
 
 
 INTEGRATORS = ("auto", "dop853", "taylor")
+# what tasks must share to run in one lane batch (the per-task J, A_eff ride in the parameters)
+BATCH_KEYS = ("model", "case", "years", "tol", "order", "averaged_gg", "gravity_gradient")
 
 
 def resolve_integrator(choice: str, model: str, batch: bool) -> str:
@@ -131,8 +133,6 @@ def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
     """Integrate tasks that share model, aperture, span and tolerance in SIMD lanes (Taylor);
     per-task parameters (J, A_eff) ride in the rows of a parameter matrix."""
     first = tasks[0]
-    from lieavg.runtime.ensemble import BATCH_KEYS
-
     if any(getattr(t, k) != getattr(first, k) for t in tasks for k in BATCH_KEYS):
         raise ValueError("a batch must share model, case, span, tolerance and order")
     integ = _integrator("taylor", model_key_of(first))

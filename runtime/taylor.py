@@ -37,7 +37,7 @@ def taylor_flags() -> tuple[str, ...]:
     With AVX-512, -mprefer-vector-width=512 puts 8 lanes of doubles in one register (GCC's
     default is 256 bits); elsewhere it has nothing to widen and is left out.
     """
-    flags = (*BASE_FLAGS, f"-march={isa.march()}")
+    flags: tuple[str, ...] = (*BASE_FLAGS, f"-march={isa.march()}")
     if "avx512f" in isa.features():
         flags += ("-mprefer-vector-width=512",)
     return flags
@@ -275,7 +275,7 @@ class TaylorIntegrator:
         if threads is None:
             threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
         threads = max(1, min(int(threads), n))
-        est = None  # estimated steps per trajectory, when a decision needs them
+        est = np.zeros(0)  # estimated steps per trajectory, when a decision needs them
         if specialize is None or n > self.lanes:
             est = self._steps_estimate(y0s, pm, stride, p_order, abs(t1 - t0), rtol, atol)
         if specialize is None:

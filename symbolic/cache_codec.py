@@ -43,12 +43,20 @@ def tree(expr) -> dict:
     return _encode_sympy(expr)
 
 
-def _dataclasses() -> dict:
-    from .derivation import TorqueCoefficients
-    from .lie import Normalization
-    from .model import OdeModel, Region
+_DATACLASSES: dict[str, type] = {}
 
-    return {c.__name__: c for c in (TorqueCoefficients, Normalization, OdeModel, Region)}
+
+def cacheable(cls: type) -> type:
+    """Class decorator: a dataclass whose instances the cache may store and rebuild (the
+    whitelist lives with the classes; decoding any other class name is an error)."""
+    if not dataclasses.is_dataclass(cls):
+        raise TypeError(f"{cls.__name__} is not a dataclass")
+    _DATACLASSES[cls.__name__] = cls
+    return cls
+
+
+def _dataclasses() -> dict[str, type]:
+    return _DATACLASSES
 
 
 # --- encoding ---------------------------------------------------------------------------------
@@ -78,7 +86,7 @@ def encode(value):
         return {"t": "series", "ring": encode(value.ring), "shift": value.shift,
                 "comps": [[g, _poly_terms(re), _poly_terms(im)]
                           for g, (re, im) in value.comps.items()]}  # fmt: skip
-    if dataclasses.is_dataclass(value) and type(value).__name__ in _dataclasses():
+    if dataclasses.is_dataclass(value) and _dataclasses().get(type(value).__name__) is type(value):
         fields = {f.name: encode(getattr(value, f.name)) for f in dataclasses.fields(value)}
         return {"t": "dc", "cls": type(value).__name__, "v": fields}
     import sympy as sp

@@ -18,6 +18,7 @@ from functools import cache
 
 import sympy as sp
 
+from .cache_codec import cacheable
 from .derived_cache import disk_cached
 from .symbols import alpha, d, eta, m_b, m_s, p_SR, phi, w
 from .trig import fourier_coefficients
@@ -97,6 +98,7 @@ def srp_torque(lit: tuple[int, ...]) -> sp.Expr:
     return sp.expand(sum((panel(s).torque for s in lit), sp.S.Zero))
 
 
+@cacheable
 @dataclass(frozen=True)
 class TorqueCoefficients:
     """k11, k20, k02 obtained from the derived torque, and the normalised torque per region."""

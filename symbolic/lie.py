@@ -34,6 +34,7 @@ from fractions import Fraction
 
 import sympy as sp
 
+from .cache_codec import cacheable
 from .series import PoissonSeries, SeriesRing
 from .series_convert import to_rational_series
 from .symbols import delta, theta
@@ -83,6 +84,7 @@ def _phi1(A: PoissonSeries, W: PoissonSeries, max_grade: Fraction) -> PoissonSer
     return result
 
 
+@cacheable
 @dataclass
 class Normalization:
     """Result of :func:`normalize`: generators, normal form and the maps built from them.

@@ -21,6 +21,7 @@ from functools import cache
 
 import sympy as sp
 
+from .cache_codec import cacheable
 from .derivation import srp_factor, torque_coefficients
 from .derived_cache import disk_cached
 from .symbols import (
@@ -55,6 +56,7 @@ REGION_PANELS: dict[str, tuple[int, ...]] = {
 REGION_INDEX = {name: i for i, name in enumerate(REGION_PANELS)}
 
 
+@cacheable
 @dataclass(frozen=True)
 class Region:
     """One smooth piece of the piecewise model.
@@ -72,6 +74,7 @@ class Region:
     quadratures: tuple[sp.Expr, ...] = ()  # this region's integrands of OdeModel.quadratures
 
 
+@cacheable
 @dataclass(frozen=True)
 class OdeModel:
     """x' = rhs(t, x, p) with named, ordered states and parameters."""

@@ -1,0 +1,92 @@
+"""The package's layering: no import cycle among its modules' top-level imports, and no module
+of the symbolic half imports the runtime (the data flow goes one way: docs/architecture.md)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = {"lieavg": "api", "lieavg.symbolic": "symbolic", "lieavg.runtime": "runtime",
+            "lieavg.runtime.commands": "runtime/commands"}  # fmt: skip
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for package, folder in PACKAGES.items():
+        for path in sorted((ROOT / folder).glob("*.py")):
+            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+            out[name] = path
+    return out
+
+
+# Imports inside a function that close a cycle, on purpose (each with its reason):
+LAZY_BACK_EDGES = {
+    # a cache miss derives through the series engine; the hit path (every command's start)
+    # stays free of SymPy, which `averaged` imports at its top
+    ("lieavg.symbolic.series_numeric", "lieavg.symbolic.averaged"),
+}
+
+
+def _imports(name: str, path: Path, known: set[str], everywhere: bool = False) -> set[str]:
+    """The lieavg modules ``name`` imports: when it is imported (statements at module level),
+    or with ``everywhere`` also inside its functions."""
+    package = name if path.stem == "__init__" else name.rsplit(".", 1)[0]
+    found = set()
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree) if everywhere else tree.body:
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        found |= {t for t in targets if t in known and t != name}
+    return found
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str]:
+    """One cycle of ``graph`` (a list of modules, first = last), or []."""
+    state: dict[str, int] = {}
+
+    def visit(n: str, stack: list[str]) -> list[str]:
+        state[n] = 1
+        for m in sorted(graph[n]):
+            if state.get(m) == 1:
+                return [*stack[stack.index(m) :], n, m] if m in stack else [n, m]
+            if state.get(m) is None and (found := visit(m, [*stack, n])):
+                return found
+        state[n] = 2
+        return []
+
+    for n in sorted(graph):
+        if state.get(n) is None and (found := visit(n, [])):
+            return found
+    return []
+
+
+def test_no_import_cycle_at_import_time():
+    mods = _modules()
+    graph = {n: _imports(n, p, set(mods)) for n, p in mods.items()}
+    assert not (c := _cycle(graph)), " -> ".join(c)
+
+
+def test_no_import_cycle_through_functions_either():
+    mods = _modules()
+    graph = {n: _imports(n, p, set(mods), everywhere=True) for n, p in mods.items()}
+    for a, b in LAZY_BACK_EDGES:
+        assert b in graph[a], f"{a} -> {b} is listed as a back edge but no longer exists"
+        graph[a].discard(b)
+    assert not (c := _cycle(graph)), " -> ".join(c)
+
+
+def test_the_symbolic_half_does_not_import_the_runtime():
+    mods = _modules()
+    for name, path in mods.items():
+        if name.startswith("lieavg.symbolic"):
+            text = path.read_text()
+            assert "lieavg.runtime" not in text, name
