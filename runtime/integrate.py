@@ -12,7 +12,7 @@ from lieavg.runtime import ccompile
 from lieavg.runtime.source_cache import cached_source, source_of
 from lieavg.runtime.trajectory import STOP_REASONS, Trajectory
 
-# the default flags with -O3: the stage loops of the integrator gain ~15 % over -O2
+# the default flags with -O3: its stage loops are faster than at -O2 (docs/taylor.md, decisions)
 INTEGRATOR_FLAGS = tuple("-O3" if f == "-O2" else f for f in ccompile.DEFAULT_FLAGS)
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")

@@ -45,7 +45,7 @@ def taylor_flags() -> tuple[str, ...]:
 
 # Lanes of the batch kernel: 8 (one AVX-512 register, two AVX2 ones, four SSE ones); the
 # averaged models (no attitude, ~17 nodes: a small workspace) run twice that where the target
-# has AVX-512, and 8 elsewhere, where 16 lanes were slower (bench/lanes.py; docs/taylor.md).
+# has AVX-512, and 8 elsewhere, where 16 lanes were slower (docs/taylor.md, decisions).
 DEFAULT_LANES = 8
 SMALL_MODEL_LANES = 16
 
@@ -60,15 +60,16 @@ def default_lanes(m) -> int:
 
 # A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)
 # runs on a kernel compiled for its Taylor order (-DLIEAVG_FIXED_ORDER: constant loop bounds,
-# recurrences fully unrolled, about 2x faster per step); smaller ones use the any-order kernel
-# rather than wait for the compiler (about 10 s at order 10 and 40 s at 24, once: the library
-# is cached). Both give the same results to rounding (the sums are associated differently).
+# recurrences fully unrolled, faster per step); smaller ones use the any-order kernel rather
+# than wait for the compiler (a compile that grows as p^2, once: the library is cached; both
+# measured in docs/taylor.md, decisions). Both give the same results to rounding (the sums are
+# associated differently).
 SPECIALIZE_MIN_LANE_STEPS = 5e6
 
 
 # GCC only: its first instruction scheduler (off by default on x86-64), register-pressure aware,
 # interleaves the unrolled kernel's independent sums: faster steps with the same results bit for
-# bit, for a longer compile (measured: docs/taylor.md, the table of kept and dropped changes).
+# bit, for a longer compile (docs/taylor.md, decisions).
 GCC_SCHED_FLAGS = ("-fschedule-insns", "-fsched-pressure")
 
 
@@ -309,8 +310,9 @@ class TaylorIntegrator:
         return out
 
     def _steps_estimate(self, y0s, pm, stride, order, span, rtol, atol) -> np.ndarray:
-        """span / first step of each trajectory (`step_estimate`): within ~30 % of the steps
-        a trajectory of full_g takes (more where the libration nears the separatrix)."""
+        """span / first step of each trajectory (`step_estimate`): close to the steps a
+        trajectory of full_g takes, more where the libration nears the separatrix (how close:
+        docs/taylor.md, decisions)."""
         h = np.array([self.step_estimate(y, pm[i] if stride else pm, order, rtol, atol)
                       for i, y in enumerate(y0s)])  # fmt: skip
         ok = np.isfinite(h) & (h > 0)
@@ -358,8 +360,8 @@ class TaylorIntegrator:
 def _longest_first(est: np.ndarray, threads: int) -> list[np.ndarray]:
     """Trajectory indices per thread: each, longest estimated first, to the thread with the
     least estimated work so far, so that the lanes' last refills are short ones and the threads
-    finish together (a batch costs its longest lane: with the plain order, 15-30 % more for 16
-    trajectories per thread, whose steps span 3x)."""
+    finish together (a batch costs its longest lane; the plain order's cost: docs/taylor.md,
+    decisions)."""
     load = [0.0] * threads
     parts: list[list[int]] = [[] for _ in range(threads)]
     for i in np.argsort(-est, kind="stable"):

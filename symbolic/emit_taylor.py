@@ -51,10 +51,8 @@ def order_gain(m: model.OdeModel) -> float:
     """The default order's gain for a model: ORDER_GAIN where the attitude is a state, else 0
     (Jorba and Zou's order). Their p ~ ln(1/E) / 2 is the optimum when a step costs ~p^2. With
     the attitude, every step samples three event functions and a Phi upcrossing falls in every
-    few: the step costs about linearly in p (0.44 us per lane-step at order 10, 0.69 at 14, in
-    the order-specialized kernel), whose optimum is higher. Measured on full_g at equal
-    accuracy: orders 13-16 are 1.25x faster than q; on the averaged model q was the fastest at
-    the error it needs (docs/taylor.md)."""
+    few: the step costs about linearly in p, whose optimum is higher. On the averaged model q
+    was the fastest at the error it needs (measured: docs/taylor.md, decisions)."""
     return ORDER_GAIN if has_attitude(m) else 0.0
 
 
