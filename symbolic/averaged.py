@@ -49,9 +49,8 @@ from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-export
     osculating_to_mean,
     pendulum_action,
 )
-from .symbols import delta, theta
+from .symbols import J, delta, theta
 
-J = sp.Symbol("J", positive=True)
 psi = sp.Symbol("psi", real=True)
 
 # Ring parameter names -> the SymPy expressions they stand for.

@@ -22,6 +22,7 @@ from .model import OdeModel, radius, slow_substitution
 from .symbols import (
     AVERAGED_STATES,
     FULL_G_PARAMS,
+    J,
     alpha,
     c2,
     c3,
@@ -30,14 +31,13 @@ from .symbols import (
     eta,
     lam,
     nsun,
+    tau,
     vx,
     vy,
     x,
     y,
 )
 
-tau = sp.Symbol("tau", real=True)
-J = sp.Symbol("J", positive=True)
 AVERAGED_PARAMS = (alpha, eta, eps, c2, c3, c4, nsun, J)
 
 FactorSource = Callable[[int, bool], tuple[sp.Expr, sp.Expr]]

@@ -37,8 +37,10 @@ from .codegen_common import (
 from .model import OdeModel
 
 
-class _Printer(C99CodePrinter):
-    """C99 printer: integer powers as products, numbers as round-trip double literals."""
+class CPrinter(C99CodePrinter):
+    """The C99 printer of the generated code: symbols by the names given (p[i], k[j], ...),
+    integer powers as products, numbers as round-trip double literals. The Taylor emitter's
+    printer is this one with its own literals."""
 
     def __init__(self, names: dict[sp.Symbol, str]):
         super().__init__({"math_macros": {}})
@@ -101,7 +103,7 @@ def _body(
     for o in reduced:
         used |= o.free_symbols
     names = {sym: f"k[{i}]" for i, (sym, _) in enumerate(prep.cache)}
-    pr = _Printer(names)
+    pr = CPrinter(names)
     lines = []
     if load_states:
         for i, s in enumerate(prep.states):
@@ -119,7 +121,7 @@ def _body(
 def _cache_body(prep: Prepared) -> list[str]:
     """The prepare function: parameters -> cache, with its own CSE (prefix u)."""
     pr_names: dict[sp.Symbol, str] = {}
-    pr = _Printer(pr_names)
+    pr = CPrinter(pr_names)
     exprs = [e for _, e in prep.cache]
     defs, reduced = cse_program([], exprs, "u")
     used: set[sp.Symbol] = set()

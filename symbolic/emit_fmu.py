@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from . import __version__
 from .codegen_common import cse_program, sha256_text
-from .emit_c import _Printer, render
+from .emit_c import CPrinter, render
 from .emit_integrator import integrator_source, with_quadratures
 from .model import OdeModel
 from .scaling import physical_symbols, symbolic_constants
@@ -261,7 +261,7 @@ def constants_c(names: dict[str, str]) -> list[str]:
     exprs = symbolic_constants()
     wanted = ("k11", "k20", "k02", "eps", "c2", "c3", "c4", "T_s", "time_unit_s")
     syms = {s: names[s.name] for s in physical_symbols()}
-    pr = _Printer(syms)
+    pr = CPrinter(syms)
     defs, reduced = cse_program([], [exprs[k] for k in wanted], "u")
     lines = [f"const double {s.name} = {pr.doprint(e)};" for s, e in defs]
     lines += [f"out_{k} = {pr.doprint(e)};" for k, e in zip(wanted, reduced, strict=True)]

@@ -15,11 +15,10 @@ import math
 from collections.abc import Callable
 
 import sympy as sp
-from sympy.printing.c import C99CodePrinter
 
 from . import __version__, model
 from .codegen_common import sha256_text
-from .emit_c import environment
+from .emit_c import CPrinter, environment
 from .sources import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
 
@@ -79,17 +78,11 @@ def _literal(v: sp.Expr) -> str:
     return f"(-{s})" if v < 0 else s
 
 
-class _Printer(C99CodePrinter):
-    """C99 printer for the constants: parameters as p[i], literals through RL()."""
+class _Printer(CPrinter):
+    """The model printer (`emit_c`) for the Taylor constants: parameters as p[i], literals
+    through RL() (so long double keeps their precision), small positive powers as products."""
 
-    def __init__(self, params: dict[sp.Symbol, str]):
-        super().__init__({"math_macros": {}})
-        self._params = params
-
-    def _print_Symbol(self, expr):  # noqa: N802 - SymPy's printer protocol
-        return self._params.get(expr, expr.name)
-
-    def _print_Integer(self, expr):  # noqa: N802
+    def _print_Integer(self, expr):  # noqa: N802 - SymPy's printer protocol
         return _literal(expr)
 
     def _print_Rational(self, expr):  # noqa: N802

@@ -22,6 +22,10 @@ nsun = sp.Symbol("nsun", real=True)
 # Single-panel torque ratios k20/k11 and k02/k11 (piecewise model only).
 k20_k11, k02_k11 = sp.symbols("k20_k11 k02_k11", real=True)
 
+# The averaged models: slow time tau = eps t and the mean action J of the attitude libration.
+tau = sp.Symbol("tau", real=True)
+J = sp.Symbol("J", positive=True)
+
 # Slow parameters of the frozen attitude problem: delta = eps^2 c2 / r^3, theta = atan2(y,x) - lam.
 delta = sp.Symbol("delta", nonnegative=True)
 theta = sp.Symbol("theta", real=True)
