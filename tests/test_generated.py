@@ -149,3 +149,22 @@ def test_committed_c_matches_committed_casadi(name: str) -> None:
         label="committed C vs CasADi / rounding scale",
         why="2 gamma_d x first-order rounding scale",
     )
+
+
+def test_the_golden_integrators_are_what_the_runtime_compiles() -> None:
+    """generated/integrators/ holds full_g's DOP853 unit and 8-lane Taylor integrator, byte for
+    byte the sources the runtime compiles (its identity-keyed source cache included)."""
+    from lieavg.runtime.source_cache import source_of
+    from lieavg.runtime.taylor import DEFAULT_LANES
+    from lieavg.symbolic.registry import model_key
+
+    key = model_key("full_g")
+    ((name, text),) = source_of(key).sources.items()
+    assert (GEN / "integrators" / name).read_text() == text
+    from lieavg.symbolic.emit_taylor import taylor_source
+    from lieavg.symbolic.model import full_g
+
+    (taylor_text,) = taylor_source(
+        full_g(), lanes=DEFAULT_LANES, with_coeffs=False
+    ).sources.values()
+    assert (GEN / "integrators" / "lieavg_full_g_taylor.c").read_text() == taylor_text

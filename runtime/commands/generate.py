@@ -3,6 +3,8 @@
 Layout of the output folder (the committed ``generated/`` by default):
 
     c/lieavg_<model>.c, c/lieavg_<model>.h     C99 sources (see the header for the ABI)
+    integrators/lieavg_full_g_{dop853,taylor}.c the runtime's two integrators for full_g, golden
+                                               copies (Taylor: the 8-lane batch kernel)
     casadi/<model>_{rhs,jac,obs}.casadi        casadi.Function.save output
     manifest.json                              generator version, input hash per model,
                                                sha256 per file
@@ -30,6 +32,7 @@ ORDER = 50
 
 DEFAULT_ORDERS = (1, 2, 4, 8)
 MANIFEST = "manifest.json"
+GOLDEN_INTEGRATORS = ("full_g",)  # models whose generated integrators are committed too
 BACKENDS = ("c", "casadi", "all")
 
 
@@ -82,6 +85,10 @@ def build_outputs(model_list: list, backend: str = "all") -> dict[str, bytes]:
             for name, text in emit_c(m).items():
                 files[f"c/{name}"] = text.encode()
                 produced.append(f"c/{name}")
+        if backend in ("c", "all") and m.name in GOLDEN_INTEGRATORS:
+            for name, text in integrator_files(m).items():
+                files[f"integrators/{name}"] = text.encode()
+                produced.append(f"integrators/{name}")
         if backend in ("casadi", "all"):
             from lieavg.symbolic.emit_casadi import casadi_functions, serialized
 
@@ -102,6 +109,19 @@ def build_outputs(model_list: list, backend: str = "all") -> dict[str, bytes]:
     }
     files[MANIFEST] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
     return dict(sorted(files.items()))
+
+
+def integrator_files(m) -> dict[str, str]:
+    """{name: text} of the model's DOP853 unit and its Taylor integrator (8 lanes, as the
+    export bundle ships it)."""
+    from lieavg.runtime.taylor import DEFAULT_LANES
+    from lieavg.symbolic.emit_integrator import integrator_source
+    from lieavg.symbolic.emit_taylor import taylor_source
+
+    out = dict(integrator_source(m).sources)
+    (taylor_text,) = taylor_source(m, lanes=DEFAULT_LANES, with_coeffs=False).sources.values()
+    out[f"lieavg_{m.name}_taylor.c"] = taylor_text
+    return out
 
 
 def is_lieavg_output(out: Path) -> bool:
@@ -181,7 +201,7 @@ def differences(files: dict[str, bytes], out: Path) -> list[str]:
         elif path.read_bytes() != data:
             diffs.append(f"changed: {rel}")
     present = set()
-    for sub in ("c", "casadi"):
+    for sub in ("c", "casadi", "integrators"):
         if (out / sub).is_dir():
             present |= {f"{sub}/{p.name}" for p in (out / sub).iterdir() if p.is_file()}
     diffs += [f"extra: {rel}" for rel in sorted(present - set(files))]
