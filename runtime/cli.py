@@ -58,6 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ParameterError) as exc:
         print(f"lieavg: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into a reader that stopped early (head, less)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as exc:  # the environment, not the input: a cache others can write
         from lieavg.runtime.ccompile import CompilerError
         from lieavg.symbolic.derived_cache import UntrustedCacheError
@@ -69,11 +74,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("lieavg: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into a reader that stopped early (head, less)
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
 
 
 if __name__ == "__main__":

@@ -48,8 +48,25 @@ def alpha_degrees(value: float) -> float:
     return value
 
 
+def _strict(obj: object) -> object:
+    """``obj`` with every non-finite number as None: NaN and Infinity are not JSON, and tools
+    other than Python's json (jq, JavaScript, most JSON libraries) refuse them."""
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_strict(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def json_text(obj: object) -> str:
+    """The JSON every command prints or writes for other tools: strict (non-finite -> null)."""
+    return json.dumps(_strict(obj), indent=2, allow_nan=False)
+
+
 def print_json(obj: object) -> None:
-    json.dump(obj, sys.stdout, indent=2, allow_nan=True)
+    sys.stdout.write(json_text(obj))
     sys.stdout.write("\n")
 
 

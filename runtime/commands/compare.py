@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from lieavg.runtime.commands._common import (
@@ -11,6 +10,7 @@ from lieavg.runtime.commands._common import (
     case_from_args,
     comma_list,
     finite_float,
+    json_text,
     print_json,
 )
 
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
                          out=out).to_dict()  # fmt: skip
     from lieavg.runtime.rundir import write_atomic, write_csv_atomic
 
-    write_atomic(out / "compare.json", json.dumps(result, indent=2).encode())
+    write_atomic(out / "compare.json", json_text(result).encode())
     keys = ["area_factor_error", "max_da", "max_de", "max_dgamma"]
     rows = [[f"order {r['order']}", *(r[k] for k in keys)] for r in result["orders"]]
     rows.append(["baseline A_eff*", *(result["baseline"][k] for k in keys)])

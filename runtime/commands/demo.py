@@ -9,11 +9,15 @@ data under ./lieavg-demo/ (or --out).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 
-from lieavg.runtime.commands._common import add_case_arguments, case_from_args, finite_float
+from lieavg.runtime.commands._common import (
+    add_case_arguments,
+    case_from_args,
+    finite_float,
+    json_text,
+)
 
 NAME = "demo"
 HELP = "the main job: derive, generate, compile, integrate full and averaged, compare"
@@ -110,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
               "measured": measured, "rows": rows, "full": s}  # fmt: skip
     from lieavg.runtime.rundir import write_atomic
 
-    write_atomic(out / "demo.json", json.dumps(result, indent=2).encode())
+    write_atomic(out / "demo.json", json_text(result).encode())
 
     plt = plots.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
