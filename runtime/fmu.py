@@ -19,6 +19,7 @@ YEAR_FRACTION_DEFAULT = 0.01  # the DefaultExperiment's stop time, in years
 # rtol = atol inside doStep: DOP853's global error on the averaged systems is ~1e4 x tol (large
 # slow-time steps), so they get a tighter tolerance than the full systems for the same accuracy
 TOLERANCE = {"full": 1e-12, "averaged": 1e-14}
+ME_TOLERANCE = 1e-10
 
 
 def setup(
@@ -57,7 +58,9 @@ def setup(
         out["x0"] = dict(zip(model.state_names, x_avg, strict=True))
         out["J"] = float(p_avg[-1])
         out["tolerance"] = TOLERANCE["averaged"]
-    out["experiment"]["tolerance"] = out["tolerance"]
+    # an importer's own solver tolerance (FMPy's CVode picks it up): one for Model Exchange;
+    # doStep keeps the `tolerance` parameter
+    out["experiment"]["tolerance"] = ME_TOLERANCE
     return out
 
 

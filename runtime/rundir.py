@@ -6,6 +6,7 @@ that finished, since every file appears under its final name only when complete.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -43,9 +44,12 @@ def versions() -> dict[str, str]:
             "python": platform.python_version()}  # fmt: skip
 
 
+@functools.cache
 def code_identity() -> dict[str, str]:
     """What produced the results: the lieavg version and the hash of the symbolic code (which
-    derives the models and emits their C). A resume under another one would mix results."""
+    derives the models and emits their C). A resume under another one would mix results.
+    Read once per process: the code a run uses is what it loaded, so files changed on disk
+    during a long run (an upgrade) do not make its own run folder look foreign."""
     import importlib.resources
 
     from lieavg.symbolic import __version__

@@ -47,6 +47,9 @@ PHYSICAL = (
     ("R", "R_E", "m", "the Earth's equatorial radius"),
     ("L", "L", "m", "length unit of the adimensional states"),
 )
+# fixed, not tunable: the length unit and mu set the states' units (T_s = sqrt(L^3 / mu)), so
+# changing them during a run would move the orbit the adimensional states stand for
+FIXED = {"L": "fixed", "mu": "fixed"}
 # calculated parameters, in the order they are computed (name, unit, description)
 CALCULATED = (
     ("k11", "1", "torque coefficient k11 (positive for a helio-stable sail)"),
@@ -173,7 +176,7 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
             name,
             "Float64",
             "parameter",
-            "tunable",
+            FIXED.get(name, "tunable"),
             "exact",
             float(setup["physical"][name]),
             unit,
@@ -313,6 +316,9 @@ def glue_source(
         "state_vrs": [vr[s] for s in states],
         "der_vrs": [vr[f"der({s})"] for s in states],
         "starts": [(v.vr, _fmt(v.start)) for v in floats if v.start is not None],
+        "settable": [
+            int(v.causality == "parameter" or v.name in model.state_names) for v in floats
+        ],
         "gg_start": "1" if next(v for v in table if v.name == "gravity_gradient").start else "0",
         "params": [(i, vr[n]) for i, n in enumerate(model.param_names)],
         "constants": constants_c({k: v for k, v in names.items()}),
@@ -382,6 +388,7 @@ def model_description(
             canGetAndSetFMUState="false",
             canSerializeFMUState="false",
             hasEventMode="false",
+            mightReturnEarlyFromDoStep="true",
         )
     else:
         root = ET.Element(

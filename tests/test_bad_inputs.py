@@ -53,6 +53,7 @@ CASES += [  # the FMU export
     ([*FMU, "--model", "full_g", "--out", "m.fmu", "--j", "1000"], "--j"),
     ([*FMU, "--model", "full_g", "--out", "m.fmu", "--phi0", "0.9"], "phi0"),  # not in G
     ([*FMU, "--order", "0", "--out", "m.fmu"], "--order"),
+    ([*FMU, "--model", "full_g", "--out", "m.fmu", "--J", "0.1"], "--J"),  # the C example's
     (["export", "--order", "1", "--out", "new", "--j", "3"], "--j"),  # the C bundle
     (["export", "--order", "1", "--out", "new", "--binary"], "--binary"),
 ]

@@ -80,18 +80,23 @@ def _reference(kind: str, **kw):
     return api.simulate(paper(), kind, years=YEARS, **kw)
 
 
-def _close_to_lieavg(got: np.ndarray, kind: str, label: str, case=None, **kw) -> None:
+def _close_to_lieavg(got: np.ndarray, kind: str, label: str, case=None, fmu_tol=None, **kw):
     """``got`` (the FMU's final orbit state) within CS_POSITION_TOL of ``lieavg simulate``
-    at its default tolerance. The bound: both integrations' errors, each estimated against
-    lieavg at tol 1e-14 (the FMU adds no error of its own, so they explain the difference)."""
+    at its defaults. The bound, independent of ``got``: lieavg's error at its defaults plus
+    the error of the FMU's method (DOP853 at the FMU's tolerance, run by lieavg), each
+    estimated against lieavg at tol 1e-14."""
     case = case or paper()
     ref = api.simulate(case, kind, years=YEARS, **kw)
     tight = api.simulate(case, kind, years=YEARS, tol=1e-14, **kw)
-    want = np.array([ref.final_state[n] for n in ORBIT])
-    best = np.array([tight.final_state[n] for n in ORBIT])
-    bound = float(np.max(np.abs(want - best)) + np.max(np.abs(got - best)))
-    agree(np.abs(got - want), CS_POSITION_TOL, bound=bound, label=label,
-          why="both integrations' errors, estimated against lieavg at tol 1e-14")  # fmt: skip
+    method = api.simulate(case, kind, years=YEARS, integrator="dop853",
+                          tol=fmu_tol or fmu.TOLERANCE["full" if kind != "averaged" else kind],
+                          **kw)  # fmt: skip
+    want, best, same = (np.array([r.final_state[n] for n in ORBIT]) for r in (ref, tight, method))
+    # plus the rounding floor of a run of that many steps (the FMU restarts at each point)
+    bound = float(np.max(np.abs(want - best)) + np.max(np.abs(same - best))) + ref.steps * U
+    # the export's stated accuracy, or tighter where the bound is (so that it can fail)
+    agree(np.abs(got - want), min(CS_POSITION_TOL, 100 * bound), bound=bound, label=label,
+          why="lieavg's and the FMU method's errors, each against lieavg at tol 1e-14")  # fmt: skip
 
 
 def _final(result, names=ORBIT) -> np.ndarray:
@@ -111,8 +116,10 @@ def test_the_fmu_passes_fmpys_validation(built, name, fmi):
     assert validate_fmu(str(path)) == []
     md = read_model_description(str(path))
     names = {v.name: v for v in md.modelVariables}
-    for v in ("alpha", "eta", "m_s", "L", "n_sun", "gravity_gradient"):
+    for v in ("alpha", "eta", "m_s", "n_sun", "gravity_gradient"):
         assert names[v].causality == "parameter" and names[v].variability == "tunable"
+    for v in ("L", "mu"):  # they set the states' units
+        assert names[v].causality == "parameter" and names[v].variability == "fixed"
     for v in ("eps", "c2", "c3", "c4", "nsun"):
         assert names[v].causality == "calculatedParameter"
     for v in ("r_x_m", "r_y_m", "v_x_mps", "v_y_mps", "a_m", "e", "gamma", "a_srp_x_mps2"):
@@ -187,6 +194,75 @@ def test_model_exchange_of_the_piecewise_fmu_converges_to_lieavg_across_switches
         label="fmu me piecewise, rtol 1e-12",
         why="CVode's error across 1144 switches; a mishandled switch moves phi by O(1)",
     )
+
+
+def test_the_guard_ends_the_simulation_in_both_interfaces(tmp_path):
+    """From phi0 = 0.78 rad (alpha = 0.785) the attitude leaves G after about 800 s: CS and
+    ME both stop there (terminateSimulation; FMI 2: fmi2Discard), at lieavg's guard time."""
+    model = MODELS["full_g"]()
+    case = paper()
+    ref = api.simulate(case, "full", phi0=0.78, years=YEARS)
+    assert ref.stop_reason == "guard"
+    t_guard = ref.t_end_s
+    for fmi in (3, 2):
+        path = tmp_path / f"guard{fmi}.fmu"
+        fmu.export_fmu(model, path, fmu.setup(model, case, 0.78), fmi=fmi)
+        folder = tmp_path / f"guard{fmi}"
+        zipfile.ZipFile(path).extractall(folder)
+        build_platform_binary(folder)
+        for kind in ("CoSimulation", "ModelExchange"):
+            res = simulate_fmu(str(folder), fmi_type=kind, stop_time=STOP,
+                               output_interval=STOP / 5000, output=["phi"],
+                               relative_tolerance=1e-10)  # fmt: skip
+            # it ends at the guard: the last recorded point is within one output interval of
+            # it (FMPy records the point before a terminating event in Model Exchange, the
+            # stopping time in Co-Simulation)
+            assert abs(res["time"][-1] - t_guard) <= STOP / 5000 + 1e-6, (
+                fmi,
+                kind,
+                res["time"][-1],
+                t_guard,
+            )
+            assert res["time"][-1] < STOP / 2
+
+
+def test_one_long_step_counts_every_crossing_and_the_outputs_are_si(built):
+    """One doStep over 0.02 year: 74 Sigma crossings, more than the 64 records the step's
+    buffer holds (it restarts from the last one). The SI outputs against the final state."""
+    import casadi
+
+    from lieavg.runtime.experiment import model_parameters, osculating_elements
+
+    _, folder = built("full_g", 3)
+    stop = 2 * STOP
+    names = [*ORBIT, "phi", "Phi", "lam", "n_sigma", "r_x_m", "r_y_m", "v_x_mps", "v_y_mps",
+             "a_m", "e", "gamma", "a_srp_x_mps2", "a_srp_y_mps2"]  # fmt: skip
+    res = simulate_fmu(str(folder), fmi_type="CoSimulation", stop_time=stop,
+                       output_interval=stop, output=names)  # fmt: skip
+    ref = api.simulate(paper(), "full", j=0, years=2 * YEARS)
+    assert ref.crossings > 64
+    assert res["n_sigma"][-1] == ref.crossings
+    case = paper()
+    c = case.constants()
+    L, T = case.sail.L, c.T_s
+    x, y, vx, vy, lam = (float(res[n][-1]) for n in (*ORBIT, "lam"))
+    a, e, gamma = osculating_elements(np.array([[x, y, vx, vy]]))[0]
+    rhs = casadi.Function.load(str(Path(__file__).parents[1] / "generated" / "casadi"
+                                   / "full_g_rhs.casadi"))  # fmt: skip
+    pars = model_parameters(case.sail, c)
+    phi, Phi = float(res["phi"][-1]), float(res["Phi"][-1])
+    f = np.array(rhs(0.0, [phi, Phi, x, y, vx, vy, lam],
+                     [pars[n] for n in MODELS["full_g"]().param_names])).ravel()  # fmt: skip
+    r = math.hypot(x, y)
+    srp = [f[4 + k] / pars["eps"] + q / r**3 + pars["c3"] * q / r**5 for k, q in enumerate((x, y))]
+    want = {"r_x_m": x * L, "r_y_m": y * L, "v_x_mps": vx * L / T, "v_y_mps": vy * L / T,
+            "a_m": a * L, "e": e, "gamma": gamma, "a_srp_x_mps2": srp[0] * L / T**2,
+            "a_srp_y_mps2": srp[1] * L / T**2}  # fmt: skip
+    for name, value in want.items():
+        # the same formulas in C and here; SRP: dv/dt from the CasADi rhs, minus gravity,
+        # a difference of terms ~1e5 times larger than it (the rounding of each, relative)
+        rtol = 1e-6 if name.startswith("a_srp") else 1e-12
+        assert res[name][-1] == pytest.approx(value, rel=rtol, abs=1e-300), name
 
 
 def test_model_exchange_derivatives_of_the_averaged_fmu_are_the_models(built):

@@ -47,7 +47,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmi", type=int, choices=(3, 2), default=3, help="FMI version (fmu)")
     p.add_argument("--out", type=Path, required=True, help="bundle folder, or PATH.fmu")
     add_case_arguments(p, ("alpha", "eta", "d"))
-    p.add_argument("--J", type=finite_float, default=0.05, help="example's J (averaged, c)")
+    p.add_argument("--J", type=finite_float, default=None,
+                   help="the C example's J (averaged model; default 0.05)")  # fmt: skip
     ic = p.add_mutually_exclusive_group()
     ic.add_argument("--j", type=int, help="fmu: start attitude, Eq. 36 index 0..479 (default 0)")
     ic.add_argument("--phi0", type=finite_float, help="fmu: start phi [rad], Phi0 = 0")
@@ -56,7 +57,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="fmu: add a binary for this platform, built with the system compiler",
     )
-    p.add_argument("--force", action="store_true", help="write into a non-bundle, non-empty dir")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-bundle, non-empty dir (fmu: replace a file that is not "
+                   "an earlier export)")  # fmt: skip
 
 
 def example_setup(
@@ -197,6 +200,8 @@ def run(args: argparse.Namespace) -> int:
                              "(the C bundle's example takes --J)")  # fmt: skip
     if args.binary:
         raise UsageError("--binary needs --format fmu")
+    if args.J is None:
+        args.J = 0.05
     validate.out_folder(args.out, force=args.force, marker=MARKER)
     jmax = libration_action_limit(case.sail.alpha)
     if not 0 <= args.J < jmax:
@@ -221,7 +226,11 @@ def _run_fmu(args: argparse.Namespace, case) -> int:
     from lieavg.runtime import fmu, validate
     from lieavg.runtime.api import make_task
 
-    validate.out_file(args.out, suffix=".fmu", ours=fmu.is_lieavg_fmu)
+    if args.J is not None:
+        raise UsageError("--J sets the C example's J: an FMU's start attitude is --j or --phi0 "
+                         "(its J parameter follows from it)")  # fmt: skip
+    validate.out_file(args.out, suffix=".fmu",
+                      ours=lambda path: args.force or fmu.is_lieavg_fmu(path))  # fmt: skip
     kind = "averaged" if args.order is not None else \
         {"full_g": "full", "full_piecewise": "piecewise"}[args.model]  # fmt: skip
     j = 0 if args.j is None and args.phi0 is None else args.j
