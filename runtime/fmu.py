@@ -29,7 +29,8 @@ def setup(
     (for an averaged model: its averaged state and mean action J of that full state)."""
     from lieavg.runtime import experiment as xp
     from lieavg.runtime.case import SAIL_DOC
-    from lieavg.symbolic.averaged_model import full_to_averaged
+    from lieavg.runtime.ensemble import Task
+    from lieavg.runtime.simulate import averaged_initial_state
     from lieavg.symbolic.emit_fmu import PHYSICAL
     from lieavg.symbolic.parameters import YEAR_S
 
@@ -37,8 +38,6 @@ def setup(
     c = case.constants()
     physical = {name: float(getattr(p, name)) for name, _, _, _ in PHYSICAL}
     physical["n_sun"] = float(p.n_sun)
-    x_full = xp.full_initial_state(p, phi0, case=case)
-    full = model.has_attitude
     doc = {name: SAIL_DOC[name] for name in physical if name in SAIL_DOC}
     doc["alpha"] = "aperture angle of each panel, in (0, pi/2) rad"
     out: dict = {
@@ -48,16 +47,16 @@ def setup(
         "constants": {"T_s": c.T_s, "time_unit_s": c.time_unit_s},
         "experiment": {"stop_time": YEAR_FRACTION_DEFAULT * YEAR_S},
     }
-    if full:
-        out["x0"] = dict(zip(model.state_names, map(float, x_full), strict=True))
+    if model.has_attitude:
+        x0 = xp.full_initial_state(p, phi0, case=case)
         out["tolerance"] = TOLERANCE["full"]
-    else:
-        pars = xp.model_parameters(p, c)
-        p_full = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
-        x_avg, p_avg, _ = full_to_averaged(x_full, p_full, order or 1, gg=averaged_gg)
-        out["x0"] = dict(zip(model.state_names, x_avg, strict=True))
-        out["J"] = float(p_avg[-1])
+    else:  # the averaged state and mean action of that full state, as `simulate` takes them
+        task = Task(model="averaged", phi0=phi0, case=case, order=order or 1,
+                    averaged_gg=averaged_gg)  # fmt: skip
+        x0, pars = averaged_initial_state(task, p, xp.model_parameters(p, c))
+        out["J"] = float(pars["J"])
         out["tolerance"] = TOLERANCE["averaged"]
+    out["x0"] = dict(zip(model.state_names, map(float, x0), strict=True))
     # an importer's own solver tolerance (FMPy's CVode picks it up): one for Model Exchange;
     # doStep keeps the `tolerance` parameter
     out["experiment"]["tolerance"] = ME_TOLERANCE

@@ -237,28 +237,15 @@ def casadi_functions(model: OdeModel) -> dict[str, ca.Function]:
 
 
 def save_functions(functions: Mapping[str, ca.Function], out_dir: Path) -> dict[str, Path]:
-    """Function.save each into out_dir/<name>.casadi (written under a temp name in out_dir,
-    fsynced, then renamed, as `files.write_atomic` does for the files written from bytes)."""
-    import os
-    import tempfile
+    """Function.save each into out_dir/<name>.casadi, atomically (`files.atomic_target`)."""
+    from .files import atomic_target
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}
     for name in sorted(functions):
         target = out_dir / f"{name}.casadi"
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=out_dir)
-        os.close(fd)
-        try:
+        with atomic_target(target) as tmp:
             functions[name].save(tmp)
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
         paths[name] = target
     return paths
 

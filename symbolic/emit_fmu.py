@@ -271,13 +271,10 @@ def constants_c(names: dict[str, str]) -> list[str]:
     return lines
 
 
-def instantiation_token(model: OdeModel, table: list[Variable], fmi: int) -> str:
-    digest = sha256_text(
-        model.name,
-        fmi,
-        [(v.name, v.vr, v.type, v.start) for v in table],
-        integrator_source(model).input_hash,
-    )
+def instantiation_token(model: OdeModel, table: list[Variable], fmi: int, unit_hash: str) -> str:
+    """The FMU's token (FMI 2: guid): a hash of its variables and of its integrator's source."""
+    digest = sha256_text(model.name, fmi, [(v.name, v.vr, v.type, v.start) for v in table],
+                         unit_hash)  # fmt: skip
     return "{" + str(uuid.UUID(digest[:32])) + "}"
 
 
@@ -321,7 +318,7 @@ def glue_source(
         ],
         "gg_start": "1" if next(v for v in table if v.name == "gravity_gradient").start else "0",
         "params": [(i, vr[n]) for i, n in enumerate(model.param_names)],
-        "constants": constants_c({k: v for k, v in names.items()}),
+        "constants": constants_c(names),
         "calculated": [n for n, _, _ in CALCULATED],
         "outputs": [n for n, _, _ in OUTPUTS],
         "indicators": [n for n, _ in indicators],
@@ -480,8 +477,8 @@ def fmu_files(model: OdeModel, setup: dict, fmi: int = 3) -> dict[str, bytes]:
         raise ValueError(f"FMI {fmi}: offered {', '.join(map(str, FMI_VERSIONS))}")
     identifier = f"lieavg_{model.name}"
     table = variables(model, setup)
-    token = instantiation_token(model, table, fmi)
     unit = integrator_source(model)
+    token = instantiation_token(model, table, fmi, unit.input_hash)
     ((unit_name, unit_text),) = unit.sources.items()
     c = setup["constants"]
     units = Units.of(setup["physical"]["L"], c["T_s"], c["time_unit_s"])

@@ -207,19 +207,19 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.J < jmax:
         raise UsageError(f"--J {args.J}: allowed 0 <= J < {jmax:.10g} (the libration domain of G "
                          f"for alpha = {case.alpha_deg:g} deg)")  # fmt: skip
-    if args.model is not None:
-        from lieavg.symbolic.model import MODELS
-
-        model = MODELS[args.model]()
-    else:
-        if args.order < 1:
-            raise UsageError(f"--order {args.order}: the averaging order must be >= 1")
-        from lieavg.symbolic.averaged_model import averaged_model
-
-        model = averaged_model(args.order, gg=args.gg)
+    model = _model(args)
     setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
     export_bundle(model, args.out, setup, force=args.force)
     return 0
+
+
+def _model(args: argparse.Namespace):
+    """The model object of --model, or of --order [--gg] (validated before)."""
+    from lieavg.symbolic.registry import model_key, model_object
+
+    if args.model is not None:
+        return model_object(model_key(args.model))
+    return model_object(model_key("averaged", args.order, args.gg))
 
 
 def _run_fmu(args: argparse.Namespace, case) -> int:
@@ -235,14 +235,7 @@ def _run_fmu(args: argparse.Namespace, case) -> int:
         {"full_g": "full", "full_piecewise": "piecewise"}[args.model]  # fmt: skip
     j = 0 if args.j is None and args.phi0 is None else args.j
     task = make_task(case, kind, order=args.order or 1, phi0=args.phi0, j=j, years=0.01)
-    if args.model is not None:
-        from lieavg.symbolic.model import MODELS
-
-        model = MODELS[args.model]()
-    else:
-        from lieavg.symbolic.averaged_model import averaged_model
-
-        model = averaged_model(args.order, gg=args.gg)
+    model = _model(args)
     start = fmu.setup(model, case, task.phi0, order=args.order, averaged_gg=args.gg)
     fmu.export_fmu(model, args.out, start, fmi=args.fmi, binary=args.binary)
     return 0
