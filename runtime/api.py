@@ -76,8 +76,12 @@ def make_task(
     tol: float = 1e-12,
     gravity_gradient: bool = True,
     integrator: str = "auto",
+    gg: bool = False,
+    eps_order: int = 0,
 ):
-    """The `ensemble.Task` of one trajectory, validated (what `simulate` runs)."""
+    """The `ensemble.Task` of one trajectory, validated (what `simulate` runs). ``gg``: the
+    averaged model with the series' gravity-gradient terms; ``eps_order``: their slow-rate
+    corrections (averaged model) or the order of the mean-action map (full models' J_mean_drift)."""
     from lieavg.runtime.ensemble import Task
     from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 
@@ -102,21 +106,36 @@ def make_task(
         raise CaseError("phi0", phi0, "an angle in [-pi, pi] rad")
     validate.years(years)
     validate.tolerance(tol)
+    validate.eps_order(eps_order)
+    if gg and model != "averaged":
+        raise UsageError("--gg selects the averaged model's gravity-gradient terms: use it "
+                         "with --model averaged")  # fmt: skip
+    if gg and not gravity_gradient:
+        raise UsageError("--gg and --no-gravity-gradient contradict each other")
+    if eps_order and model == "averaged" and not gg:
+        raise UsageError(f"--eps-order {eps_order} corrects the series' gravity-gradient terms: "
+                         "add --gg")  # fmt: skip
+    if eps_order and not gravity_gradient:
+        raise UsageError("--eps-order corrects the gravity gradient: not with "
+                         "--no-gravity-gradient")  # fmt: skip
     kind = MODEL_KINDS[model]
     return Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
                 order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
+                averaged_gg=bool(gg), eps_order=int(eps_order),
                 key=f"{kind}_a{case.alpha_deg:g}_phi{phi0:.12g}")  # fmt: skip
 
 
 def simulate(case: Case | None = None, model: str = "full", **kw) -> Result:
     """One trajectory (``model``: full, piecewise or averaged), with its analysis against the
     series. Keywords: order (averaging order, default 8), phi0 or j, years (1), tol (1e-12),
-    gravity_gradient (True), integrator (auto, dop853, taylor). Arrays: records (one row per
-    crossing of Sigma), elements (a, e, gamma on Sigma), y_end."""
+    gravity_gradient (True), integrator (auto, dop853, taylor), gg (False: the averaged model's
+    gravity-gradient terms), eps_order (0). Arrays: records (one row per crossing of Sigma),
+    elements (a, e, gamma on Sigma), y_end. A full run also reports J_mean_drift."""
     from lieavg.runtime.simulate import simulate as run_task
+    from lieavg.runtime.simulate import with_mean_action_drift
 
     task = make_task(case, model, **kw)
-    summary, arrays = run_task(task)
+    summary, arrays = with_mean_action_drift(task, *run_task(task))
     result = Result(summary, arrays)
     result.task = task
     return result
@@ -176,10 +195,12 @@ def compare(
     integrator: str = "auto",
     scheduler: str | None = None,
     out: str | Path | None = None,
+    eps_order: int = 0,
 ) -> Result:
     """The order-truncation study on the case: for each averaging order, the area-factor error
     against the full runs and the averaged-vs-full orbit differences on Sigma, with the paper's
-    baselines. ``out``: where the runs are kept (None: a temporary folder, removed after)."""
+    baselines. ``out``: where the runs are kept (None: a temporary folder, removed after).
+    ``eps_order`` K (with ``gg``): rows for each eps order 0..K of the slow-rate corrections."""
     from lieavg.runtime.studies import Study, compare_orders, spread_indices
 
     case = _case(case)
@@ -192,6 +213,10 @@ def compare(
     validate.tolerance(tol)
     if gg and not gravity_gradient:
         raise UsageError("--gg and --no-gravity-gradient contradict each other")
+    validate.eps_order(eps_order)
+    if eps_order and not gg:
+        raise UsageError(f"--eps-order {eps_order} corrects the series' gravity-gradient terms: "
+                         "add --gg")  # fmt: skip
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     validate.scheduler(scheduler)
@@ -201,7 +226,7 @@ def compare(
     def run(folder: Path) -> dict:
         study = Study(folder, years=years, tol=tol, gravity_gradient=gravity_gradient,
                       scheduler=scheduler, integrator=integrator, case=case)  # fmt: skip
-        return compare_orders(study, case.alpha_deg, orders, spread_indices(ics), gg)
+        return compare_orders(study, case.alpha_deg, orders, spread_indices(ics), gg, eps_order)
 
     if out is not None:
         return Result(run(Path(out)))

@@ -31,6 +31,7 @@ class Task:
     gravity_gradient: bool = True
     A_eff: float | None = None  # averaged_const: the given area factor (the paper's way)
     averaged_gg: bool = False  # averaged model with the series' gravity-gradient terms
+    eps_order: int = 0  # and their slow-rate corrections to this order (symbolic.adiabatic)
     integrator: str = "auto"  # "auto", "dop853" or "taylor" (see simulate.resolve_integrator)
     key: str = ""
 

@@ -95,12 +95,14 @@ class Integrator:
 
 
 @cache
-def integrator(model_name: str, order: int | None = None, gg: bool = False) -> Integrator:
+def integrator(
+    model_name: str, order: int | None = None, gg: bool = False, eps_order: int = 0
+) -> Integrator:
     """The compiled integrator of a named model (built once per process, cached on disk);
-    ``order``: the averaging order of the averaged model."""
+    ``order``: the averaging order of the averaged model, ``eps_order`` its slow-rate order."""
     from lieavg.symbolic.registry import model_key, model_object
 
-    key = model_key(model_name, order, gg)
+    key = model_key(model_name, order, gg, eps_order)
     try:
         return Integrator(source_of(key))
     except ccompile.CompilerError as exc:

@@ -32,7 +32,8 @@ def save(fig, path: Path) -> Path:
 
 def order_study(result: dict, path: Path) -> Path:
     plt = pyplot()
-    rows = result["orders"]
+    all_rows = result["orders"]
+    rows = [r for r in all_rows if not r.get("eps_order", 0)]
     orders = [r["order"] for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     ax = axes[0]
@@ -48,6 +49,12 @@ def order_study(result: dict, path: Path) -> Path:
                        ("max_dgamma", "max |dgamma| [rad]")):  # fmt: skip
         (line,) = ax.semilogy(orders, [r[key] for r in rows], "o-", label=label)
         ax.axhline(result["baseline"][key], color=line.get_color(), ls=":", lw=1)
+        for k, marker in ((1, "s--"), (2, "^-."), (3, "v:"), (4, "d:")):
+            slow = [r for r in all_rows if r.get("eps_order", 0) == k]
+            if slow:  # the slow-rate corrections to eps order k, in the same colour
+                ax.semilogy([r["order"] for r in slow], [r[key] for r in slow], marker,
+                            color=line.get_color(), lw=1,
+                            label=f"{label}, K={k}" if key == "max_de" else None)  # fmt: skip
     ax.set_xlabel("averaging order N")
     ax.set_ylabel("averaged vs full on Sigma")
     ax.set_title("dotted: Eq. 38 with A_eff* (paper)")

@@ -49,14 +49,54 @@ def averaged_initial_state(task, p: SailParameters, pars: dict) -> tuple[np.ndar
         pars["A_eff"] = float(task.A_eff)
         return np.asarray(x_full[2:]), pars
     p_full = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
-    x_avg, p_avg, _ = full_to_averaged(x_full, p_full, task.order or 1, gg=task.averaged_gg)
+    x_avg, p_avg, _ = full_to_averaged(
+        x_full, p_full, task.order or 1, gg=task.averaged_gg, eps_order=task.eps_order
+    )
     pars["J"] = p_avg[-1]
     return np.asarray(x_avg), pars
 
 
+def mean_action_drift(task, records: np.ndarray, pars: dict) -> dict:
+    """J_mean_drift of a full run: the spread (max - min) over the run of the mean action of
+    the full state, by the order-(N, K) osculating-to-mean map with that state's delta, theta
+    and slow rates. It is taken on Sigma, once per orbit at the same orbital phase, which does
+    what an average over each orbit does: the orbit-phase dependence is the same in every
+    sample. What is left is the theory's residual and any secular change of J, the quantity
+    the averaged models hold constant. J_mean_trend: the mean of the last tenth of the run
+    minus that of the first."""
+    from lieavg.symbolic import series_numeric
+
+    if len(records) < 2:
+        return {"J_mean_drift": math.nan, "J_mean": math.nan, "J_mean_trend": math.nan}
+    phi, Phi, x, y, vx, vy, lam = records[:, 1:8].T
+    gg = task.gravity_gradient
+    eps, c2, c3, nsun = (pars[k] for k in ("eps", "c2", "c3", "nsun"))
+    delta = eps**2 * c2 / np.hypot(x, y) ** 3 if gg else np.zeros_like(x)
+    theta = np.arctan2(y, x) - lam
+    K = task.eps_order if gg else 0
+    rates = None
+    if K:
+        rates = np.array([series_numeric.slow_rates(row, eps, c2, c3, nsun, K)
+                          for row in records[:, 3:8]])  # fmt: skip
+    J = series_numeric.mean_actions(phi, Phi, task.order or 1, delta, theta, rates)
+    tenth = max(1, len(J) // 10)
+    return {"J_mean_drift": float(J.max() - J.min()), "J_mean": float(J.mean()),
+            "J_mean_trend": float(J[-tenth:].mean() - J[:tenth].mean())}  # fmt: skip
+
+
+def with_mean_action_drift(task, summary: dict, arrays: dict) -> tuple[dict, dict]:
+    """A full run's summary with J_mean_drift and its companions added (simulate's)."""
+    if model_key_of(task).full:
+        pars = prepare(task)["pars"]
+        summary = summary | {"eps_order": task.eps_order}
+        summary |= mean_action_drift(task, arrays["records"], pars)
+    return summary, arrays
+
+
 INTEGRATORS = ("auto", "dop853", "taylor")
 # what tasks must share to run in one lane batch (the per-task J, A_eff ride in the parameters)
-BATCH_KEYS = ("model", "case", "years", "tol", "order", "averaged_gg", "gravity_gradient")
+BATCH_KEYS = ("model", "case", "years", "tol", "order", "averaged_gg", "eps_order",
+              "gravity_gradient")  # fmt: skip
 
 
 def resolve_integrator(choice: str, model: str, batch: bool) -> str:
@@ -87,12 +127,12 @@ def model_key_of(task):
     from lieavg.symbolic.registry import model_key
 
     if task.model == "averaged":
-        return model_key("averaged", task.order or 1, task.averaged_gg)
+        return model_key("averaged", task.order or 1, task.averaged_gg, task.eps_order)
     return model_key(task.model)
 
 
 def _integrator(kind: str, key):
-    args = (key.kind, key.averaging_order, key.gg)
+    args = (key.kind, key.averaging_order, key.gg, key.eps_order)
     if kind == "taylor":
         from lieavg.runtime.taylor import taylor_integrator
 
@@ -189,6 +229,7 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
             summary |= series_predictions(p.alpha, p.eta, task.phi0, 0.0, task.order)
             summary |= series_at_mean_phibar(p.alpha, p.eta, summary["mean_Phibar"], task.order)
     else:
+        summary["eps_order"] = task.eps_order
         summary["J"] = pars.get("J", math.nan)
         summary["A_eff"] = pars.get("A_eff", math.nan)
     arrays = {"records": rec, "elements": elements, "y_end": traj.y_end}

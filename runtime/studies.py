@@ -115,21 +115,54 @@ def sigma_differences(full: Run, avg: Run) -> dict[str, float | np.ndarray]:
             "crossings_full": len(fe), "crossings_avg": len(ae)}  # fmt: skip
 
 
+# A run whose attitude makes within this many cycles of an integer number per orbit sits at a
+# k:1 commensurability of the attitude with the orbit (Fig. 10's plateaus): there the orbital
+# harmonics drive the attitude resonantly, which no normal form in powers of eps removes. Such
+# runs are reported separately (never dropped); the measured ratios of the other runs lie
+# >= 0.25 cycle away (docs/results.md).
+RESONANCE_HALF_WIDTH = 0.05
+
+
+def attitude_cycles_per_orbit(run: Run) -> float:
+    """The measured attitude frequency times the mean interval between Sigma crossings / 2 pi."""
+    rec = run.records
+    if len(rec) < 2:
+        return math.nan
+    return run.summary["omega_measured"] * float(np.diff(rec[:, 0]).mean()) / (2 * math.pi)
+
+
+def resonance_of(cycles: float) -> int | None:
+    """k when ``cycles`` per orbit lie within RESONANCE_HALF_WIDTH of the integer k."""
+    if not math.isfinite(cycles):
+        return None
+    k = round(cycles)
+    return int(k) if abs(cycles - k) < RESONANCE_HALF_WIDTH else None
+
+
 def compare_orders(
-    study: Study, alpha_deg: float, orders: list[int], js: list[int], gg_terms: bool
+    study: Study,
+    alpha_deg: float,
+    orders: list[int],
+    js: list[int],
+    gg_terms: bool,
+    eps_order: int = 0,
 ) -> dict:
-    """The order-truncation study: area factor and Sigma differences per order, and the
-    paper's baseline (Eq. 38 with A_eff* of the full run, and with Eq. 34 at <Phibar>)."""
+    """The order-truncation study: area factor and Sigma differences per order (and, with the
+    gg terms, per eps order 0..K of their slow-rate corrections), and the paper's baseline
+    (Eq. 38 with A_eff* of the full run, and with Eq. 34 at <Phibar>)."""
     from lieavg.symbolic import averaged
 
     full = study.full(alpha_deg, js)
     sail = study.case_at(alpha_deg).sail  # the sail the runs integrate
     alpha, eta = sail.alpha, sail.eta
+    cycles = {j: attitude_cycles_per_orbit(full[j]) for j in js}
+    resonant = {j: resonance_of(cycles[j]) for j in js}
     rows = []
-    for order in orders:
-        tasks = [study.task("averaged", alpha_deg, j, order=order, averaged_gg=gg_terms)
-                 for j in js]  # fmt: skip
-        avg = study.run(tasks, f"averaged order {order}")
+    for k, order in [(k, o) for k in range(eps_order + 1) for o in orders]:
+        tasks = [study.task("averaged", alpha_deg, j, order=order, averaged_gg=gg_terms,
+                            eps_order=k) for j in js]  # fmt: skip
+        label = f"averaged order {order}" + (f", eps order {k}" if k else "")
+        avg = study.run(tasks, label)
         errs, errs_window, diffs = [], [], []
         for j, t in zip(js, tasks, strict=True):
             s = full[j].summary
@@ -138,8 +171,11 @@ def compare_orders(
             errs.append(abs(a_series - s["A_eff_star_periods"]))
             errs_window.append(abs(a_series - s["A_eff_star"]))
             diffs.append(sigma_differences(full[j], avg[t.key]))
-        row = _row({"order": order}, errs, diffs)
+        row = _row({"order": order, "eps_order": k}, errs, diffs)
         row["area_factor_error_window"] = float(np.mean(errs_window))
+        row |= _nonresonant(js, resonant, diffs)
+        row["per_ic"] = [{"j": j, **{key: d[key] for key in ("max_da", "max_de", "max_dgamma")}}
+                         for j, d in zip(js, diffs, strict=True)]  # fmt: skip
         rows.append(row)
     base_tasks = [study.task("averaged_const", alpha_deg, j, A_eff=full[j].summary["A_eff_star"])
                   for j in js]  # fmt: skip
@@ -151,24 +187,35 @@ def compare_orders(
         eq34_errs.append(abs(a34 - s["A_eff_star_periods"]))
         eq34_tasks.append(study.task("averaged_const", alpha_deg, j, A_eff=a34))
     eq34 = study.run(eq34_tasks, "baseline Eq. 38 with Eq. 34")
+    base_diffs = [sigma_differences(full[j], base[t.key])
+                  for j, t in zip(js, base_tasks, strict=True)]  # fmt: skip
     baseline = _row(
         {"method": "Eq. 38 with A_eff* of the full run (the paper's comparison)"},
         [0.0] * len(js),
-        [sigma_differences(full[j], base[t.key]) for j, t in zip(js, base_tasks, strict=True)],
-    )
+        base_diffs,
+    ) | _nonresonant(js, resonant, base_diffs)
+    eq34_diffs = [sigma_differences(full[j], eq34[t.key])
+                  for j, t in zip(js, eq34_tasks, strict=True)]  # fmt: skip
     baseline_eq34 = _row(
-        {"method": "Eq. 38 with Eq. 34 at <Phibar>"},
-        eq34_errs,
-        [sigma_differences(full[j], eq34[t.key]) for j, t in zip(js, eq34_tasks, strict=True)],
-    )
+        {"method": "Eq. 38 with Eq. 34 at <Phibar>"}, eq34_errs, eq34_diffs
+    ) | _nonresonant(js, resonant, eq34_diffs)
     per_ic = [{"j": j, "A_eff_star": full[j].summary["A_eff_star"],
                "A_eff_star_periods": full[j].summary["A_eff_star_periods"],
                "mean_Phibar": full[j].summary["mean_Phibar"],
-               "stop_reason": full[j].summary["stop_reason"]} for j in js]  # fmt: skip
+               "stop_reason": full[j].summary["stop_reason"],
+               "attitude_cycles_per_orbit": cycles[j], "resonance": resonant[j]}
+              for j in js]  # fmt: skip
     return {"alpha_deg": alpha_deg, "case": study.case_at(alpha_deg).to_dict(),
-            "years": study.years, "js": js, "gg_terms": gg_terms,
+            "years": study.years, "js": js, "gg_terms": gg_terms, "eps_order": eps_order,
             "gravity_gradient": study.gravity_gradient, "orders": rows, "baseline": baseline,
             "baseline_eq34": baseline_eq34, "initial_conditions": per_ic}  # fmt: skip
+
+
+def _nonresonant(js: list[int], resonant: dict, diffs: list[dict]) -> dict:
+    """The maxima over the runs outside the k:1 resonances (NaN when every run is in one)."""
+    kept = [d for j, d in zip(js, diffs, strict=True) if resonant[j] is None]
+    return {f"{key}_nonresonant": float(max(d[key] for d in kept)) if kept else math.nan
+            for key in ("max_da", "max_de", "max_dgamma")}  # fmt: skip
 
 
 def _row(head: dict, errs: list[float], diffs: list[dict]) -> dict:

@@ -376,6 +376,7 @@ def taylor_integrator(
     model_name: str,
     order: int | None = None,
     gg: bool = False,
+    eps_order: int = 0,
     *,
     real: str = "double",
     lanes: int | None = None,
@@ -386,7 +387,7 @@ def taylor_integrator(
     from lieavg.runtime.source_cache import source_of
     from lieavg.symbolic.registry import model_key
 
-    key = model_key(model_name, order, gg)
+    key = model_key(model_name, order, gg, eps_order)
     lanes = default_lanes(key) if lanes is None else lanes
 
     def emit(**kw):

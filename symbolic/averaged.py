@@ -32,12 +32,12 @@ from fractions import Fraction
 
 import sympy as sp
 
-from . import model
+from . import adiabatic, model
 from .cache_codec import RawJSON, tree
 from .derived_cache import disk_cached
 from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
 from .series import PoissonSeries
-from .series_convert import SeriesCombination, to_series
+from .series_convert import SeriesCombination, to_rational_series, to_series
 from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-exported here)
     SQRT2,
     area_factor_paper,
@@ -49,12 +49,16 @@ from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-export
     osculating_to_mean,
     pendulum_action,
 )
-from .symbols import J, delta, theta
+from .symbols import J, delta, slow_rate, theta
 
 psi = sp.Symbol("psi", real=True)
 
 # Ring parameter names -> the SymPy expressions they stand for.
-GG_PARAM_SYMPY: dict[str, sp.Expr] = {v: k for k, v in GG_PARAM_MAP.items()}
+GG_PARAM_SYMPY: dict[str, sp.Expr] = {v: k for k, v in GG_PARAM_MAP.items()} | {
+    f"{r}{k}": slow_rate(name, k)
+    for k in range(1, adiabatic.MAX_EPS_ORDER + 1)
+    for r, name in (("d", "delta"), ("t", "theta"))
+}
 
 
 _check_order = check_order
@@ -62,51 +66,87 @@ _check_order = check_order
 
 @disk_cached
 def normalization(
-    order: int, gg: bool = False, delta_weight: str = "1", generator: str = "zero_average"
+    order: int,
+    gg: bool = False,
+    delta_weight: str = "1",
+    generator: str = "zero_average",
+    eps_order: int = 0,
 ) -> Normalization:
-    """Normalized fast Hamiltonian K_eps of region G to order N (cached)."""
+    """Normalized fast Hamiltonian K_eps of region G to order N (cached); with eps_order K > 0
+    the slowly varying normal form of `adiabatic` (delta, theta moving along the orbit)."""
     order = _check_order(order)
     K = model.fast_hamiltonian_g()
+    if eps_order:
+        _check_slow(gg, generator, eps_order)
+        ring = adiabatic.slow_ring(eps_order, Fraction(delta_weight))
+        H = to_rational_series(K, ring, order + 1, GG_PARAM_MAP)
+        return adiabatic.normalize_slow(H, order, eps_order)
     if not gg:
         K = K.subs(delta, 0)
     return normalize(K, order, delta_weight=Fraction(delta_weight), generator=generator)
 
 
-def _nf(order: int, gg: bool, delta_weight: object, generator: str = "zero_average"):
-    return normalization(_check_order(order), bool(gg), str(Fraction(str(delta_weight))), generator)
+def _check_slow(gg: bool, generator: str, eps_order: int) -> None:
+    adiabatic.check_eps_order(eps_order)
+    if eps_order and not gg:
+        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
+    if eps_order and generator != "zero_average":
+        raise ValueError("the slowly varying normal form uses the zero-average generator")
+
+
+def _nf(
+    order: int,
+    gg: bool,
+    delta_weight: object,
+    generator: str = "zero_average",
+    eps_order: int = 0,
+):
+    w = str(Fraction(str(delta_weight)))
+    if eps_order:
+        return normalization(_check_order(order), bool(gg), w, generator, eps_order)
+    return normalization(_check_order(order), bool(gg), w, generator)
+
+
+def _eps_truncated(f: PoissonSeries, eps_order: int) -> PoissonSeries:
+    return adiabatic.truncate_eps(f, eps_order) if eps_order else f
 
 
 def _param_syms(nf: Normalization) -> list[sp.Expr]:
     return [GG_PARAM_SYMPY[p] for p in nf.ring.params]
 
 
-def normal_form(order: int, gg: bool = False, delta_weight: object = 1) -> sp.Expr:
-    """K~^(N)(J) (with gg also in delta, theta)."""
-    nf = _nf(order, gg, delta_weight)
-    return sp.Add(
-        *[c * J**k for k, c in coefficients_in_J(nf.normal_form, _param_syms(nf)).items()]
-    )
+def normal_form(
+    order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
+) -> sp.Expr:
+    """K~^(N)(J) (with gg also in delta, theta; with eps_order K in their slow rates)."""
+    b = normal_form_coefficients(order, gg, delta_weight, eps_order)
+    return sp.Add(*[c * J**k for k, c in b.items()])
 
 
 def normal_form_coefficients(
-    order: int, gg: bool = False, delta_weight: object = 1
+    order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> dict[int, sp.Expr]:
-    """{k: b_k} with K~ = sum_k b_k J^k (exact; with gg in delta, cos 2theta, sin 2theta)."""
-    nf = _nf(order, gg, delta_weight)
-    return {int(k): v for k, v in coefficients_in_J(nf.normal_form, _param_syms(nf)).items()}
+    """{k: b_k} with K~ = sum_k b_k J^k (exact; with gg in delta, cos 2theta, sin 2theta and,
+    for eps_order K > 0, the slow rates delta_s1..delta_sK, theta_s1..theta_sK)."""
+    nf = _nf(order, gg, delta_weight, eps_order=eps_order)
+    K = _eps_truncated(nf.normal_form, eps_order)
+    return {int(k): v for k, v in coefficients_in_J(K, _param_syms(nf)).items()}
 
 
 def frequency_coefficients(
-    order: int, gg: bool = False, delta_weight: object = 1
+    order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> dict[int, sp.Expr]:
     """{k: w_k} with omega = dK~/dJ = sum_k w_k J^k."""
-    b = normal_form_coefficients(order, gg, delta_weight)
+    b = normal_form_coefficients(order, gg, delta_weight, eps_order)
     return {k - 1: sp.expand(k * v) for k, v in b.items() if k >= 1}
 
 
-def frequency(order: int, gg: bool = False, delta_weight: object = 1) -> sp.Expr:
+def frequency(
+    order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
+) -> sp.Expr:
     """omega^(N)(J) = dK~/dJ, the angular frequency of the mean angle in the fast time t."""
-    return sp.Add(*[c * J**k for k, c in frequency_coefficients(order, gg, delta_weight).items()])
+    w = frequency_coefficients(order, gg, delta_weight, eps_order)
+    return sp.Add(*[c * J**k for k, c in w.items()])
 
 
 def observable_series(
@@ -115,9 +155,11 @@ def observable_series(
     gg: bool = False,
     delta_weight: object = 1,
     generator: str = "zero_average",
+    eps_order: int = 0,
 ) -> SeriesCombination:
-    """f(phi, Phi, params) in the mean variables, as exact series, truncated at grade N."""
-    nf = _nf(order, gg, delta_weight, generator)
+    """f(phi, Phi, params) in the mean variables, as exact series, truncated at grade N (and
+    at eps order K)."""
+    nf = _nf(order, gg, delta_weight, generator, eps_order)
     expr = sp.sympify(expr)
     if not gg:
         expr = expr.subs(delta, 0)
@@ -128,7 +170,7 @@ def observable_series(
         raise ValueError(
             f"{sorted(map(str, leftover))} appear other than through delta, cos 2theta, sin 2theta"
         )
-    return comb.map(lambda s: nf.to_mean(s, nf.order))
+    return comb.map(lambda s: _eps_truncated(nf.to_mean(s, nf.order), eps_order))
 
 
 def observable_in_mean_variables(
@@ -137,19 +179,20 @@ def observable_in_mean_variables(
     gg: bool = False,
     delta_weight: object = 1,
     generator: str = "zero_average",
+    eps_order: int = 0,
 ) -> sp.Expr:
     """f(phi, Phi) written in (J, psi) to order N (SymPy expression)."""
-    comb = observable_series(expr, order, gg, delta_weight, generator)
+    comb = observable_series(expr, order, gg, delta_weight, generator, eps_order)
     return comb.to_sympy(sp.sqrt(2) * J, psi, GG_PARAM_SYMPY)
 
 
 def averaged_observable(
-    expr: sp.Expr, order: int, gg: bool = False, delta_weight: object = 1
+    expr: sp.Expr, order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> sp.Expr:
     """<f>^(N)(J): the psi-average of f in the mean variables (the time average over the
-    attitude oscillation of mean action J), to order N."""
-    comb = observable_series(expr, order, gg, delta_weight)
-    nf = _nf(order, gg, delta_weight)
+    attitude oscillation of mean action J), to order N (and eps order K)."""
+    comb = observable_series(expr, order, gg, delta_weight, eps_order=eps_order)
+    nf = _nf(order, gg, delta_weight, eps_order=eps_order)
     psyms = _param_syms(nf)
     by_power: dict[int, list[sp.Expr]] = {}
     for c, s in comb.parts:
@@ -165,28 +208,40 @@ def _negate_coefficients(expr: sp.Expr) -> sp.Expr:
 
 
 @disk_cached
-def _area_factors(order: int, gg: bool, delta_weight: str) -> tuple[sp.Expr, sp.Expr]:
+def _area_factors(
+    order: int, gg: bool, delta_weight: str, eps_order: int = 0
+) -> tuple[sp.Expr, sp.Expr]:
     a_u, a_perp = model.srp_factors_g()
-    A_eff = _negate_coefficients(averaged_observable(a_u, order, gg, Fraction(delta_weight)))
-    A_perp = averaged_observable(a_perp, order, gg, Fraction(delta_weight))
+    w = Fraction(delta_weight)
+    A_eff = _negate_coefficients(averaged_observable(a_u, order, gg, w, eps_order))
+    A_perp = averaged_observable(a_perp, order, gg, w, eps_order)
     return A_eff, A_perp
 
 
+def _factors_args(order: object, gg: object, delta_weight: object, eps_order: int) -> tuple:
+    """The cache key of the area factors (K = 0 keeps the frozen normal form's key)."""
+    args = (_check_order(order), bool(gg), str(Fraction(str(delta_weight))))
+    _check_slow(bool(gg), "zero_average", eps_order)
+    return args + ((eps_order,) if eps_order else ())
+
+
 def averaged_factors(
-    order: int, gg: bool = False, delta_weight: object = 1
+    order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> tuple[sp.Expr, sp.Expr]:
-    """(A_eff^(N)(J), A_perp^(N)(J)) in J, alpha, eta (and delta, theta with gg)."""
-    return _area_factors(_check_order(order), bool(gg), str(Fraction(str(delta_weight))))
+    """(A_eff^(N)(J), A_perp^(N)(J)) in J, alpha, eta (and delta, theta with gg; and the slow
+    rates delta_s1..delta_sK, theta_s1..theta_sK with eps_order K)."""
+    return _area_factors(*_factors_args(order, gg, delta_weight, eps_order))
 
 
 area_factors = averaged_factors
 
 
 @disk_cached
-def factor_trees(order: int, gg: bool, delta_weight: str):
-    """(A_eff, A_perp, omega) as encoded trees in J, alpha, eta, delta, theta (series_numeric)."""
-    A_eff, A_perp = _area_factors(order, gg, delta_weight)
-    om = frequency(order, gg, Fraction(delta_weight))
+def factor_trees(order: int, gg: bool, delta_weight: str, eps_order: int = 0):
+    """(A_eff, A_perp, omega) as encoded trees in J, alpha, eta, delta, theta and the slow
+    rates (series_numeric)."""
+    A_eff, A_perp = _area_factors(*_factors_args(order, gg, delta_weight, eps_order))
+    om = frequency(order, gg, Fraction(delta_weight), eps_order)
     return RawJSON([tree(e) for e in (A_eff, A_perp, om)])
 
 
@@ -201,18 +256,25 @@ def mean_phibar_tree(order: int):
 
 
 @disk_cached
-def _maps(order: int, gg: bool, delta_weight: str, generator: str):
-    nf = normalization(order, gg, delta_weight, generator)
+def _maps(order: int, gg: bool, delta_weight: str, generator: str, eps_order: int = 0):
+    nf = _nf(order, gg, delta_weight, generator, eps_order)
     z = nf.ring.z()
-    zmap = nf.to_mean(z, nf.order + Fraction(1, 2))  # z_old(y)
-    zinv = nf.to_osculating(z, nf.order + Fraction(1, 2))  # z_new(x)
-    imap = nf.to_osculating(nf.ring.action(), nf.order + 1)  # I_new(x)
+    half = Fraction(1, 2)
+    zmap = _eps_truncated(nf.to_mean(z, nf.order + half), eps_order)  # z_old(y)
+    zinv = _eps_truncated(nf.to_osculating(z, nf.order + half), eps_order)  # z_new(x)
+    imap = _eps_truncated(nf.to_osculating(nf.ring.action(), nf.order + 1), eps_order)  # I_new(x)
     return zmap, zinv, imap
 
 
 def coordinate_maps(
-    order: int, gg: bool = False, delta_weight: object = 1, generator: str = "zero_average"
+    order: int,
+    gg: bool = False,
+    delta_weight: object = 1,
+    generator: str = "zero_average",
+    eps_order: int = 0,
 ) -> tuple[PoissonSeries, PoissonSeries, PoissonSeries]:
     """Exact series (z_old(z), z_new(z_old), I_new(z_old)), z = Phi/sqrt 2 + i phi = sqrt(I)
     e^{i psi} with I = sqrt(2) J."""
-    return _maps(_check_order(order), bool(gg), str(Fraction(str(delta_weight))), generator)
+    _check_slow(bool(gg), generator, eps_order)
+    args = (_check_order(order), bool(gg), str(Fraction(str(delta_weight))), generator)
+    return _maps(*args, *((eps_order,) if eps_order else ()))

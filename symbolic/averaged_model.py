@@ -8,7 +8,10 @@
 with the averaged area factors A_eff^(N)(J) (along -u) and A_perp^(N)(J) (along u_perp) from
 the series engine (`averaged.averaged_factors`). With gg=True they also depend on
 delta = eps^2 c2 / r^3 and theta = atan2(y, x) - lam, replaced here by those functions of the
-averaged state. The adiabatic invariant J is a constant parameter.
+averaged state. The adiabatic invariant J is a constant parameter. With eps_order K > 0
+(`adiabatic`: the normal form with delta and theta moving along the orbit) the factors also
+depend on the slow rates d^k delta/ds^k, d^k theta/ds^k, k <= K, replaced by their functions of
+the averaged state (`model.slow_rate_substitution`).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from collections.abc import Callable, Sequence
 
 import sympy as sp
 
-from .model import OdeModel, radius, slow_substitution
+from .model import OdeModel, radius, slow_rate_substitution, slow_substitution
 from .symbols import (
     AVERAGED_STATES,
     FULL_G_PARAMS,
@@ -43,41 +46,33 @@ AVERAGED_PARAMS = (alpha, eta, eps, c2, c3, c4, nsun, J)
 FactorSource = Callable[[int, bool], tuple[sp.Expr, sp.Expr]]
 
 
-def model_name(order: int, gg: bool = False) -> str:
-    return f"averaged_n{order}" + ("_gg" if gg else "")
-
-
-def _series_factors(order: int, gg: bool) -> tuple[sp.Expr, sp.Expr]:
-    from . import averaged  # the series engine's averaged area factors
-
-    return averaged.averaged_factors(order, gg=gg)
-
-
-def _series_frequency(order: int, gg: bool) -> sp.Expr | None:
-    """The averaged attitude frequency from the series engine, when it provides one."""
-    from . import averaged
-
-    for name in ("averaged_frequency", "frequency"):
-        fn = getattr(averaged, name, None)
-        if callable(fn):
-            return fn(order, gg=gg)
-    return None
+def model_name(order: int, gg: bool = False, eps_order: int = 0) -> str:
+    return f"averaged_n{order}" + ("_gg" if gg else "") + (f"_k{eps_order}" if eps_order else "")
 
 
 def averaged_model(
     order: int,
     gg: bool = False,
     *,
+    eps_order: int = 0,
     factors: FactorSource | None = None,
     frequency: sp.Expr | None = None,
 ) -> OdeModel:
-    """The averaged model of order ``order``; ``factors`` overrides the series engine."""
+    """The averaged model of order ``order`` (and eps order K with gg); ``factors`` overrides
+    the series engine."""
+    from . import averaged  # the series engine's averaged area factors and frequency
+
     if not isinstance(order, int) or order < 1:
         raise ValueError(f"averaging order must be an integer >= 1, got {order!r}")
-    A_eff, A_perp = (factors or _series_factors)(order, gg)
-    if factors is None and frequency is None:
-        frequency = _series_frequency(order, gg)
-    sub = slow_substitution()
+    if eps_order and (factors is not None or not gg):
+        raise ValueError("an eps order > 0 needs the series' gravity-gradient terms (gg)")
+    if factors is not None:
+        A_eff, A_perp = factors(order, gg)
+    else:
+        A_eff, A_perp = averaged.averaged_factors(order, gg=gg, eps_order=eps_order)
+        if frequency is None:
+            frequency = averaged.frequency(order, gg=gg, eps_order=eps_order)
+    sub = slow_substitution() | slow_rate_substitution(eps_order)
     allowed = {J, alpha, eta} | (set(sub) if gg else set())
     extra = {s for e in (A_eff, A_perp) for s in e.free_symbols} - allowed
     if extra:
@@ -94,18 +89,19 @@ def averaged_model(
     )
     observables: dict[str, sp.Expr] = {"J": J}
     if factors is None:  # <Phibar>^(N)(J): the fast-angle average of the Poincare action
-        from . import averaged
         from .model import observables as full_observables
 
-        mean_phibar = averaged.averaged_observable(full_observables()["Phibar"], order, gg)
+        phibar = full_observables()["Phibar"]
+        mean_phibar = averaged.averaged_observable(phibar, order, gg, eps_order=eps_order)
         observables["Phibar"] = mean_phibar.subs(sub) if gg else mean_phibar
     if frequency is not None:
         observables["frequency"] = frequency.subs(sub) if gg else frequency
     return OdeModel(
-        name=model_name(order, gg),
+        name=model_name(order, gg, eps_order),
         description=(
             f"averaged orbit model of order {order}"
             + (" with gravity-gradient terms" if gg else "")
+            + (f" and their slow-rate corrections to eps order {eps_order}" if eps_order else "")
             + ", slow time"
         ),
         time=tau,
@@ -129,20 +125,30 @@ def slow_parameters(
     return eps_value**2 * c2_value / r**3, math.atan2(yy, xx) - ll
 
 
+def orbit_rates(orbit: Sequence[float], p_g: Sequence[float], eps_order: int):
+    """The slow rates of delta and theta at the orbit state (x, y, vx, vy, lam), to eps order
+    K, from the full_g parameters (alpha, eta, eps, c2, c3, c4, nsun)."""
+    from .series_numeric import slow_rates
+
+    return slow_rates(tuple(orbit), p_g[2], p_g[3], p_g[4], p_g[6], eps_order)
+
+
 def full_to_averaged(
     x_full: Sequence[float],
     p_full: Sequence[float],
     order: int,
     gg: bool = False,
+    eps_order: int = 0,
 ) -> tuple[tuple[float, ...], tuple[float, ...], float]:
     """(averaged state, averaged params, mean angle psi) of a full state in region G.
 
     x_full = (phi, Phi, x, y, vx, vy, lam) in fast time, p_full in `FULL_G_PARAMS` order (a
     piecewise parameter vector may carry the two extra ratios, ignored). J is the series
     engine's mean action (`averaged.osculating_to_mean`), the adiabatic invariant; with gg it
-    uses delta and theta of this state. The mean orbit state is the osculating one (at this
-    order the averaging transformation acts on the attitude pair only); the averaged model's
-    time is tau = eps t and its velocities are already slow-time velocities.
+    uses delta and theta of this state, and with eps_order K their slow rates. The mean orbit
+    state is the osculating one (at this order the averaging transformation acts on the attitude
+    pair only); the averaged model's time is tau = eps t and its velocities are already
+    slow-time velocities.
     """
     from . import averaged
 
@@ -151,8 +157,9 @@ def full_to_averaged(
     p_g = tuple(float(v) for v in p_full[: len(FULL_G_PARAMS)])
     eps_value, c2_value = p_g[2], p_g[3]
     dl, th = slow_parameters(x_full, eps_value, c2_value) if gg else (0.0, 0.0)
+    rates = orbit_rates(x_full[2:], p_g, eps_order)
     J_value, psi_value = averaged.osculating_to_mean(
-        float(x_full[0]), float(x_full[1]), order, dl, th
+        float(x_full[0]), float(x_full[1]), order, dl, th, rates=rates
     )
     return tuple(float(v) for v in x_full[2:]), p_g + (J_value,), psi_value
 
@@ -163,6 +170,7 @@ def averaged_to_full(
     psi_value: float,
     order: int,
     gg: bool = False,
+    eps_order: int = 0,
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(full state, full_g params) of the averaged state, its J (last of p_avg) and mean angle psi.
 
@@ -177,5 +185,8 @@ def averaged_to_full(
     orbit = tuple(float(v) for v in x_avg)
     probe = (0.0, 0.0) + orbit
     dl, th = slow_parameters(probe, p_g[2], p_g[3]) if gg else (0.0, 0.0)
-    phi_value, Phi_value = averaged.mean_to_osculating(J_value, psi_value, order, dl, th)
+    rates = orbit_rates(orbit, p_g, eps_order)
+    phi_value, Phi_value = averaged.mean_to_osculating(
+        J_value, psi_value, order, dl, th, rates=rates
+    )
     return (phi_value, Phi_value) + orbit, p_g

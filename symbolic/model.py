@@ -38,6 +38,7 @@ from .symbols import (
     lam,
     nsun,
     phi,
+    slow_rate,
     t,
     theta,
     vx,
@@ -120,6 +121,39 @@ def radius() -> sp.Expr:
 def slow_substitution() -> dict[sp.Symbol, sp.Expr]:
     """delta and theta of the frozen attitude problem as functions of the state."""
     return {delta: eps**2 * c2 / radius() ** 3, theta: sp.atan2(y, x) - lam}
+
+
+def orbit_drift() -> tuple[sp.Expr, ...]:
+    """d/dtau of (x, y, vx, vy, lam) under gravity and J2 alone: the slow flow that moves delta
+    and theta (the SRP acceleration is c4 ~ 1e-6 of it and left out)."""
+    r = radius()
+    return (vx, vy, -x / r**3 - c3 * x / r**5, -y / r**3 - c3 * y / r**5, nsun)
+
+
+def slow_rate_substitution(eps_order: int) -> dict[sp.Symbol, sp.Expr]:
+    """The slow rates d^k delta/ds^k, d^k theta/ds^k (k <= eps_order, s = sqrt(2) t the
+    series' time) as functions of the orbit state, along `orbit_drift`: d/ds = eps/sqrt(2)
+    d/dtau."""
+    states = (x, y, vx, vy, lam)
+    drift = orbit_drift()
+    out: dict[sp.Symbol, sp.Expr] = {}
+    for name, f in slow_substitution().items():
+        for k in range(1, eps_order + 1):
+            f = sum((sp.diff(f, q) * v for q, v in zip(states, drift, strict=True)), sp.S.Zero)
+            out[slow_rate(name.name, k)] = (eps / sp.sqrt(2)) ** k * f
+    return out
+
+
+@disk_cached
+def slow_rate_trees(eps_order: int):
+    """The slow rates of `slow_rate_substitution` as encoded trees (series_numeric.slow_rates),
+    ordered delta_s1..delta_sK, theta_s1..theta_sK."""
+    from .cache_codec import RawJSON, tree
+
+    sub = slow_rate_substitution(eps_order)
+    names = [slow_rate("delta", k) for k in range(1, eps_order + 1)]
+    names += [slow_rate("theta", k) for k in range(1, eps_order + 1)]
+    return RawJSON([tree(sub[n]) for n in names])
 
 
 def srp_acceleration_xy(a_u: sp.Expr, a_perp: sp.Expr) -> tuple[sp.Expr, sp.Expr]:

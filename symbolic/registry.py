@@ -3,13 +3,17 @@
 A model is named by a `ModelKey`: its kind (``full_g``, ``full_piecewise``, ``averaged``,
 ``averaged_const``), the **averaging order** N of the Lie series (the averaged model only; not
 the Taylor integrator's order, which is chosen from the tolerance) and whether the averaged
-model carries the series' gravity-gradient terms. The key is also what the runtime's caches of
-generated sources are indexed by, so a cached integrator is found without building its model.
+model carries the series' gravity-gradient terms, and to which eps order K their slow-rate
+corrections go (`adiabatic`; 0: the frozen-orbit normal form). The key is also what the
+runtime's caches of generated sources are indexed by, so a cached integrator is found without
+building its model.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from .adiabatic import MAX_EPS_ORDER
 
 FULL_KINDS = ("full_g", "full_piecewise")
 AVERAGED_KINDS = ("averaged", "averaged_const")
@@ -21,6 +25,7 @@ class ModelKey:
     kind: str
     averaging_order: int | None = None
     gg: bool = False
+    eps_order: int = 0
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -29,10 +34,16 @@ class ModelKey:
             n = self.averaging_order
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
                 raise ValueError(f"the averaged model needs an averaging order >= 1, not {n!r}")
-        elif self.averaging_order is not None or self.gg:
+            k = self.eps_order
+            if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= MAX_EPS_ORDER:
+                raise ValueError(f"eps order {k!r}: allowed 0..{MAX_EPS_ORDER}")
+            if k and not self.gg:
+                raise ValueError("an eps order > 0 corrects the gravity-gradient terms: needs gg")
+        elif self.averaging_order is not None or self.gg or self.eps_order:
             # only the averaged model depends on them: one key per model object
             object.__setattr__(self, "averaging_order", None)
             object.__setattr__(self, "gg", False)
+            object.__setattr__(self, "eps_order", 0)
 
     @property
     def full(self) -> bool:
@@ -44,8 +55,10 @@ class ModelKey:
         return self.full
 
 
-def model_key(kind: str, averaging_order: int | None = None, gg: bool = False) -> ModelKey:
-    return ModelKey(kind, averaging_order, bool(gg))
+def model_key(
+    kind: str, averaging_order: int | None = None, gg: bool = False, eps_order: int = 0
+) -> ModelKey:
+    return ModelKey(kind, averaging_order, bool(gg), eps_order)
 
 
 def model_object(key: ModelKey):
@@ -58,7 +71,7 @@ def model_object(key: ModelKey):
     if key.kind == "averaged":
         from .averaged_model import averaged_model
 
-        return averaged_model(key.averaging_order, gg=key.gg)
+        return averaged_model(key.averaging_order, gg=key.gg, eps_order=key.eps_order)
     from .baseline_model import constant_area_model
 
     return constant_area_model()

@@ -22,6 +22,20 @@ from .derived_cache import cached_result
 
 SQRT2 = math.sqrt(2.0)
 FACTOR_ARGS = ("J", "alpha", "eta", "delta", "theta")
+# Slow rates of delta and theta along the orbit, per order k (d^k/ds^k, s = sqrt(2) t): the
+# parameters of the slowly varying normal form, as ((delta_s1, theta_s1), (delta_s2, ...), ...).
+Rates = tuple[tuple[float, float], ...]
+
+
+def rate_args(eps_order: int) -> tuple[str, ...]:
+    return tuple(f"delta_s{k}" for k in range(1, eps_order + 1)) + tuple(
+        f"theta_s{k}" for k in range(1, eps_order + 1)
+    )
+
+
+def _slow_key(eps_order: int) -> tuple[int, ...]:
+    """The extra cache-key argument of a slowly varying result (none for the frozen one)."""
+    return (eps_order,) if eps_order else ()
 
 
 def check_order(order: int) -> int:
@@ -38,29 +52,33 @@ def weight_text(delta_weight: object) -> str:
 
 
 @cache
-def maps(order: int, gg: bool, delta_weight: str, generator: str):
+def maps(order: int, gg: bool, delta_weight: str, generator: str, eps_order: int = 0):
     """(z_old(y), z_new(x), I_new(x)) as exact series (`averaged._maps`, the same cache file);
     read once per process."""
+    args = (order, gg, delta_weight, generator, *_slow_key(eps_order))
 
     def derive():
         from . import averaged
 
-        return averaged._maps.uncached(order, gg, delta_weight, generator)
+        return averaged._maps.uncached(*args)
 
-    return cached_result("averaged._maps", (order, gg, delta_weight, generator), derive)
-
-
-def _maps_for(order, delta_value, delta_weight, generator):
-    gg = bool(delta_value != 0.0)  # a plain bool: it is part of the cache key
-    return maps(check_order(order), gg, weight_text(delta_weight), generator)
+    return cached_result("averaged._maps", args, derive)
 
 
-def ring_params(delta_value: float, theta_value: float) -> dict[str, float]:
-    return {
+def _maps_for(order, delta_value, delta_weight, generator, rates: Rates = ()):
+    gg = bool(delta_value != 0.0) or bool(rates)  # a plain bool: it is part of the cache key
+    return maps(check_order(order), gg, weight_text(delta_weight), generator, len(rates))
+
+
+def ring_params(delta_value: float, theta_value: float, rates: Rates = ()) -> dict[str, float]:
+    p = {
         "delta": delta_value,
         "c2t": math.cos(2 * theta_value),
         "s2t": math.sin(2 * theta_value),
     }
+    for k, (d_k, t_k) in enumerate(rates, 1):
+        p[f"d{k}"], p[f"t{k}"] = float(d_k), float(t_k)
+    return p
 
 
 def mean_to_osculating(
@@ -71,12 +89,14 @@ def mean_to_osculating(
     theta_value: float = 0.0,
     delta_weight: object = 1,
     generator: str = "zero_average",
+    rates: Rates = (),
 ) -> tuple[float, float]:
-    """(phi, Phi) of the mean point (J, psi)."""
+    """(phi, Phi) of the mean point (J, psi); ``rates``: the slow rates of delta and theta
+    (their number is the eps order of the map)."""
     if action < 0:
         raise ValueError("the action must be >= 0")
-    zmap, _, _ = _maps_for(order, delta_value, delta_weight, generator)
-    zo = zmap.evaluate(SQRT2 * action, angle, ring_params(delta_value, theta_value))
+    zmap, _, _ = _maps_for(order, delta_value, delta_weight, generator, rates)
+    zo = zmap.evaluate(SQRT2 * action, angle, ring_params(delta_value, theta_value, rates))
     return zo.imag, SQRT2 * zo.real
 
 
@@ -88,14 +108,52 @@ def osculating_to_mean(
     theta_value: float = 0.0,
     delta_weight: object = 1,
     generator: str = "zero_average",
+    rates: Rates = (),
 ) -> tuple[float, float]:
     """(J, psi) of the point (phi, Phi): J is the mean action (the adiabatic invariant)."""
-    _, zinv, imap = _maps_for(order, delta_value, delta_weight, generator)
+    _, zinv, imap = _maps_for(order, delta_value, delta_weight, generator, rates)
     zo = complex(Phi_value / SQRT2, phi_value)
-    p = ring_params(delta_value, theta_value)
+    p = ring_params(delta_value, theta_value, rates)
     zn = zinv.evaluate_z(zo, p)
     In = imap.evaluate_z(zo, p).real
     return In / SQRT2, cmath.phase(zn)
+
+
+def evaluate_many(series, z: np.ndarray, params: dict[str, np.ndarray]) -> np.ndarray:
+    """A series at many Birkhoff points z (zb = conj z) and parameter values at once."""
+    zb = np.conj(z)
+    names = series.ring.params
+    total = np.zeros_like(z, dtype=complex)
+    for a, b, e, c in series._float_terms:
+        v = c * z**a * zb**b
+        for name, k in zip(names, e, strict=True):
+            if k:
+                v = v * params[name] ** k
+        total += v
+    if series.shift:
+        total /= (z * zb).real ** series.shift
+    return total
+
+
+def mean_actions(
+    phi_values: np.ndarray,
+    Phi_values: np.ndarray,
+    order: int,
+    delta_values: np.ndarray,
+    theta_values: np.ndarray,
+    rates: np.ndarray | None = None,
+) -> np.ndarray:
+    """The mean action J of many points at once (`mean_action` vectorized); ``rates`` of shape
+    (n, K, 2): the slow rates of delta and theta per point."""
+    K = 0 if rates is None else rates.shape[1]
+    gg = bool(np.any(delta_values != 0.0)) or K > 0
+    _, _, imap = maps(check_order(order), gg, weight_text(1), "zero_average", K)
+    p = {"delta": np.asarray(delta_values, float), "c2t": np.cos(2 * theta_values),
+         "s2t": np.sin(2 * theta_values)}  # fmt: skip
+    for k in range(1, K + 1):
+        p[f"d{k}"], p[f"t{k}"] = rates[:, k - 1, 0], rates[:, k - 1, 1]
+    zo = np.asarray(Phi_values) / SQRT2 + 1j * np.asarray(phi_values)
+    return evaluate_many(imap, zo, p).real / SQRT2
 
 
 def mean_action(
@@ -105,27 +163,60 @@ def mean_action(
     delta_value: float = 0.0,
     theta_value: float = 0.0,
     delta_weight: object = 1,
+    rates: Rates = (),
 ) -> float:
     """J of an initial condition (phi, Phi)."""
-    J, _ = osculating_to_mean(phi_value, Phi_value, order, delta_value, theta_value, delta_weight)
+    J, _ = osculating_to_mean(
+        phi_value, Phi_value, order, delta_value, theta_value, delta_weight, rates=rates
+    )
     return J
+
+
+RATE_STATE_ARGS = ("x", "y", "vx", "vy", "lam", "eps", "c2", "c3", "nsun")
+
+
+@cache
+def _rate_functions(eps_order: int):
+    def derive():
+        from . import model
+
+        return model.slow_rate_trees.uncached(eps_order)
+
+    def build(trees):
+        return tuple(numeric_function(t, RATE_STATE_ARGS) for t in trees)
+
+    return build(cached_result("model.slow_rate_trees", (eps_order,), derive, check=build))
+
+
+def slow_rates(
+    orbit: tuple[float, ...], eps: float, c2: float, c3: float, nsun: float, eps_order: int
+) -> Rates:
+    """((d delta/ds, d theta/ds), (d^2 delta/ds^2, ...), ...) to order ``eps_order`` at the orbit
+    state (x, y, vx, vy, lam), along gravity and J2 (`model.slow_rate_substitution`)."""
+    if not eps_order:
+        return ()
+    vals = tuple(float(v) for v in orbit[:5]) + (float(eps), float(c2), float(c3), float(nsun))
+    out = [float(f(*vals)) for f in _rate_functions(int(eps_order))]
+    return tuple(zip(out[:eps_order], out[eps_order:], strict=True))
 
 
 # --- area factors, frequency, <Phibar>: generated code -----------------------------------------
 
 
 @cache
-def _factor_functions(order: int, gg: bool, delta_weight: str):
+def _factor_functions(order: int, gg: bool, delta_weight: str, eps_order: int = 0):
+    args = (order, gg, delta_weight, *_slow_key(eps_order))
+
     def derive():
         from . import averaged
 
-        return averaged.factor_trees.uncached(order, gg, delta_weight)
+        return averaged.factor_trees.uncached(*args)
 
     def build(trees):
-        return tuple(numeric_function(t, FACTOR_ARGS) for t in trees)
+        names = FACTOR_ARGS + rate_args(eps_order)
+        return tuple(numeric_function(t, names) for t in trees)
 
-    trees = cached_result("averaged.factor_trees", (order, gg, delta_weight), derive, check=build)
-    return build(trees)
+    return build(cached_result("averaged.factor_trees", args, derive, check=build))
 
 
 def area_factors_numeric(
@@ -136,12 +227,14 @@ def area_factors_numeric(
     delta_value: float = 0.0,
     theta_value: float = 0.0,
     delta_weight: object = 1,
+    rates: Rates = (),
 ) -> tuple[float, float, float]:
     """(A_eff, A_perp, omega) at mean action J; the gravity-gradient terms are used when
-    delta_value != 0."""
-    gg = bool(delta_value != 0.0)
-    fns = _factor_functions(check_order(order), gg, weight_text(delta_weight))
+    delta_value != 0, their slow-rate corrections to eps order len(rates)."""
+    gg = bool(delta_value != 0.0) or bool(rates)
+    fns = _factor_functions(check_order(order), gg, weight_text(delta_weight), len(rates))
     vals = (action, alpha_rad, eta_value, delta_value, theta_value)
+    vals += tuple(float(d) for d, _ in rates) + tuple(float(t) for _, t in rates)
     return tuple(float(f(*vals)) for f in fns)  # type: ignore[return-value]
 
 

@@ -30,6 +30,15 @@ J = sp.Symbol("J", positive=True)
 delta = sp.Symbol("delta", nonnegative=True)
 theta = sp.Symbol("theta", real=True)
 
+
+def slow_rate(name: str, k: int) -> sp.Symbol:
+    """d^k delta/ds^k ("delta") or d^k theta/ds^k ("theta") along the orbit, s = sqrt(2) t the
+    series' time: the parameters of the slowly varying normal form (`adiabatic`)."""
+    if name not in ("delta", "theta") or k < 1:
+        raise ValueError(f"no slow rate {name!r} of order {k}")
+    return sp.Symbol(f"{name}_s{k}", real=True)
+
+
 # Physical (SI) symbols used by the first-principles derivation.
 d, w, h = sp.symbols("d w h", real=True)
 m_b, m_s = sp.symbols("m_b m_s", positive=True)

@@ -11,6 +11,7 @@ from lieavg.runtime.commands._common import (
     comma_list,
     finite_float,
     json_text,
+    nonnegative_int,
     print_json,
 )
 
@@ -35,6 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--gg", action="store_true", help="averaged models carry the series' gravity-gradient terms"
     )
+    p.add_argument("--eps-order", type=nonnegative_int, default=0,
+                   help="with --gg: add the rows of the slow-rate corrections to each eps order "
+                   "1..K next to the frozen-orbit ones (default 0)")  # fmt: skip
     p.add_argument("--no-gravity-gradient", action="store_true", help="c2 = 0 everywhere")
     p.add_argument("--out", default="lieavg-compare", help="output folder (lieavg-compare)")
     p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
@@ -47,6 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the JSON result")
 
 
+def row_label(row: dict) -> str:
+    k = row.get("eps_order", 0)
+    return f"order {row['order']}" + (f" K={k}" if k else "")
+
+
 def run(args: argparse.Namespace) -> int:
     from lieavg.runtime import api, plots
 
@@ -55,12 +64,12 @@ def run(args: argparse.Namespace) -> int:
     result = api.compare(case, args.orders, ics=args.ics, years=args.years, tol=args.tol,
                          gg=args.gg, gravity_gradient=not args.no_gravity_gradient,
                          integrator=args.integrator, scheduler=args.scheduler,
-                         out=out).to_dict()  # fmt: skip
+                         out=out, eps_order=args.eps_order).to_dict()  # fmt: skip
     from lieavg.runtime.rundir import write_atomic, write_csv_atomic
 
     write_atomic(out / "compare.json", json_text(result).encode())
     keys = ["area_factor_error", "max_da", "max_de", "max_dgamma"]
-    rows = [[f"order {r['order']}", *(r[k] for k in keys)] for r in result["orders"]]
+    rows = [[row_label(r), *(r[k] for k in keys)] for r in result["orders"]]
     rows.append(["baseline A_eff*", *(result["baseline"][k] for k in keys)])
     rows.append(["baseline Eq. 34", *(result["baseline_eq34"][k] for k in keys)])
     write_csv_atomic(out / "compare.csv", ["row", *keys], rows)
@@ -71,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"alpha = {case.alpha_deg:g} deg, {len(result['js'])} initial conditions, "
               f"{args.years:g} year(s); files in {out}/")  # fmt: skip
         print(f"{'row':<18}{'A_eff error':>14}{'max|da|':>12}{'max|de|':>12}{'max|dgam|':>12}")
-        for label, r in [(f"order {r['order']}", r) for r in result["orders"]] + [
+        for label, r in [(row_label(r), r) for r in result["orders"]] + [
             ("Eq.38 + A_eff*", result["baseline"]),
             ("Eq.38 + Eq.34", result["baseline_eq34"]),
         ]:

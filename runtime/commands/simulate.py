@@ -33,6 +33,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tol", type=finite_float, default=1e-12, help="rtol = atol (default 1e-12)")
     p.add_argument("--no-gravity-gradient", action="store_true", help="set c2 = 0")
     p.add_argument(
+        "--gg", action="store_true", help="averaged model with the series' gravity-gradient terms"
+    )
+    p.add_argument("--eps-order", type=nonnegative_int, default=0,
+                   help="slow-rate corrections of the gravity-gradient terms to this order in "
+                   "eps (0: frozen orbit, default); for a full run, the order of the mean-action "
+                   "map of J_mean_drift")  # fmt: skip
+    p.add_argument(
         "--integrator",
         choices=["auto", "dop853", "taylor"],
         default="auto",
@@ -48,17 +55,18 @@ def task_from_args(args: argparse.Namespace):
     return make_task(case_from_args(args), args.model, order=args.order, phi0=args.phi0,
                      j=args.j, years=args.years, tol=args.tol,
                      gravity_gradient=not args.no_gravity_gradient,
-                     integrator=args.integrator)  # fmt: skip
+                     integrator=args.integrator, gg=args.gg,
+                     eps_order=args.eps_order)  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
     from lieavg.runtime import validate
-    from lieavg.runtime.simulate import simulate
+    from lieavg.runtime.simulate import simulate, with_mean_action_drift
 
     task = task_from_args(args)
     if args.out is not None:
         validate.out_folder(args.out, marker="manifest.json")
-    summary, arrays = simulate(task)
+    summary, arrays = with_mean_action_drift(task, *simulate(task))
     if args.out is not None:
         from lieavg.runtime.rundir import RunDir
 

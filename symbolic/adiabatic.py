@@ -1,0 +1,150 @@
+"""The normal form with slowly varying gravity gradient: the orbit in the generator.
+
+The frozen-orbit normal form (`lie.normalize` with gg) treats delta = eps^2 c2 / r^3 and theta
+= atan2(y, x) - lam as constants. Along the orbit they move at rate eps relative to the
+attitude. Here they are functions of the series time s = sqrt(2) t, and the normalization runs
+in the extended phase space (s, S) with H_ext = K(psi, I; p(s)) + S:
+
+    exp(L_chi) (K + S) = exp(L_chi) K + S + sum_{m>=1} L_chi^(m-1) (-D chi) / m!,
+
+since L_chi S = {S, chi} = -d chi/ds = -D chi. D is the time derivative along the slow flow, a
+derivation on the parameters:
+
+    D delta = d1,  D d_k = d_(k+1),  D c2t = -2 s2t t1,  D s2t = 2 c2t t1,  D t_k = t_(k+1),
+
+with d_k = d^k delta/ds^k and t_k = d^k theta/ds^k, new ring parameters of eps order k. The
+terms -D chi keep the grade of chi and raise the eps order by one, so at each grade the
+homological equation is solved again for each eps order up to K (the generator removes the
+angle to order (N, K)). The normal form is angle-free, so the new action is conserved to that
+order: J stays a constant of the averaged model, now the adiabatic invariant with its eps
+corrections. The maps and the averaged observables are those of `lie.Normalization`, built from
+the eps-dependent generators. K = 0 is the frozen normal form itself (`averaged.normalization`).
+
+docs/averaging.md ("Slowly varying gravity gradient") has the orders of the neglected terms.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import flint
+
+from .lie import GG_PARAMS, Normalization, _check_h0, _phi1, gg_ring, invert_rotation
+from .series import PoissonSeries, SeriesRing
+
+MAX_EPS_ORDER = 4
+
+
+def check_eps_order(eps_order: object) -> int:
+    if isinstance(eps_order, bool) or not isinstance(eps_order, int):
+        raise ValueError(f"eps order must be an integer in 0..{MAX_EPS_ORDER}, got {eps_order!r}")
+    if not 0 <= eps_order <= MAX_EPS_ORDER:
+        raise ValueError(f"eps order {eps_order} outside 0..{MAX_EPS_ORDER}")
+    return eps_order
+
+
+def derivative_params(eps_order: int) -> tuple[str, ...]:
+    """The ring names of the slow derivatives d^k delta/ds^k, d^k theta/ds^k, k = 1..K."""
+    return tuple(f"d{k}" for k in range(1, eps_order + 1)) + tuple(
+        f"t{k}" for k in range(1, eps_order + 1)
+    )
+
+
+def slow_ring(eps_order: int, delta_weight: object = 1) -> SeriesRing:
+    """The gravity-gradient ring plus the slow derivatives (d_k weighted as delta)."""
+    base = gg_ring(delta_weight)
+    if eps_order == 0:
+        return base
+    w = base.weights[base.params.index("delta")]
+    names = derivative_params(eps_order)
+    weights = {"delta": w} | {n: w for n in names if n.startswith("d")}
+    return SeriesRing(GG_PARAMS + names, weights)
+
+
+def eps_degrees(ring: SeriesRing) -> tuple[int, ...]:
+    """The eps order of each ring parameter (k for d_k and t_k, 0 otherwise)."""
+    return tuple(int(p[1:]) if p[0] in "dt" and p[1:].isdigit() else 0 for p in ring.params)
+
+
+def truncate_eps(f: PoissonSeries, eps_order: int) -> PoissonSeries:
+    """f without the monomials of eps order above ``eps_order``."""
+    deg = eps_degrees(f.ring)
+    if not any(deg):
+        return f
+    ctx = f.ring.ctx
+    out = {}
+    for g, pair in f.comps.items():
+        kept = []
+        for poly in pair:
+            d = poly.to_dict()
+            keep = {e: c for e, c in d.items() if _eps(e, deg) <= eps_order}
+            kept.append(poly if len(keep) == len(d) else ctx.from_dict(keep))
+        out[g] = (kept[0], kept[1])
+    return PoissonSeries(f.ring, out, f.shift)
+
+
+def _eps(exps: tuple[int, ...], deg: tuple[int, ...]) -> int:
+    return sum(k * e for k, e in zip(deg, exps[2:], strict=True) if k)
+
+
+def time_derivative(f: PoissonSeries, eps_order: int) -> PoissonSeries:
+    """D f = sum_p (df/dp) D p, truncated at eps order ``eps_order``."""
+    R = f.ring
+    images = _parameter_images(R, eps_order)
+    out: dict[int, tuple[flint.fmpq_mpoly, flint.fmpq_mpoly]] = {}
+    for g, (re, im) in f.comps.items():
+        acc_r, acc_i = re - re, im - im
+        for var, image in images:
+            acc_r = acc_r + re.derivative(var) * image
+            acc_i = acc_i + im.derivative(var) * image
+        out[g] = (acc_r, acc_i)
+    return truncate_eps(PoissonSeries(R, out, f.shift), eps_order)
+
+
+def _parameter_images(R: SeriesRing, eps_order: int) -> list[tuple[int, flint.fmpq_mpoly]]:
+    """[(variable index, D of that parameter as a polynomial)] for the ring's parameters."""
+    gens = dict(zip(R.params, R.ctx.gens()[2:], strict=True))
+
+    def var(name: str) -> int:
+        return 2 + R.params.index(name)
+
+    out = []
+    if eps_order >= 1:
+        out.append((var("delta"), gens["d1"]))
+        out.append((var("c2t"), -2 * gens["s2t"] * gens["t1"]))
+        out.append((var("s2t"), 2 * gens["c2t"] * gens["t1"]))
+    for k in range(1, eps_order):
+        out.append((var(f"d{k}"), gens[f"d{k + 1}"]))
+        out.append((var(f"t{k}"), gens[f"t{k + 1}"]))
+    return out
+
+
+def normalize_slow(H: PoissonSeries, order: object, eps_order: int) -> Normalization:
+    """Normalize H(psi, I; p(s)) to grade N + 1 and eps order K in the extended phase space.
+
+    H is a series of `slow_ring(K)` without derivative parameters (the frozen Hamiltonian);
+    the generators chi_(n, k) remove the angle at grade n + 1, eps order k."""
+    N = Fraction(str(order))
+    K = check_eps_order(eps_order)
+    H = truncate_eps(H.truncate(N + 1), K)
+    _check_h0(H)
+    original = H
+    gens: list[tuple[Fraction, PoissonSeries]] = []
+    last = Fraction(0)
+    while True:
+        cand = [g - 1 for g in H.grades if last < g - 1 <= N]
+        if not cand:
+            break
+        n = last = min(cand)
+        for _ in range(K + 1):  # each pass leaves only terms of one eps order higher
+            osc = H.part(n + 1).oscillating()
+            if osc.is_zero():
+                break
+            chi = invert_rotation(-osc)
+            gens.append((n, chi))
+            H = H.exp_lie(chi, N + 1) + _phi1(-time_derivative(chi, K), chi, N + 1)
+            H = truncate_eps(H, K)
+    nf = H.average()
+    if not (H - nf).truncate(N + 1).is_zero():
+        raise RuntimeError("internal: the slow normal form still depends on the angle")
+    return Normalization(H.ring, N, original, gens, nf, "zero_average")

@@ -1,0 +1,151 @@
+"""The normal form with slowly varying gravity gradient (`symbolic.adiabatic`), checked by
+independent routes: the frozen normal form at K = 0, the exact forced response of the
+linearised attitude, direct integration of a prescribed slowly varying delta(t), theta(t), and
+the slow rates against hand-derived formulas."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+from lieavg.symbolic import adiabatic, averaged, model, series_numeric
+from lieavg.symbolic.averaged_model import averaged_model, model_name
+from lieavg.symbolic.lie import GG_PARAM_MAP, normalize
+from lieavg.symbolic.registry import model_key
+from lieavg.symbolic.series_convert import to_rational_series
+from lieavg.symbolic.symbols import Phi, delta, phi, theta
+
+SQRT2 = math.sqrt(2.0)
+
+
+def test_k0_is_the_frozen_normal_form():
+    """normalize_slow at K = 0 (its own loop) gives lie.normalize's generators and normal form."""
+    K_expr = model.fast_hamiltonian_g()
+    ring = adiabatic.slow_ring(0)
+    H = to_rational_series(K_expr, ring, 7, GG_PARAM_MAP)
+    slow = adiabatic.normalize_slow(H, 6, 0)
+    frozen = normalize(K_expr, 6)
+    assert slow.normal_form == frozen.normal_form
+    assert [n for n, _ in slow.generators] == [n for n, _ in frozen.generators]
+    assert all(a == b for (_, a), (_, b) in zip(slow.generators, frozen.generators, strict=True))
+
+
+def test_k0_models_and_names_are_unchanged():
+    assert averaged.averaged_factors(4, gg=True, eps_order=0) == averaged.averaged_factors(
+        4, gg=True
+    )
+    assert model_name(8, True, 0) == "averaged_n8_gg"
+    assert model_name(8, True, 2) == "averaged_n8_gg_k2"
+    assert model_key("averaged", 8, True, 0) == model_key("averaged", 8, True)
+    m0, m = averaged_model(2, gg=True), averaged_model(2, gg=True, eps_order=0)
+    assert m.name == m0.name and m.rhs == m0.rhs
+
+
+def test_eps_order_needs_the_gravity_gradient_terms():
+    with pytest.raises(ValueError, match="gg"):
+        averaged.averaged_factors(2, gg=False, eps_order=1)
+    with pytest.raises(ValueError, match="needs gg"):
+        model_key("averaged", 2, False, 1)
+    with pytest.raises(ValueError, match="eps order"):
+        model_key("averaged", 2, True, adiabatic.MAX_EPS_ORDER + 1)
+
+
+def test_odd_eps_orders_leave_the_averages_alone():
+    """Time reversal (t -> -t, Phi -> -Phi, every first rate -> minus itself) leaves the psi-
+    averages of phi-only observables even in the rates: K = 1 adds nothing to A_eff, A_perp."""
+    assert averaged.averaged_factors(4, gg=True, eps_order=1) == averaged.averaged_factors(
+        4, gg=True
+    )
+    A2 = averaged.averaged_factors(4, gg=True, eps_order=2)[0]
+    assert {s.name for s in A2.free_symbols} >= {"delta_s2", "theta_s1"}
+
+
+def _forced_map(K, d0, w):
+    """(phi, Phi) of the mean point J = 0 at theta = pi/8, delta = d0 (constant), theta rate w
+    (per s): the attitude's forced response, to eps order K; the part odd in delta."""
+    rates = tuple((0.0, w if k == 1 else 0.0) for k in range(1, K + 1))
+    th = math.pi / 8
+    plus = series_numeric.mean_to_osculating(0.0, 0.0, 6, d0, th, rates=rates)
+    minus = series_numeric.mean_to_osculating(0.0, 0.0, 6, -d0, th, rates=rates)
+    return tuple((p - m) / 2 for p, m in zip(plus, minus, strict=True))
+
+
+@pytest.mark.parametrize("w", [0.05, 0.1])
+def test_linearised_forced_response_matches_the_closed_form(w):
+    """phi'' + 2 phi = delta sin 2theta with theta = w s (s = sqrt(2) t): phi_p = (delta/2)
+    sin 2theta / (1 - 4 w^2), Phi_p = sqrt(2) delta w cos 2theta / (1 - 4 w^2). The order-K map
+    is this expanded to w^K; the first neglected term bounds its error (the part odd in delta
+    is exact to delta^3 ~ 1e-12 of it)."""
+    d0, s2t, c2t = 1e-4, math.sin(math.pi / 4), math.cos(math.pi / 4)
+    exact = (d0 / 2 * s2t / (1 - 4 * w * w), SQRT2 * d0 * w * c2t / (1 - 4 * w * w))
+    # neglected at K: phi from w^2 on (K < 2) or w^4 (K = 2); Phi from w^1 (K = 0) or w^3
+    neglected = {
+        0: (d0 / 2 * s2t * 4 * w * w, SQRT2 * d0 * w * c2t),
+        1: (d0 / 2 * s2t * 4 * w * w, SQRT2 * d0 * w * c2t * 4 * w * w),
+        2: (d0 / 2 * s2t * 16 * w**4, SQRT2 * d0 * w * c2t * 4 * w * w),
+    }
+    for K in (0, 1, 2):
+        got = _forced_map(K, d0, w)
+        for g, e, n in zip(got, exact, neglected[K], strict=True):
+            err = abs(g - e)
+            # the neglected series is geometric in 4 w^2 <= 0.04: its sum is < 1.05 x the term
+            assert err <= 1.05 * n / (1 - 4 * w * w) + 1e-12 * abs(e), (K, g, e, err, n)
+            assert err >= 0.9 * n, (K, err, n)  # and it is that term: the order is the claimed one
+
+
+def _mean_action_spread(K, eps, order=5, d0=0.02, phi0=0.2):
+    """max - min of the order-(N, K) mean action along phi'' = -dK/dphi with delta = d0 (1 +
+    0.4 cos eps t), theta = 0.7 eps t + 0.3, over four slow periods."""
+    K_expr = model.fast_hamiltonian_g()
+    rhs = sp.lambdify((phi, Phi, delta, theta), [sp.diff(K_expr, Phi), -sp.diff(K_expr, phi)])
+
+    def slow(t):  # delta, theta and their t-derivatives 0..3
+        c, s = math.cos(eps * t), math.sin(eps * t)
+        dl = [d0 * (1 + 0.4 * c), -0.4 * d0 * eps * s, -0.4 * d0 * eps**2 * c,
+              0.4 * d0 * eps**3 * s]  # fmt: skip
+        return dl, [0.7 * eps * t + 0.3, 0.7 * eps, 0.0, 0.0]
+
+    T = 8 * math.pi / eps
+    ts = np.linspace(0, T, 3001)
+    sol = solve_ivp(lambda t, y: rhs(y[0], y[1], *[v[0] for v in slow(t)]), (0, T),
+                    [phi0, 0.0], t_eval=ts, rtol=1e-12, atol=1e-14, method="DOP853")  # fmt: skip
+    sl = [slow(t) for t in ts]
+    dl = np.array([d[0] for d, _ in sl])
+    th = np.array([q[0] for _, q in sl])
+    rates = np.array([[(d[k] / SQRT2**k, q[k] / SQRT2**k) for k in range(1, K + 1)]
+                      for d, q in sl]).reshape(len(ts), K, 2)  # fmt: skip
+    J = series_numeric.mean_actions(sol.y[0], sol.y[1], order, dl, th, rates if K else None)
+    return J.max() - J.min()
+
+
+@pytest.mark.parametrize("K", [0, 1, 2])
+def test_mean_action_is_conserved_to_the_claimed_eps_order(K):
+    """Halving eps divides the mean action's spread by 2^(K+1): the (N, K) normal form removes
+    the angle to eps order K. Tolerance: the next order changes the ratio by O(eps) ~ 5%."""
+    a, b = _mean_action_spread(K, 0.1), _mean_action_spread(K, 0.05)
+    assert 0.85 * 2 ** (K + 1) <= a / b <= 1.15 * 2 ** (K + 1), (a, b, a / b)
+
+
+def test_slow_rates_match_hand_derived_formulas():
+    """d/ds = eps/sqrt2 d/dtau along gravity and J2 (the force is central: x ay - y ax = 0)."""
+    eps, c2, c3, nsun = 0.036, 1.81, 1.65e-4, 8.9e-4
+    for x, y, vx, vy, lam in [(0.9, 0.3, -0.2, 1.0, 0.1), (0.3375, 0.0, 0.0, 1.9245, 0.0),
+                              (-0.4, -0.5, 0.9, -0.7, 2.0)]:  # fmt: skip
+        r2 = x * x + y * y
+        r = math.sqrt(r2)
+        rv, h, v2 = x * vx + y * vy, x * vy - y * vx, vx * vx + vy * vy
+        g = -(1 / r**3 + c3 / r**5)
+        ra = g * r2
+        dl = eps**2 * c2 / r**3
+        d1 = -3 * dl * rv / r2
+        d2 = -3 * dl * ((v2 + ra) / r2 - 5 * rv * rv / r2**2)
+        t1 = h / r2 - nsun
+        t2 = -2 * h * rv / r2**2
+        k = eps / SQRT2
+        want = ((k * d1, k * t1), (k * k * d2, k * k * t2))
+        got = series_numeric.slow_rates((x, y, vx, vy, lam), eps, c2, c3, nsun, 2)
+        np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-12, atol=1e-300)
