@@ -149,9 +149,13 @@ def area_factors(
     delta: float = 0.0,
     theta: float = 0.0,
     delta_weight: str = "1",
+    eps_order: int = 0,
+    delta_rates=None,
+    theta_rates=None,
 ) -> Result:
     """A_eff, A_perp and omega of the order-N averaged model at mean action J (the case's
-    aperture and reflectance), and Eq. 34 at the same J."""
+    aperture and reflectance), and Eq. 34 at the same J. ``eps_order`` K > 0: with the
+    slow-rate corrections at the rates d^k delta/ds^k, d^k theta/ds^k (K each, default 0)."""
     import time
 
     from lieavg.runtime.commands.series import delta_weight as parse_weight
@@ -165,6 +169,7 @@ def area_factors(
         raise UsageError(f"--delta {delta}: allowed [0, 1] (delta = eps^2 c2 / r^3, a small "
                          "perturbation: negative delta is no gravity gradient)")  # fmt: skip
     w = parse_weight(delta_weight)
+    rates = _slow_rates(eps_order, delta, delta_rates, theta_rates)
     a, eta = case.sail.alpha, case.sail.eta
     jmax = averaged.libration_action_limit(a)
     if not 0.0 <= J < jmax:
@@ -174,13 +179,37 @@ def area_factors(
             "reaching |phi| = alpha)"
         )
     t0 = time.perf_counter()
-    A_eff, A_perp, omega = averaged.area_factors_numeric(J, a, eta, order, delta, theta, w)
+    A_eff, A_perp, omega = averaged.area_factors_numeric(J, a, eta, order, delta, theta, w, rates)
+    slow = {"eps_order": eps_order, "delta_rates": [d for d, _ in rates],
+            "theta_rates": [t for _, t in rates]} if eps_order else {}  # fmt: skip
     return Result({
         "alpha_deg": case.alpha_deg, "eta": eta, "order": order, "action": J,
         "delta": delta, "theta": theta, "A_eff": A_eff, "A_perp": A_perp,
         "A_eff_paper": averaged.area_factor_paper(J, a, eta), "omega": omega, "J_max": jmax,
         "seconds": time.perf_counter() - t0, "case": case.to_dict(),
-    })  # fmt: skip
+    } | slow)  # fmt: skip
+
+
+def _slow_rates(eps_order, delta, delta_rates, theta_rates) -> tuple:
+    """((d1, t1), ..., (dK, tK)) from the given lists (zeros where not given), checked."""
+    K = validate.eps_order(eps_order)
+    if not K:
+        if delta_rates or theta_rates:
+            raise UsageError("--delta-rates and --theta-rates need --eps-order K > 0")
+        return ()
+    if delta == 0:
+        raise UsageError(f"--eps-order {K} corrects the gravity-gradient terms: give --delta > 0")
+    out = []
+    for name, given in (("--delta-rates", delta_rates), ("--theta-rates", theta_rates)):
+        vals = [0.0] * K if given is None else list(given)
+        if len(vals) != K or not all(_finite(v) for v in vals):
+            raise UsageError(f"{name} {given!r}: {K} finite numbers (k = 1..{K})")
+        out.append([float(v) for v in vals])
+    return tuple(zip(out[0], out[1], strict=True))
+
+
+def _finite(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def compare(

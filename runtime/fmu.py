@@ -23,7 +23,12 @@ ME_TOLERANCE = 1e-10
 
 
 def setup(
-    model, case: Case, phi0: float, order: int | None = None, averaged_gg: bool = False
+    model,
+    case: Case,
+    phi0: float,
+    order: int | None = None,
+    averaged_gg: bool = False,
+    eps_order: int = 0,
 ) -> dict:
     """Start values of the FMU of ``model`` for ``case`` and the initial attitude ``phi0``
     (for an averaged model: its averaged state and mean action J of that full state)."""
@@ -52,7 +57,7 @@ def setup(
         out["tolerance"] = TOLERANCE["full"]
     else:  # the averaged state and mean action of that full state, as `simulate` takes them
         task = Task(model="averaged", phi0=phi0, case=case, order=order or 1,
-                    averaged_gg=averaged_gg)  # fmt: skip
+                    averaged_gg=averaged_gg, eps_order=eps_order)  # fmt: skip
         x0, pars = averaged_initial_state(task, p, xp.model_parameters(p, c))
         out["J"] = float(pars["J"])
         out["tolerance"] = TOLERANCE["averaged"]

@@ -77,6 +77,8 @@ def averaged_model(
     extra = {s for e in (A_eff, A_perp) for s in e.free_symbols} - allowed
     if extra:
         raise ValueError(f"averaged factors depend on unexpected symbols {sorted(map(str, extra))}")
+    if eps_order:  # one coefficient per slow monomial, so that each is emitted once
+        A_eff, A_perp = (by_slow_monomial(e, tuple(sub)) for e in (A_eff, A_perp))
     if gg:
         A_eff, A_perp = A_eff.subs(sub), A_perp.subs(sub)
     r = radius()
@@ -110,6 +112,16 @@ def averaged_model(
         rhs=rhs,
         observables=observables,
     )
+
+
+def by_slow_monomial(expr: sp.Expr, slow: tuple[sp.Symbol, ...]) -> sp.Expr:
+    """expr = sum_m C_m M_m, with M_m the distinct monomials in the ``slow`` symbols and C_m
+    free of them (functions of J and the sail's parameters, computed once per run)."""
+    groups: dict[sp.Expr, list[sp.Expr]] = {}
+    for term in sp.Add.make_args(sp.expand(expr)):
+        coeff, monomial = term.as_independent(*slow, as_Add=False)
+        groups.setdefault(monomial, []).append(coeff)
+    return sp.Add(*[sp.Add(*cs) * m for m, cs in groups.items()])
 
 
 # ---------------------------------------------------------------------------------------------

@@ -140,7 +140,8 @@ def slow_rate_substitution(eps_order: int) -> dict[sp.Symbol, sp.Expr]:
     for name, f in slow_substitution().items():
         for k in range(1, eps_order + 1):
             f = sum((sp.diff(f, q) * v for q, v in zip(states, drift, strict=True)), sp.S.Zero)
-            out[slow_rate(name.name, k)] = (eps / sp.sqrt(2)) ** k * f
+            # factored: the raw chain rule is several times longer (x ay - y ax = 0 uncancelled)
+            out[slow_rate(name.name, k)] = sp.factor(sp.cancel((eps / sp.sqrt(2)) ** k * f))
     return out
 
 

@@ -121,17 +121,31 @@ def osculating_to_mean(
 
 def evaluate_many(series, z: np.ndarray, params: dict[str, np.ndarray]) -> np.ndarray:
     """A series at many Birkhoff points z (zb = conj z) and parameter values at once."""
-    zb = np.conj(z)
+    terms = series._float_terms
+    if not terms:
+        return np.zeros(np.shape(z), dtype=complex)
+    z = np.asarray(z, dtype=complex)
     names = series.ring.params
-    total = np.zeros_like(z, dtype=complex)
-    for a, b, e, c in series._float_terms:
-        v = c * z**a * zb**b
-        for name, k in zip(names, e, strict=True):
+
+    def powers(v: np.ndarray, top: int) -> list[np.ndarray]:
+        out = [np.ones_like(v)]
+        for _ in range(top):
+            out.append(out[-1] * v)
+        return out
+
+    zp = powers(z, max(max(a, b) for a, b, _, _ in terms))
+    zbp = [np.conj(v) for v in zp]
+    pp = [powers(np.asarray(params[n], dtype=float) if n in params else np.zeros(z.shape),
+                 max(e[i] for _, _, e, _ in terms)) for i, n in enumerate(names)]  # fmt: skip
+    total = np.zeros_like(z)
+    for a, b, e, c in terms:
+        v = c * zp[a] * zbp[b]
+        for i, k in enumerate(e):
             if k:
-                v = v * params[name] ** k
+                v = v * pp[i][k]
         total += v
     if series.shift:
-        total /= (z * zb).real ** series.shift
+        total /= (z * np.conj(z)).real ** series.shift
     return total
 
 

@@ -149,3 +149,45 @@ def test_slow_rates_match_hand_derived_formulas():
         want = ((k * d1, k * t1), (k * k * d2, k * k * t2))
         got = series_numeric.slow_rates((x, y, vx, vy, lam), eps, c2, c3, nsun, 2)
         np.testing.assert_allclose(np.array(got), np.array(want), rtol=1e-12, atol=1e-300)
+
+
+def test_vectorised_evaluation_agrees_with_the_pointwise_one():
+    _, _, imap = averaged.coordinate_maps(4, gg=True, eps_order=2)
+    rng = np.random.default_rng(7)
+    z = rng.normal(size=5) * 0.2 + 1j * rng.normal(size=5) * 0.2
+    p = {k: rng.normal(size=5) * 0.01 for k in imap.ring.params}
+    many = series_numeric.evaluate_many(imap, z, p)
+    for i in range(5):
+        one = imap.evaluate_z(z[i], {k: v[i] for k, v in p.items()})
+        assert abs(many[i] - one) <= 1e-14 * max(1.0, abs(one))
+
+
+def test_the_study_rows_per_eps_order():
+    """compare --gg --eps-order 2: rows for K = 0, 1, 2 at each order. From Phi = 0 at perigee
+    the K = 1 map adds nothing (time reversal, d1 = 0 there) and K = 1 leaves the averages
+    alone, so its row equals K = 0's to the bit; K = 2 changes the model."""
+    import lieavg
+
+    r = lieavg.compare(None, orders=[1], ics=2, years=0.003, gg=True, eps_order=2)
+    rows = {row["eps_order"]: row for row in r.orders}
+    assert sorted(rows) == [0, 1, 2] and r.eps_order == 2
+    for key in ("max_da", "max_de", "max_dgamma"):
+        assert rows[1][key] == rows[0][key]
+        assert rows[2][key] != rows[0][key]
+    assert {"j", "max_de"} <= set(rows[2]["per_ic"][0])
+    assert "max_de_nonresonant" in rows[2]
+    ic = r.initial_conditions[0]
+    assert ic["attitude_cycles_per_orbit"] > 1 and "resonance" in ic
+
+
+def test_mean_action_drift_falls_with_the_eps_order():
+    """J_mean_drift of one full run (j = 205, 0.05 year, 186 orbits): the (4, K) mean action
+    scatters less at K = 2 than at K = 0 (5x over a year, docs/results.md)."""
+    import lieavg
+
+    drift = {}
+    for K in (0, 2):
+        run = lieavg.simulate(None, "full", j=205, years=0.05, order=4, eps_order=K)
+        drift[K] = run.J_mean_drift
+        assert run.eps_order == K and math.isfinite(run.J_mean_trend)
+    assert drift[2] < drift[0] / 2, drift

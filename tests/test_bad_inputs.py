@@ -57,6 +57,22 @@ CASES += [  # the FMU export
     (["export", "--order", "1", "--out", "new", "--j", "3"], "--j"),  # the C bundle
     (["export", "--order", "1", "--out", "new", "--binary"], "--binary"),
 ]
+AVG = ["simulate", "--model", "averaged", "--j", "0", "--years", "0.001"]
+AF = ["area-factor", "--alpha", "45", "--order", "2", "--action", "0.1"]
+CASES += [  # the slow-rate corrections (eps order)
+    ([*AVG, "--eps-order", "2"], "--eps-order"),  # without --gg
+    ([*AVG, "--gg", "--eps-order", "9"], "--eps-order"),
+    ([*FULL, "--gg"], "--gg"),
+    ([*FULL, "--eps-order", "1", "--no-gravity-gradient"], "--eps-order"),
+    (["compare", "--eps-order", "1", "--out", "new"], "--eps-order"),
+    (["series", "--order", "2", "--eps-order", "1"], "--eps-order"),
+    ([*AF, "--eps-order", "1"], "--eps-order"),  # delta = 0
+    ([*AF, "--delta", "0.01", "--eps-order", "2", "--delta-rates", "1"], "--delta-rates"),
+    ([*AF, "--delta", "0.01", "--theta-rates", "1"], "--theta-rates"),  # without --eps-order
+    (["export", "--order", "2", "--eps-order", "1", "--out", "new"], "--eps-order"),
+    (["generate", "--eps-order", "1", "--out", "new"], "--eps-order"),
+    (["generate", "--gg", "--eps-order", "7", "--out", "new"], "--eps-order"),
+]
 OUT_COMMANDS = [
     [*FULL],
     ["compare", "--ics", "1", "--years", "0.001"],

@@ -40,6 +40,12 @@ FULL_MODELS = ("full_g", "full_piecewise")
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", type=nonnegative_int, help="averaging order N >= 1")
     p.add_argument("--gg", action="store_true", help="averaged model with gravity-gradient terms")
+    p.add_argument(
+        "--eps-order",
+        type=nonnegative_int,
+        default=0,
+        help="with --gg: their slow-rate corrections to this order in eps (default 0)",
+    )
     p.add_argument("--model", choices=FULL_MODELS, help="export a full model instead")
     p.add_argument("--format", choices=FORMATS, default="c",
                    help="c (default): a C bundle folder; fmu: a source FMU (FMI 3.0 or 2.0, "
@@ -192,6 +198,10 @@ def run(args: argparse.Namespace) -> int:
     case = case_from_args(args)  # validated before any model is built or file written
     if args.order is not None:
         validate.order(args.order, minimum=1)
+    validate.eps_order(args.eps_order)
+    if args.eps_order and (args.order is None or not args.gg):
+        raise UsageError(f"--eps-order {args.eps_order} corrects the averaged model's "
+                         "gravity-gradient terms: use it with --order N --gg")  # fmt: skip
     if args.format == "fmu":
         return _run_fmu(args, case)
     for flag in ("j", "phi0"):
@@ -219,7 +229,7 @@ def _model(args: argparse.Namespace):
 
     if args.model is not None:
         return model_object(model_key(args.model))
-    return model_object(model_key("averaged", args.order, args.gg))
+    return model_object(model_key("averaged", args.order, args.gg, args.eps_order))
 
 
 def _run_fmu(args: argparse.Namespace, case) -> int:
@@ -236,6 +246,7 @@ def _run_fmu(args: argparse.Namespace, case) -> int:
     j = 0 if args.j is None and args.phi0 is None else args.j
     task = make_task(case, kind, order=args.order or 1, phi0=args.phi0, j=j, years=0.01)
     model = _model(args)
-    start = fmu.setup(model, case, task.phi0, order=args.order, averaged_gg=args.gg)
+    start = fmu.setup(model, case, task.phi0, order=args.order, averaged_gg=args.gg,
+                      eps_order=args.eps_order)  # fmt: skip
     fmu.export_fmu(model, args.out, start, fmi=args.fmi, binary=args.binary)
     return 0

@@ -9,7 +9,8 @@ Layout of the output folder (the committed ``generated/`` by default):
     manifest.json                              generator version, input hash per model,
                                                sha256 per file
 
-Models: full_g, full_piecewise and averaged_n<N> (averaged_n<N>_gg with --gg) for each order.
+Models: full_g, full_piecewise and averaged_n<N> (averaged_n<N>_gg with --gg,
+averaged_n<N>_gg_k<K> with --gg --eps-order K) for each order.
 The same inputs give the same bytes (CasADi's serialisation was checked to be byte-stable),
 so ``--check`` compares bytes and lists every file that differs, is missing or is extra.
 """
@@ -50,6 +51,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help=f"averaging order N >= 1 (repeatable; default {', '.join(map(str, DEFAULT_ORDERS))})",
     )
     p.add_argument("--gg", action="store_true", help="averaged models keep gravity-gradient terms")
+    p.add_argument(
+        "--eps-order",
+        type=int,
+        default=0,
+        help="with --gg: their slow-rate corrections to this order in eps (default 0)",
+    )
     p.add_argument("--backend", choices=BACKENDS, default="all", help="what to emit (default all)")
     p.add_argument(
         "--out", type=Path, default=None, help="output folder (required; --check: generated/)"
@@ -59,7 +66,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-full", action="store_true", help="emit only the averaged models")
 
 
-def models(orders: tuple[int, ...], gg: bool, full: bool = True) -> list:
+def models(orders: tuple[int, ...], gg: bool, full: bool = True, eps_order: int = 0) -> list:
     """The OdeModel objects to emit, in a fixed order."""
     from lieavg.symbolic.averaged_model import averaged_model
     from lieavg.symbolic.model import full_g, full_piecewise
@@ -68,7 +75,7 @@ def models(orders: tuple[int, ...], gg: bool, full: bool = True) -> list:
     for n in orders:
         if n < 1:
             raise UsageError(f"--order {n}: the averaging order must be >= 1")
-        out.append(averaged_model(n, gg=gg))
+        out.append(averaged_model(n, gg=gg, eps_order=eps_order))
     return out
 
 
@@ -216,10 +223,14 @@ def run(args: argparse.Namespace) -> int:
 
     for n in orders:
         validate.order(n, minimum=1)
+    validate.eps_order(args.eps_order)
+    if args.eps_order and not args.gg:
+        raise UsageError(f"--eps-order {args.eps_order} corrects the gravity-gradient terms: "
+                         "add --gg")  # fmt: skip
     out = args.out if args.out is not None else default_out()
     if not args.check:
         validate.out_folder(out, force=args.force, marker=MANIFEST)
-    model_list = models(orders, args.gg, full=not args.no_full)
+    model_list = models(orders, args.gg, full=not args.no_full, eps_order=args.eps_order)
     files = build_outputs(model_list, args.backend)
     if args.check:
         with tempfile.TemporaryDirectory(prefix="lieavg-check-") as tmp:

@@ -5,7 +5,10 @@ of ``{"power": k, "exact": "...", "value": float | null}`` for the coefficient o
 ``seconds``. With ``--gg`` a coefficient depends on delta, cos(2*theta), sin(2*theta): "exact"
 is then a SymPy string in those and "value" is null; without --gg every "value" is the float of
 "exact". Read it back with the project's symbols, whose assumptions SymPy compares:
-``sympify(s, locals={"delta": symbols.delta, "theta": symbols.theta})``.
+``sympify(s, locals={"delta": symbols.delta, "theta": symbols.theta})``. With ``--eps-order K``
+(and --gg) the coefficients also hold the slow rates ``delta_s1..delta_sK``,
+``theta_s1..theta_sK`` (d^k delta/ds^k, d^k theta/ds^k along the orbit, s = sqrt(2) t), and the
+JSON gains ``eps_order``.
 """
 
 from __future__ import annotations
@@ -33,6 +36,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--delta-weight", default="1",
         help="grade weight of delta, a rational > 1/2 (default 1: delta counts as one power of J)",
     )  # fmt: skip
+    p.add_argument(
+        "--eps-order", type=nonnegative_int, default=0,
+        help="with --gg: slow-rate corrections of delta, theta to this order in eps (default 0)",
+    )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -59,16 +66,22 @@ def _entries(coeffs: dict) -> list[dict]:
     return out
 
 
-def compute(order: int, gg: bool = False, weight: Fraction = Fraction(1)) -> dict:
+def compute(
+    order: int, gg: bool = False, weight: Fraction = Fraction(1), eps_order: int = 0
+) -> dict:
     if order > MAX_ORDER:
         raise UsageError(f"--order {order} is too large; allowed 0..{MAX_ORDER}")
+    from lieavg.runtime import validate
     from lieavg.symbolic import averaged
 
+    validate.eps_order(eps_order)
+    if eps_order and not gg:
+        raise UsageError(f"--eps-order {eps_order} corrects the gravity-gradient terms: add --gg")
     t0 = time.perf_counter()
-    b = averaged.normal_form_coefficients(order, gg, weight)
-    w = averaged.frequency_coefficients(order, gg, weight)
+    b = averaged.normal_form_coefficients(order, gg, weight, eps_order)
+    w = averaged.frequency_coefficients(order, gg, weight, eps_order)
     seconds = time.perf_counter() - t0
-    return {
+    out = {
         "order": order,
         "gg": gg,
         "delta_weight": str(weight),
@@ -76,10 +89,11 @@ def compute(order: int, gg: bool = False, weight: Fraction = Fraction(1)) -> dic
         "frequency": _entries(w),
         "seconds": seconds,
     }
+    return out | ({"eps_order": eps_order} if eps_order else {})
 
 
 def run(args: argparse.Namespace) -> int:
-    result = compute(args.order, args.gg, delta_weight(args.delta_weight))
+    result = compute(args.order, args.gg, delta_weight(args.delta_weight), args.eps_order)
     if args.json:
         print_json(result)
         return 0
