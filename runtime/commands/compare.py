@@ -69,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
 
     write_atomic(out / "compare.json", json_text(result).encode())
     keys = ["area_factor_error", "max_da", "max_de", "max_dgamma"]
+    keys += [f"{k}_nonresonant" for k in ("max_da", "max_de", "max_dgamma")]
     rows = [[row_label(r), *(r[k] for k in keys)] for r in result["orders"]]
     rows.append(["baseline A_eff*", *(result["baseline"][k] for k in keys)])
     rows.append(["baseline Eq. 34", *(result["baseline_eq34"][k] for k in keys)])
