@@ -63,12 +63,12 @@ def mean_action_drift(task, records: np.ndarray, pars: dict) -> dict:
     what an average over each orbit does: the orbit-phase dependence is the same in every
     sample. What is left is the theory's residual and any secular change of J, the quantity
     the averaged models hold constant. J_mean_trend: the mean of the last tenth of the run
-    minus that of the first."""
+    minus that of the first. NaN where the map does not apply: a run that leaves region G."""
     from lieavg.symbolic import series_numeric
 
-    if len(records) < 2:
-        return {"J_mean_drift": math.nan, "J_mean": math.nan, "J_mean_trend": math.nan}
     phi, Phi, x, y, vx, vy, lam = records[:, 1:8].T
+    if len(records) < 2 or not np.all(np.abs(phi) < pars["alpha"]):
+        return {"J_mean_drift": math.nan, "J_mean": math.nan, "J_mean_trend": math.nan}
     gg = task.gravity_gradient
     eps, c2, c3, nsun = (pars[k] for k in ("eps", "c2", "c3", "nsun"))
     delta = eps**2 * c2 / np.hypot(x, y) ** 3 if gg else np.zeros_like(x)
@@ -78,7 +78,8 @@ def mean_action_drift(task, records: np.ndarray, pars: dict) -> dict:
     if K:
         rates = np.array([series_numeric.slow_rates(row, eps, c2, c3, nsun, K)
                           for row in records[:, 3:8]])  # fmt: skip
-    J = series_numeric.mean_actions(phi, Phi, task.order or 1, delta, theta, rates)
+    order = task.order if task.order is not None else 1
+    J = series_numeric.mean_actions(phi, Phi, order, delta, theta, rates)
     tenth = max(1, len(J) // 10)
     return {"J_mean_drift": float(J.max() - J.min()), "J_mean": float(J.mean()),
             "J_mean_trend": float(J[-tenth:].mean() - J[:tenth].mean())}  # fmt: skip

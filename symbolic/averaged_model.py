@@ -166,6 +166,8 @@ def full_to_averaged(
 
     if len(x_full) != 7:
         raise ValueError(f"a full state has 7 components, got {len(x_full)}")
+    if eps_order and not gg:
+        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
     p_g = tuple(float(v) for v in p_full[: len(FULL_G_PARAMS)])
     eps_value, c2_value = p_g[2], p_g[3]
     dl, th = slow_parameters(x_full, eps_value, c2_value) if gg else (0.0, 0.0)
@@ -192,6 +194,8 @@ def averaged_to_full(
 
     if len(x_avg) != 5 or len(p_avg) != len(AVERAGED_PARAMS):
         raise ValueError("averaged state has 5 components and parameters 8")
+    if eps_order and not gg:
+        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
     p_g = tuple(float(v) for v in p_avg[:-1])
     J_value = float(p_avg[-1])
     orbit = tuple(float(v) for v in x_avg)

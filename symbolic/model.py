@@ -125,7 +125,7 @@ def slow_substitution() -> dict[sp.Symbol, sp.Expr]:
 
 def orbit_drift() -> tuple[sp.Expr, ...]:
     """d/dtau of (x, y, vx, vy, lam) under gravity and J2 alone: the slow flow that moves delta
-    and theta (the SRP acceleration is c4 ~ 1e-6 of it and left out)."""
+    and theta (the SRP acceleration, c4 ~ 4e-6 of it, is left out)."""
     r = radius()
     return (vx, vy, -x / r**3 - c3 * x / r**5, -y / r**3 - c3 * y / r**5, nsun)
 

@@ -163,8 +163,8 @@ def test_vectorised_evaluation_agrees_with_the_pointwise_one():
 
 
 def test_the_study_rows_per_eps_order():
-    """compare --gg --eps-order 2: rows for K = 0, 1, 2 at each order. From Phi = 0 at perigee
-    the K = 1 map adds nothing (time reversal, d1 = 0 there) and K = 1 leaves the averages
+    """compare --gg --eps-order 2: rows for K = 0, 1, 2 at each order. From Phi = 0 the K = 1
+    map adds nothing (time reversal: its terms are odd in Phi) and K = 1 leaves the averages
     alone, so its row equals K = 0's to the bit; K = 2 changes the model."""
     import lieavg
 
