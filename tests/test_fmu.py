@@ -422,3 +422,25 @@ def test_docs_export_lists_every_variable():
         start = fmu.setup(model, case, 0.001, order=8 if "averaged" in name else None)
         names |= {v.name for v in variables(model, start)}
     assert documented == names
+
+
+def test_the_slow_rate_corrected_model_exports_and_matches_lieavg(tmp_path):
+    """averaged_n2_gg_k2 (delta, theta moving along the orbit, eps order 2): its source FMU,
+    built by FMPy, in Co-Simulation against lieavg simulate --model averaged --gg
+    --eps-order 2 (the same bound as the other models)."""
+    case = paper()
+    phi0 = api.make_task(case, "full", j=0, years=YEARS).phi0
+    model = averaged_model(2, gg=True, eps_order=2)
+    start = fmu.setup(model, case, phi0, order=2, averaged_gg=True, eps_order=2)
+    ref = _reference("averaged", j=0, order=2, gg=True, eps_order=2)
+    assert start["J"] == pytest.approx(ref.J, rel=1e-15)  # the same mean action, K = 2 map
+    path = tmp_path / "k2.fmu"
+    fmu.export_fmu(model, path, start, fmi=3)
+    unzipped = tmp_path / "unzipped"
+    zipfile.ZipFile(path).extractall(unzipped)
+    build_platform_binary(unzipped)
+    assert read_model_description(str(path)).modelName == "lieavg_averaged_n2_gg_k2"
+    res = _simulate(unzipped, "CoSimulation")
+    _close_to_lieavg(_final(res), "averaged", "fmu cs averaged_n2_gg_k2", j=0, order=2,
+                     gg=True, eps_order=2)  # fmt: skip
+    assert res["n_sigma"][-1] == ref.crossings
