@@ -121,3 +121,11 @@ def case_from_args(args: argparse.Namespace, warn: bool = True):
     if warn:
         case.warn()
     return case
+
+
+def warn_slow_emission(eps_order: int) -> None:
+    """The C and CasADi of a slow-rate corrected model take long to emit: say so up front."""
+    if eps_order:
+        print("lieavg: note: the C/CasADi emission of a model with --eps-order expands the slow "
+              "rates into polynomials of the state and can take many minutes at high orders "
+              "(docs/results.md)", file=sys.stderr)  # fmt: skip

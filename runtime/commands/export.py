@@ -24,6 +24,7 @@ from lieavg.runtime.commands._common import (
     case_from_args,
     finite_float,
     nonnegative_int,
+    warn_slow_emission,
 )
 from lieavg.runtime.errors import UsageError
 
@@ -217,6 +218,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.J < jmax:
         raise UsageError(f"--J {args.J}: allowed 0 <= J < {jmax:.10g} (the libration domain of G "
                          f"for alpha = {case.alpha_deg:g} deg)")  # fmt: skip
+    warn_slow_emission(args.eps_order)
     model = _model(args)
     setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
     export_bundle(model, args.out, setup, force=args.force)
@@ -245,6 +247,7 @@ def _run_fmu(args: argparse.Namespace, case) -> int:
         {"full_g": "full", "full_piecewise": "piecewise"}[args.model]  # fmt: skip
     j = 0 if args.j is None and args.phi0 is None else args.j
     task = make_task(case, kind, order=args.order or 1, phi0=args.phi0, j=j, years=0.01)
+    warn_slow_emission(args.eps_order)
     model = _model(args)
     start = fmu.setup(model, case, task.phi0, order=args.order, averaged_gg=args.gg,
                       eps_order=args.eps_order)  # fmt: skip

@@ -24,7 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from lieavg.runtime.commands._common import nonnegative_int
+from lieavg.runtime.commands._common import nonnegative_int, warn_slow_emission
 from lieavg.runtime.errors import UsageError
 
 NAME = "generate"
@@ -230,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else default_out()
     if not args.check:
         validate.out_folder(out, force=args.force, marker=MANIFEST)
+    warn_slow_emission(args.eps_order)
     model_list = models(orders, args.gg, full=not args.no_full, eps_order=args.eps_order)
     files = build_outputs(model_list, args.backend)
     if args.check:
