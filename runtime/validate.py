@@ -33,7 +33,7 @@ def order(value, name: str = "--order", minimum: int = 0) -> int:
 
 def eps_order(value, name: str = "--eps-order") -> int:
     """The eps order K of the slowly varying normal form (`symbolic.adiabatic`)."""
-    from lieavg.symbolic.adiabatic import MAX_EPS_ORDER
+    from lieavg.symbolic.series_numeric import MAX_EPS_ORDER
 
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_EPS_ORDER:
         raise UsageError(f"{name} {value!r}: allowed integers 0..{MAX_EPS_ORDER} (the order in "

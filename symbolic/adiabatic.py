@@ -31,8 +31,7 @@ import flint
 
 from .lie import GG_PARAMS, Normalization, _check_h0, _phi1, gg_ring, invert_rotation
 from .series import PoissonSeries, SeriesRing
-
-MAX_EPS_ORDER = 4
+from .series_numeric import MAX_EPS_ORDER
 
 
 def check_eps_order(eps_order: object) -> int:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .adiabatic import MAX_EPS_ORDER
+from .series_numeric import MAX_EPS_ORDER
 
 FULL_KINDS = ("full_g", "full_piecewise")
 AVERAGED_KINDS = ("averaged", "averaged_const")

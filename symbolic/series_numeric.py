@@ -22,6 +22,9 @@ from .derived_cache import cached_result
 
 SQRT2 = math.sqrt(2.0)
 FACTOR_ARGS = ("J", "alpha", "eta", "delta", "theta")
+# The highest eps order of the slow-rate corrections (`adiabatic`). It lives here, SymPy-free,
+# so that a model's identity (`registry`) and the validation read it without the series engine.
+MAX_EPS_ORDER = 4
 # Slow rates of delta and theta along the orbit, per order k (d^k/ds^k, s = sqrt(2) t): the
 # parameters of the slowly varying normal form, as ((delta_s1, theta_s1), (delta_s2, ...), ...).
 Rates = tuple[tuple[float, float], ...]

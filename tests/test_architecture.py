@@ -90,3 +90,15 @@ def test_the_symbolic_half_does_not_import_the_runtime():
         if name.startswith("lieavg.symbolic"):
             text = path.read_text()
             assert "lieavg.runtime" not in text, name
+
+
+def test_a_commands_start_does_not_import_sympy():
+    """The command line, the validation and a model's identity load without SymPy (otherwise
+    every command's start pays its import): SymPy comes in only where a result is derived."""
+    import subprocess
+    import sys
+
+    code = ("import sys, lieavg.runtime.cli, lieavg.runtime.simulate, lieavg.runtime.validate, "
+            "lieavg.symbolic.registry; print('sympy' in sys.modules)")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr
