@@ -29,7 +29,7 @@ from fractions import Fraction
 
 import flint
 
-from .lie import GG_PARAMS, Normalization, _check_h0, _phi1, gg_ring, invert_rotation
+from .lie import GG_PARAMS, Normalization, _check_h0, _phi1, gg_ring, remove_angle
 from .series import PoissonSeries, SeriesRing
 from .series_numeric import MAX_EPS_ORDER
 
@@ -127,23 +127,11 @@ def normalize_slow(H: PoissonSeries, order: object, eps_order: int) -> Normaliza
     K = check_eps_order(eps_order)
     H = truncate_eps(H.truncate(N + 1), K)
     _check_h0(H)
-    original = H
-    gens: list[tuple[Fraction, PoissonSeries]] = []
-    last = Fraction(0)
-    while True:
-        cand = [g - 1 for g in H.grades if last < g - 1 <= N]
-        if not cand:
-            break
-        n = last = min(cand)
-        for _ in range(K + 1):  # each pass leaves only terms of one eps order higher
-            osc = H.part(n + 1).oscillating()
-            if osc.is_zero():
-                break
-            chi = invert_rotation(-osc)
-            gens.append((n, chi))
-            H = H.exp_lie(chi, N + 1) + _phi1(-time_derivative(chi, K), chi, N + 1)
-            H = truncate_eps(H, K)
-    nf = H.average()
-    if not (H - nf).truncate(N + 1).is_zero():
-        raise RuntimeError("internal: the slow normal form still depends on the angle")
-    return Normalization(H.ring, N, original, gens, nf, "zero_average")
+
+    def transform(H: PoissonSeries, chi: PoissonSeries) -> PoissonSeries:
+        H = H.exp_lie(chi, N + 1) + _phi1(-time_derivative(chi, K), chi, N + 1)
+        return truncate_eps(H, K)
+
+    # each pass at a grade leaves only terms of one eps order higher there
+    gens, nf = remove_angle(H, N, transform, passes=K + 1)
+    return Normalization(H.ring, N, H, gens, nf, "zero_average")

@@ -28,7 +28,7 @@ Generator choices (the paper's Remark 2):
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -201,28 +201,42 @@ def normalize(
             param_map = GG_PARAM_MAP if set(GG_PARAMS) <= set(ring.params) else {}
         H = to_rational_series(expr, ring, N + 1, param_map)
     _check_h0(H)
-    original = H
+    gens, nf = remove_angle(H, N, lambda H, chi: H.exp_lie(chi, N + 1))
+    result = Normalization(ring, N, H, gens, nf, generator)
+    if generator == "mean_angle":
+        result.angle_generator = _mean_angle_generator(result)
+    return result
+
+
+def remove_angle(
+    H: PoissonSeries,
+    N: Fraction,
+    transform: Callable[[PoissonSeries, PoissonSeries], PoissonSeries],
+    passes: int = 1,
+) -> tuple[list[tuple[Fraction, PoissonSeries]], PoissonSeries]:
+    """The chain of generators [(order n, chi)] and the normal form of H to grade N + 1.
+
+    For each order present, n_1 < n_2 < ... <= N, the angle-dependent part at grade n + 1 is
+    removed by chi solving {I, chi} = -osc, and H <- transform(H, chi). ``passes`` > 1 solves
+    again at the same grade for what the transform leaves there (the slowly varying form)."""
     gens: list[tuple[Fraction, PoissonSeries]] = []
     last = Fraction(0)
     while True:
         cand = [g - 1 for g in H.grades if last < g - 1 <= N]
         if not cand:
             break
-        n = min(cand)
-        last = n
-        osc = H.part(n + 1).oscillating()
-        if osc.is_zero():
-            continue
-        chi = invert_rotation(-osc)
-        gens.append((n, chi))
-        H = H.exp_lie(chi, N + 1)
+        n = last = min(cand)
+        for _ in range(passes):
+            osc = H.part(n + 1).oscillating()
+            if osc.is_zero():
+                break
+            chi = invert_rotation(-osc)
+            gens.append((n, chi))
+            H = transform(H, chi)
     nf = H.average()
     if not (H - nf).truncate(N + 1).is_zero():
         raise RuntimeError("internal: the normal form still depends on the angle")
-    result = Normalization(ring, N, original, gens, nf, generator)
-    if generator == "mean_angle":
-        result.angle_generator = _mean_angle_generator(result)
-    return result
+    return gens, nf
 
 
 def _check_h0(H: PoissonSeries) -> None:
