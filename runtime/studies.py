@@ -118,8 +118,8 @@ def sigma_differences(full: Run, avg: Run) -> dict[str, float | np.ndarray]:
 # A run whose attitude makes within this many cycles of an integer number per orbit sits at a
 # k:1 commensurability of the attitude with the orbit (Fig. 10's plateaus): there the orbital
 # harmonics drive the attitude resonantly, which no normal form in powers of eps removes. Such
-# runs are reported separately (never dropped); in the order studies of docs/results.md the
-# other runs lie at least 0.08 cycle away.
+# runs are reported separately (never dropped); docs/results.md gives how far the other runs
+# of its studies lie from a commensurability.
 RESONANCE_HALF_WIDTH = 0.05
 
 

@@ -92,7 +92,8 @@ def test_linearised_forced_response_matches_the_closed_form(w):
         got = _forced_map(K, d0, w)
         for g, e, n in zip(got, exact, neglected[K], strict=True):
             err = abs(g - e)
-            # the neglected series is geometric in 4 w^2 <= 0.04: its sum is < 1.05 x the term
+            # the neglected tail is geometric in 4 w^2: the first term / (1 - 4 w^2) exactly,
+            # with an allowance for the part cubic in delta and for rounding
             assert err <= 1.05 * n / (1 - 4 * w * w) + 1e-12 * abs(e), (K, g, e, err, n)
             assert err >= 0.9 * n, (K, err, n)  # and it is that term: the order is the claimed one
 
