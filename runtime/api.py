@@ -106,18 +106,13 @@ def make_task(
         raise CaseError("phi0", phi0, "an angle in [-pi, pi] rad")
     validate.years(years)
     validate.tolerance(tol)
-    validate.eps_order(eps_order)
     if gg and model != "averaged":
         raise UsageError("--gg selects the averaged model's gravity-gradient terms: use it "
                          "with --model averaged")  # fmt: skip
     if gg and not gravity_gradient:
         raise UsageError("--gg and --no-gravity-gradient contradict each other")
-    if eps_order and model == "averaged" and not gg:
-        raise UsageError(f"--eps-order {eps_order} corrects the series' gravity-gradient terms: "
-                         "add --gg")  # fmt: skip
-    if eps_order and not gravity_gradient:
-        raise UsageError("--eps-order corrects the gravity gradient: not with "
-                         "--no-gravity-gradient")  # fmt: skip
+    validate.eps_order(eps_order, gg=gravity_gradient, fix="not with --no-gravity-gradient")
+    validate.eps_order(eps_order, gg=gg or model != "averaged")
     kind = MODEL_KINDS[model]
     return Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
                 order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
@@ -192,13 +187,11 @@ def area_factors(
 
 def _slow_rates(eps_order, delta, delta_rates, theta_rates) -> tuple:
     """((d1, t1), ..., (dK, tK)) from the given lists (zeros where not given), checked."""
-    K = validate.eps_order(eps_order)
+    K = validate.eps_order(eps_order, gg=delta != 0, fix="give --delta > 0")
     if not K:
         if delta_rates or theta_rates:
             raise UsageError("--delta-rates and --theta-rates need --eps-order K > 0")
         return ()
-    if delta == 0:
-        raise UsageError(f"--eps-order {K} corrects the gravity-gradient terms: give --delta > 0")
     out = []
     for name, given in (("--delta-rates", delta_rates), ("--theta-rates", theta_rates)):
         vals = [0.0] * K if given is None else list(given)
@@ -242,10 +235,7 @@ def compare(
     validate.tolerance(tol)
     if gg and not gravity_gradient:
         raise UsageError("--gg and --no-gravity-gradient contradict each other")
-    validate.eps_order(eps_order)
-    if eps_order and not gg:
-        raise UsageError(f"--eps-order {eps_order} corrects the series' gravity-gradient terms: "
-                         "add --gg")  # fmt: skip
+    validate.eps_order(eps_order, gg=gg)
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     validate.scheduler(scheduler)

@@ -31,13 +31,18 @@ def order(value, name: str = "--order", minimum: int = 0) -> int:
     return n
 
 
-def eps_order(value, name: str = "--eps-order") -> int:
-    """The eps order K of the slowly varying normal form (`symbolic.adiabatic`)."""
+def eps_order(value, name: str = "--eps-order", *, gg: bool = True,
+              fix: str = "add --gg") -> int:  # fmt: skip
+    """The eps order K of the slowly varying normal form (`symbolic.adiabatic`). It corrects
+    the gravity-gradient terms, so K > 0 is refused where they are off (``gg`` false), with the
+    ``fix`` that turns them on."""
     from lieavg.symbolic.series_numeric import MAX_EPS_ORDER
 
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_EPS_ORDER:
         raise UsageError(f"{name} {value!r}: allowed integers 0..{MAX_EPS_ORDER} (the order in "
                          "eps of the slow-rate corrections)")  # fmt: skip
+    if value and not gg:
+        raise UsageError(f"{name} {value} corrects the gravity-gradient terms: {fix}")
     return int(value)
 
 

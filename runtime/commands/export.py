@@ -199,10 +199,8 @@ def run(args: argparse.Namespace) -> int:
     case = case_from_args(args)  # validated before any model is built or file written
     if args.order is not None:
         validate.order(args.order, minimum=1)
-    validate.eps_order(args.eps_order)
-    if args.eps_order and (args.order is None or not args.gg):
-        raise UsageError(f"--eps-order {args.eps_order} corrects the averaged model's "
-                         "gravity-gradient terms: use it with --order N --gg")  # fmt: skip
+    validate.eps_order(args.eps_order, gg=args.gg and args.order is not None,
+                       fix="use it with --order N --gg (the averaged model's terms)")  # fmt: skip
     if args.format == "fmu":
         return _run_fmu(args, case)
     for flag in ("j", "phi0"):

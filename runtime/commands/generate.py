@@ -223,10 +223,7 @@ def run(args: argparse.Namespace) -> int:
 
     for n in orders:
         validate.order(n, minimum=1)
-    validate.eps_order(args.eps_order)
-    if args.eps_order and not args.gg:
-        raise UsageError(f"--eps-order {args.eps_order} corrects the gravity-gradient terms: "
-                         "add --gg")  # fmt: skip
+    validate.eps_order(args.eps_order, gg=args.gg)
     out = args.out if args.out is not None else default_out()
     if not args.check:
         validate.out_folder(out, force=args.force, marker=MANIFEST)

@@ -74,9 +74,7 @@ def compute(
     from lieavg.runtime import validate
     from lieavg.symbolic import averaged
 
-    validate.eps_order(eps_order)
-    if eps_order and not gg:
-        raise UsageError(f"--eps-order {eps_order} corrects the gravity-gradient terms: add --gg")
+    validate.eps_order(eps_order, gg=gg)
     t0 = time.perf_counter()
     b = averaged.normal_form_coefficients(order, gg, weight, eps_order)
     w = averaged.frequency_coefficients(order, gg, weight, eps_order)
