@@ -31,15 +31,7 @@ import flint
 
 from .lie import GG_PARAMS, Normalization, _check_h0, _phi1, gg_ring, remove_angle
 from .series import PoissonSeries, SeriesRing
-from .series_numeric import MAX_EPS_ORDER
-
-
-def check_eps_order(eps_order: object) -> int:
-    if isinstance(eps_order, bool) or not isinstance(eps_order, int):
-        raise ValueError(f"eps order must be an integer in 0..{MAX_EPS_ORDER}, got {eps_order!r}")
-    if not 0 <= eps_order <= MAX_EPS_ORDER:
-        raise ValueError(f"eps order {eps_order} outside 0..{MAX_EPS_ORDER}")
-    return eps_order
+from .series_numeric import check_eps_order
 
 
 def derivative_params(eps_order: int) -> tuple[str, ...]:

@@ -39,6 +39,7 @@ from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
 from .series import PoissonSeries
 from .series_convert import SeriesCombination, to_rational_series, to_series
 from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-exported here)
+    MAX_EPS_ORDER,
     SQRT2,
     area_factor_paper,
     area_factors_numeric,
@@ -56,7 +57,7 @@ psi = sp.Symbol("psi", real=True)
 # Ring parameter names -> the SymPy expressions they stand for.
 GG_PARAM_SYMPY: dict[str, sp.Expr] = {v: k for k, v in GG_PARAM_MAP.items()} | {
     f"{r}{k}": slow_rate(name, k)
-    for k in range(1, adiabatic.MAX_EPS_ORDER + 1)
+    for k in range(1, MAX_EPS_ORDER + 1)
     for r, name in (("d", "delta"), ("t", "theta"))
 }
 
@@ -87,9 +88,7 @@ def normalization(
 
 
 def _check_slow(gg: bool, generator: str, eps_order: int) -> None:
-    adiabatic.check_eps_order(eps_order)
-    if eps_order and not gg:
-        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
+    adiabatic.check_eps_order(eps_order, gg)
     if eps_order and generator != "zero_average":
         raise ValueError("the slowly varying normal form uses the zero-average generator")
 

@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 import sympy as sp
 
 from .model import OdeModel, radius, slow_rate_substitution, slow_substitution
+from .series_numeric import check_eps_order
 from .symbols import (
     AVERAGED_STATES,
     FULL_G_PARAMS,
@@ -64,8 +65,7 @@ def averaged_model(
 
     if not isinstance(order, int) or order < 1:
         raise ValueError(f"averaging order must be an integer >= 1, got {order!r}")
-    if eps_order and (factors is not None or not gg):
-        raise ValueError("an eps order > 0 needs the series' gravity-gradient terms (gg)")
+    check_eps_order(eps_order, gg and factors is None)  # it corrects the series' own gg terms
     if factors is not None:
         A_eff, A_perp = factors(order, gg)
     else:
@@ -166,8 +166,7 @@ def full_to_averaged(
 
     if len(x_full) != 7:
         raise ValueError(f"a full state has 7 components, got {len(x_full)}")
-    if eps_order and not gg:
-        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
+    check_eps_order(eps_order, gg)
     p_g = tuple(float(v) for v in p_full[: len(FULL_G_PARAMS)])
     eps_value, c2_value = p_g[2], p_g[3]
     dl, th = slow_parameters(x_full, eps_value, c2_value) if gg else (0.0, 0.0)
@@ -194,8 +193,7 @@ def averaged_to_full(
 
     if len(x_avg) != 5 or len(p_avg) != len(AVERAGED_PARAMS):
         raise ValueError("averaged state has 5 components and parameters 8")
-    if eps_order and not gg:
-        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
+    check_eps_order(eps_order, gg)
     p_g = tuple(float(v) for v in p_avg[:-1])
     J_value = float(p_avg[-1])
     orbit = tuple(float(v) for v in x_avg)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .series_numeric import MAX_EPS_ORDER
+from .series_numeric import check_eps_order
 
 FULL_KINDS = ("full_g", "full_piecewise")
 AVERAGED_KINDS = ("averaged", "averaged_const")
@@ -34,11 +34,7 @@ class ModelKey:
             n = self.averaging_order
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
                 raise ValueError(f"the averaged model needs an averaging order >= 1, not {n!r}")
-            k = self.eps_order
-            if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= MAX_EPS_ORDER:
-                raise ValueError(f"eps order {k!r}: allowed 0..{MAX_EPS_ORDER}")
-            if k and not self.gg:
-                raise ValueError("an eps order > 0 corrects the gravity-gradient terms: needs gg")
+            check_eps_order(self.eps_order, self.gg)
         elif self.averaging_order is not None or self.gg or self.eps_order:
             # only the averaged model depends on them: one key per model object
             object.__setattr__(self, "averaging_order", None)

@@ -25,6 +25,20 @@ FACTOR_ARGS = ("J", "alpha", "eta", "delta", "theta")
 # The highest eps order of the slow-rate corrections (`adiabatic`). It lives here, SymPy-free,
 # so that a model's identity (`registry`) and the validation read it without the series engine.
 MAX_EPS_ORDER = 4
+
+
+def check_eps_order(eps_order: object, gg: bool = True) -> int:
+    """An eps order 0..MAX_EPS_ORDER; above 0 it corrects the gravity-gradient terms, so it
+    needs them (``gg``)."""
+    if isinstance(eps_order, bool) or not isinstance(eps_order, int):
+        raise ValueError(f"eps order must be an integer in 0..{MAX_EPS_ORDER}, got {eps_order!r}")
+    if not 0 <= eps_order <= MAX_EPS_ORDER:
+        raise ValueError(f"eps order {eps_order} outside 0..{MAX_EPS_ORDER}")
+    if eps_order and not gg:
+        raise ValueError("an eps order > 0 corrects the gravity-gradient terms: it needs gg")
+    return eps_order
+
+
 # Slow rates of delta and theta along the orbit, per order k (d^k/ds^k, s = sqrt(2) t): the
 # parameters of the slowly varying normal form, as ((delta_s1, theta_s1), (delta_s2, ...), ...).
 Rates = tuple[tuple[float, float], ...]

@@ -51,7 +51,7 @@ def test_eps_order_needs_the_gravity_gradient_terms():
     with pytest.raises(ValueError, match="needs gg"):
         model_key("averaged", 2, False, 1)
     with pytest.raises(ValueError, match="eps order"):
-        model_key("averaged", 2, True, adiabatic.MAX_EPS_ORDER + 1)
+        model_key("averaged", 2, True, series_numeric.MAX_EPS_ORDER + 1)
 
 
 def test_odd_eps_orders_leave_the_averages_alone():
