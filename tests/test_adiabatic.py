@@ -17,7 +17,7 @@ from lieavg.symbolic.averaged_model import averaged_model, model_name
 from lieavg.symbolic.lie import GG_PARAM_MAP, normalize
 from lieavg.symbolic.registry import model_key
 from lieavg.symbolic.series_convert import to_rational_series
-from lieavg.symbolic.symbols import Phi, delta, phi, theta
+from lieavg.symbolic.symbols import Phi, delta, phi, slow_rate, theta
 
 SQRT2 = math.sqrt(2.0)
 
@@ -35,9 +35,14 @@ def test_k0_is_the_frozen_normal_form():
 
 
 def test_k0_models_and_names_are_unchanged():
-    assert averaged.averaged_factors(4, gg=True, eps_order=0) == averaged.averaged_factors(
-        4, gg=True
-    )
+    """K = 0 keeps the frozen models and names; and the K = 2 factors, derived by the slowly
+    varying normalization with its extra parameters, reduce to the frozen ones when the orbit
+    stands still (every slow rate 0)."""
+    frozen = averaged.averaged_factors(4, gg=True)
+    assert averaged.averaged_factors(4, gg=True, eps_order=0) == frozen
+    still = {slow_rate(n, k): 0 for n in ("delta", "theta") for k in (1, 2)}
+    for slow, f in zip(averaged.averaged_factors(4, gg=True, eps_order=2), frozen, strict=True):
+        assert sp.expand(slow.subs(still) - f) == 0
     assert model_name(8, True, 0) == "averaged_n8_gg"
     assert model_name(8, True, 2) == "averaged_n8_gg_k2"
     assert model_key("averaged", 8, True, 0) == model_key("averaged", 8, True)
@@ -183,7 +188,7 @@ def test_the_study_rows_per_eps_order():
 
 def test_mean_action_drift_falls_with_the_eps_order():
     """J_mean_drift of one full run (j = 205, 0.05 year, 186 orbits): the (4, K) mean action
-    scatters less at K = 2 than at K = 0 (5x over a year, docs/results.md)."""
+    scatters less at K = 2 than at K = 0 (docs/results.md has the whole year)."""
     import lieavg
 
     drift = {}
