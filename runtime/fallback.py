@@ -1,9 +1,9 @@
 """Integration without a C compiler: the CasADi backend's rhs under scipy's DOP853.
 
-The same events as the generated integrator (Sigma crossings with the state and the quadrature
-integrands, the region-G guard, upward zero crossings of Phi) and the same ``Trajectory``, at a
-fraction of the speed. Used when no compiler is found; the piecewise model needs the compiler
-(its region switching is done in the generated C).
+The same events as the generated integrator (the model's recorded crossings, Sigma first, with
+the state and the quadrature integrands, the region-G guard, upward zero crossings of Phi) and
+the same ``Trajectory``, at a fraction of the speed. Used when no compiler is found; the
+piecewise model needs the compiler (its region switching is done in the generated C).
 """
 
 from __future__ import annotations
@@ -31,6 +31,8 @@ class FallbackIntegrator:
         self.ns, self.nq = len(m.states), len(quad)
         self._rhs = casadi_functions(aug)[f"{aug.name}_rhs"]
         self.guard = bool(m.guards)
+        self.crossings = tuple(c.name for c in m.crossings)
+        self._crossing_table = m.crossing_table()
         if reason:
             print(f"lieavg: {reason}; integrating {m.name} with the CasADi backend and scipy "
                   "(slower)", file=sys.stderr)  # fmt: skip
@@ -48,12 +50,16 @@ class FallbackIntegrator:
         def f(t, yy):
             return np.asarray(rhs(t, yy, p)).ravel()
 
-        ix, iy = self.state_names.index("x"), self.state_names.index("y")
+        def crossing(i: int, kind: int):
+            def g(t, yy):
+                return yy[i]
 
-        def sigma(t, yy):
-            return yy[ix]
+            g.direction = (0, -1, 1)[kind]  # the C kinds: 0 any, 1 downward, 2 upward
+            return g
 
-        events = [sigma]
+        table = self._crossing_table
+        events = [crossing(c["i"], c["kind"]) for c in table]
+        n_cross = len(table)
         if self.guard:
             alpha = p[self.param_names.index("alpha")]
 
@@ -73,24 +79,29 @@ class FallbackIntegrator:
         sol = solve_ivp(f, (t0, t1), y, method="DOP853", rtol=max(rtol, 2.3e-14), atol=atol,
                         events=events, t_eval=None if t_out is None else np.asarray(t_out),
                         dense_output=False)  # fmt: skip
-        rows = []
-        for t, yy in zip(sol.t_events[0], sol.y_events[0], strict=True):
-            if yy[iy] < 0:
-                dq = f(t, yy)[self.ns :]
-                rows.append([t, *yy, *dq])
-        records = np.array(rows).reshape(-1, 1 + ny + self.nq)
-        stop = "guard" if self.guard and any(len(sol.t_events[k]) for k in (1, 2)) else "done"
-        ups = sol.t_events[3] if self.guard else []
+        width = 1 + ny + self.nq
+        found = []
+        for k, c in enumerate(table):
+            rows = [[t, *yy, *f(t, yy)[self.ns :]]
+                    for t, yy in zip(sol.t_events[k], sol.y_events[k], strict=True)
+                    if c["where"] < 0 or c["sign"] * yy[c["where"]] > 0]  # fmt: skip
+            found.append(np.array(rows).reshape(-1, width))
+        records, others = found[0], dict(zip(self.crossings[1:], found[1:], strict=True))
+        stop = "done"
+        if self.guard and any(len(sol.t_events[n_cross + k]) for k in (0, 1)):
+            stop = "guard"
+        ups = sol.t_events[n_cross + 2] if self.guard else []
         extra = {
             "quad_first_up": np.full(self.nq, np.nan),
             "quad_last_up": np.full(self.nq, np.nan),
         }
         if len(ups):
-            extra["quad_first_up"] = sol.y_events[3][0][self.ns :]
-            extra["quad_last_up"] = sol.y_events[3][-1][self.ns :]
+            extra["quad_first_up"] = sol.y_events[n_cross + 2][0][self.ns :]
+            extra["quad_last_up"] = sol.y_events[n_cross + 2][-1][self.ns :]
         return Trajectory(
             model=self.model, state_names=self.state_names, quad_names=self.quad_names,
             t0=t0, t_end=float(sol.t[-1]), y_end=sol.y[:, -1].copy(), records=records,
+            event_records=others,
             samples=sol.y.T.copy() if t_out is not None else np.zeros((0, ny)),
             stop_reason=stop if sol.status >= 0 else "rhs_error", steps=int(len(sol.t) - 1),
             rejected=0, nfev=int(sol.nfev), phi_upcrossings=int(len(ups)),

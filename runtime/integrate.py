@@ -10,7 +10,7 @@ import numpy as np
 
 from lieavg.runtime import ccompile
 from lieavg.runtime.source_cache import cached_source, source_of
-from lieavg.runtime.trajectory import STOP_REASONS, Trajectory
+from lieavg.runtime.trajectory import STOP_REASONS, Trajectory, record_width, split_records
 
 # the default flags with -O3: its stage loops are faster than at -O2 (docs/taylor.md, decisions)
 INTEGRATOR_FLAGS = tuple("-O3" if f == "-O2" else f for f in ccompile.DEFAULT_FLAGS)
@@ -28,6 +28,7 @@ class Integrator:
         self.param_names = source.param_names
         self.quad_names = source.quad_names
         self.ns, self.nq = len(source.state_names), len(source.quad_names)
+        self.crossings = source.crossings
         lib = ctypes.CDLL(str(ccompile.compile_shared(source.sources, flags=INTEGRATOR_FLAGS)))
         fn = getattr(lib, f"lieavg_{self.model}_integrate")
         fn.restype = ctypes.c_int
@@ -60,8 +61,9 @@ class Integrator:
         y = np.zeros(self.ns + self.nq)
         y[: self.ns] = np.asarray(y0, dtype=float)
         if max_records is None:
-            max_records = 64 + int(abs(t1 - t0))  # at most one crossing per time unit
-        records = np.zeros((max_records, 1 + self.ns + 2 * self.nq))
+            # at most one crossing of each kind per time unit
+            max_records = (64 + int(abs(t1 - t0))) * len(self.crossings)
+        records = np.zeros((max_records, record_width(self.ns, self.nq, self.crossings)))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
         counts = np.zeros(8, dtype=np.int64)
@@ -69,6 +71,7 @@ class Integrator:
         opts = np.array([t0, t1, rtol, atol, h0, hmax, float(max_steps), float(max_records)])
         self._fn(opts, np.ascontiguousarray(p, dtype=np.float64), y, records.ravel(), t_out,
                  len(t_out), samples.ravel(), counts, times)  # fmt: skip
+        sigma, others = split_records(records[: counts[3]].copy(), self.crossings)
         return Trajectory(
             model=self.model,
             state_names=self.state_names,
@@ -76,7 +79,8 @@ class Integrator:
             t0=t0,
             t_end=float(times[0]),
             y_end=y,
-            records=records[: counts[3]].copy(),
+            records=sigma,
+            event_records=others,
             samples=samples[: len(t_out)].copy(),
             stop_reason=STOP_REASONS[int(counts[4])],
             steps=int(counts[0]),

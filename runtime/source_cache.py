@@ -36,7 +36,7 @@ def _read_source(path):
 
     try:
         fields = json.loads(path.read_text())
-        for name in ("state_names", "param_names", "quad_names"):
+        for name in ("state_names", "param_names", "quad_names", "crossings"):
             fields[name] = tuple(fields[name])
         return IntegratorSource(**fields)
     except (OSError, ValueError, TypeError):
@@ -67,7 +67,8 @@ def cached_source(m, kind: str = "dop853", build=None):
 
     key = sha256_text(
         kind, GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
-        [(r.name, r.index, r.lit, r.rhs, r.srp) for r in m.regions],
+        [(r.name, r.index, r.lit, r.rhs, r.srp, r.quadratures) for r in m.regions],
+        m.guards, m.quadratures, m.crossings,
         template_sources(None), _generator_code(),
     )  # fmt: skip
     path = _source_path(key)

@@ -16,7 +16,7 @@ from functools import cache
 import numpy as np
 
 from lieavg.runtime import ccompile, isa
-from lieavg.runtime.trajectory import STOP_REASONS, Trajectory
+from lieavg.runtime.trajectory import STOP_REASONS, Trajectory, record_width, split_records
 
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
@@ -99,6 +99,7 @@ class TaylorIntegrator:
         self.param_names = source.param_names
         self.quad_names = source.quad_names
         self.ns, self.nq = len(source.state_names), len(source.quad_names)
+        self.crossings = source.crossings
         self.real = real
         self._sfx = "" if real == "double" else "_ld"
         self._model_obj = model
@@ -169,7 +170,7 @@ class TaylorIntegrator:
         n = len(y0s)
         y = np.zeros((n, self.ns + self.nq))
         y[:, : self.ns] = y0s
-        nrec = 1 + self.ns + 2 * self.nq
+        nrec = record_width(self.ns, self.nq, self.crossings)
         records = np.zeros((n, max_records, nrec))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((n, max(len(t_out), 1), self.ns + self.nq))
@@ -184,6 +185,8 @@ class TaylorIntegrator:
         if rc != 0:
             raise MemoryError("the Taylor integrator could not allocate its workspace")
         p_order = order or self.order_for(rtol, atol)
+        split = [split_records(records[m, : counts[m, 3]].copy(), self.crossings)
+                 for m in range(n)]  # fmt: skip
         return [
             Trajectory(
                 model=self.model,
@@ -192,7 +195,8 @@ class TaylorIntegrator:
                 t0=t0,
                 t_end=float(times[m, 0]),
                 y_end=y[m].copy(),
-                records=records[m, : counts[m, 3]].copy(),
+                records=split[m][0],
+                event_records=split[m][1],
                 samples=samples[m, : len(t_out)].copy(),
                 stop_reason=STOP_REASONS[int(counts[m, 4])],
                 steps=int(counts[m, 0]),
@@ -234,7 +238,7 @@ class TaylorIntegrator:
         step comes from the coefficients). ``order`` overrides the order from the tolerance."""
         del h0
         if max_records is None:
-            max_records = 64 + int(abs(t1 - t0))
+            max_records = (64 + int(abs(t1 - t0))) * len(self.crossings)
         y0s = np.asarray(y0, dtype=float)[None, : self.ns]
         return self._call(self._fn, y0s, self._pvec(params), 0, t1, t0, rtol, atol, hmax,
                           max_steps, max_records, t_out, order)[0]  # fmt: skip
@@ -264,7 +268,7 @@ class TaylorIntegrator:
         y0s = np.ascontiguousarray(np.atleast_2d(np.asarray(y0s, dtype=float))[:, : self.ns])
         n = len(y0s)
         if max_records is None:
-            max_records = 64 + int(abs(t1 - t0))
+            max_records = (64 + int(abs(t1 - t0))) * len(self.crossings)
         if isinstance(params, np.ndarray) and params.ndim == 2:
             pm = np.ascontiguousarray(params, dtype=np.float64)
             if pm.shape != (n, len(self.param_names)):

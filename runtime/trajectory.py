@@ -33,6 +33,9 @@ class Trajectory:
     region_switches: int = 0
     final_region: int = 0
     extra: dict = field(default_factory=dict)
+    # the records of the model's other crossings (`model.OdeModel.crossings` after Sigma), by
+    # name, in the layout of `records`
+    event_records: dict[str, np.ndarray] = field(default_factory=dict)
 
     def state(self, name: str) -> float:
         return float(self.y_end[self.state_names.index(name)])
@@ -57,3 +60,19 @@ class Trajectory:
         if self.phi_upcrossings < 2:
             return float("nan")
         return 2 * np.pi * (self.phi_upcrossings - 1) / (self.t_last_up - self.t_first_up)
+
+
+def record_width(ns: int, nq: int, crossings: tuple[str, ...]) -> int:
+    """Columns of an integrator's record rows: t, state, quadratures, integrands, and the
+    crossing's index where the model records more than one."""
+    return 1 + ns + 2 * nq + (len(crossings) > 1)
+
+
+def split_records(rows: np.ndarray, crossings: tuple[str, ...]):
+    """An integrator's record rows by crossing: Sigma's (the first crossing) and a dict of the
+    others', each without the index column."""
+    if len(crossings) == 1:
+        return rows, {}
+    which, body = rows[:, -1], rows[:, :-1]
+    others = {name: body[which == k].copy() for k, name in enumerate(crossings) if k > 0}
+    return body[which == 0].copy(), others

@@ -24,7 +24,8 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, is_dataclass
+from dataclasses import fields as dataclass_fields
 
 import sympy as sp
 
@@ -46,6 +47,9 @@ def canonical_text(obj: object) -> str:
         return "{" + ",".join(f"{k}:{v}" for k, v in items) + "}"
     if isinstance(obj, list | tuple):
         return "[" + ",".join(canonical_text(v) for v in obj) + "]"
+    if is_dataclass(obj) and not isinstance(obj, type):
+        fields_ = {f.name: getattr(obj, f.name) for f in dataclass_fields(obj)}
+        return type(obj).__name__ + canonical_text(fields_)
     return json.dumps(obj, sort_keys=True)
 
 
@@ -424,3 +428,14 @@ def rounding_scale(expr: sp.Expr) -> sp.Expr:
     if isinstance(e, sp.Piecewise):
         return sp.Piecewise(*[(rounding_scale(v), c) for v, c in e.args])
     raise ValueError(f"rounding_scale: unsupported {type(e).__name__} in {e}")
+
+
+def crossing_context(m) -> list[dict]:
+    """The model's recorded crossings for the templates: its `crossing_table` with a
+    description for the generated file's header."""
+    rows = m.crossing_table()
+    for c, row in zip(m.crossings, rows, strict=True):
+        way = ("", ", upward", ", downward")[c.direction]
+        cond = f", {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
+        row["text"] = f"{{ {c.state} = 0{cond} }}{way}"
+    return rows

@@ -13,7 +13,7 @@ import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
 
 from . import __version__, model
-from .codegen_common import sha256_text
+from .codegen_common import crossing_context, sha256_text
 from .emit_c import emit_c_program, render
 from .sources import IntegratorSource
 
@@ -64,10 +64,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "piecewise": piecewise,
         "n_regions": len(m.regions),
         "region_lit": [[int(v) for v in r.lit] for r in m.regions],
-        "ix": names.index("x"),
-        "iy": names.index("y"),
-        "x_name": "x",
-        "y_name": "y",
+        "crossings": crossing_context(m),
         "guard": bool(m.guards),
         "iphi": names.index("phi") if full else -1,
         "ifreq": names.index("Phi") if full else -1,
@@ -90,6 +87,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         param_names=m.param_names,
         quad_names=tuple(quad),
         guard=bool(m.guards),
+        crossings=tuple(c.name for c in m.crossings),
         sources={f"lieavg_{m.name}_dop853.c": unit},
         input_hash=ctx["input_hash"],
     )

@@ -17,7 +17,7 @@ from collections.abc import Callable
 import sympy as sp
 
 from . import __version__, model
-from .codegen_common import sha256_text
+from .codegen_common import crossing_context, sha256_text
 from .emit_c import CPrinter, environment
 from .sources import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
@@ -377,6 +377,7 @@ def taylor_source(
     rhs0 = per_region(rhs_sets, lambda i, o: f"out[{i}] = (double)({code.operand(o, vs, ks)});")
     integrand = per_region(quad_sets, lambda q, o: f"dq[{q}] = {code.operand(o, vs, ks)};")
     sw_nodes = [o.node for o in d.outputs["switch"]] if regions else []
+    crossings = crossing_context(m)
     ctx = {
         "version": __version__,
         "model": m.name,
@@ -407,20 +408,19 @@ def taylor_source(
         "rhs0_code": rhs0,
         "with_coeffs": with_coeffs,
         "ops": sorted({nd.op for nd in d.nodes}),
-        "ix": names.index("x"),
-        "iy": names.index("y"),
-        "x_name": "x",
-        "y_name": "y",
+        "crossings": crossings,
+        "ev0": len(crossings),  # the guard's or the switching functions' first event slot
         "guard": guard,
         "iphi": names.index("phi") if guard else -1,
         "ifreq": names.index("Phi") if guard else -1,
         "guard_alpha_index": m.param_names.index("alpha") if guard else -1,
-        # slots whose polynomials are checked for events: x, then phi and Phi (guard)
-        "event_slots": [names.index("x")]
+        # slots whose polynomials are checked for events: the recorded crossings' states, then
+        # phi and Phi (guard) or the switching functions
+        "event_slots": [c["i"] for c in crossings]
         + ([names.index("phi"), names.index("Phi")] if guard else [])
         + sw_nodes,
         # 0 for the guard's slot (its events are at phi = +-alpha), 1 for events at zero
-        "event_at_zero": [1] + ([0, 1] if guard else []) + [1] * len(sw_nodes),
+        "event_at_zero": [1] * len(crossings) + ([0, 1] if guard else []) + [1] * len(sw_nodes),
         "alpha_const": code.kidx[alpha_sym] if guard else -1,
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))
@@ -432,6 +432,7 @@ def taylor_source(
         param_names=m.param_names,
         quad_names=tuple(quad),
         guard=guard,
+        crossings=tuple(c.name for c in m.crossings),
         sources={fname: text},
         input_hash=ctx["input_hash"],
     )

@@ -77,6 +77,25 @@ class Region:
 
 @cacheable
 @dataclass(frozen=True)
+class Crossing:
+    """An event the integrators record: state ``state`` crosses zero (``direction`` 0 either
+    way, 1 upward, -1 downward) where state ``where`` has the sign ``where_sign`` (0: anywhere).
+    Each integrator records the time, the state and the quadrature integrands there."""
+
+    name: str
+    state: str
+    direction: int = 0
+    where: str = ""
+    where_sign: int = 0
+
+
+# Sigma = {x = 0, y < 0}, the paper's Poincare section: every model's first crossing, whose
+# records are `Trajectory.records`
+SIGMA = Crossing("sigma", "x", 0, "y", -1)
+
+
+@cacheable
+@dataclass(frozen=True)
 class OdeModel:
     """x' = rhs(t, x, p) with named, ordered states and parameters."""
 
@@ -93,6 +112,9 @@ class OdeModel:
     # time integrals the integrators carry along (not error-controlled), for averages over a
     # run: {name: integrand}; a piecewise model's regions give their own integrands
     quadratures: dict[str, sp.Expr] = field(default_factory=dict)
+    # the recorded events, Sigma first; the terminal and counted ones (the G guard, the Phi
+    # upcrossings, the region switches) follow from guards, has_attitude and switching
+    crossings: tuple[Crossing, ...] = (SIGMA,)
 
     @property
     def has_attitude(self) -> bool:
@@ -106,6 +128,28 @@ class OdeModel:
     @property
     def param_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.params)
+
+    def crossing_table(self) -> list[dict]:
+        """The recorded crossings as every integrator reads them: ``i`` the state's index,
+        ``kind`` the sign change (0 any, 1 from > 0 to <= 0, 2 from < 0 to >= 0), ``where`` the
+        condition's state index (-1: none) and ``sign`` its sign. Checks the declaration."""
+        names, rows = self.state_names, []
+        if not self.crossings or len({c.name for c in self.crossings}) != len(self.crossings):
+            raise ValueError(f"{self.name}: crossings need distinct names, Sigma first")
+        for c in self.crossings:
+            if not c.name.isidentifier() or c.state not in names or c.direction not in (-1, 0, 1):
+                raise ValueError(f"{self.name}: bad crossing {c}")
+            if (
+                (c.where_sign == 0) != (c.where == "")
+                or c.where_sign not in (-1, 0, 1)
+                or (c.where and c.where not in names)
+            ):
+                raise ValueError(f"{self.name}: bad condition of crossing {c}")
+            rows.append({
+                "name": c.name, "i": names.index(c.state), "kind": (0, 2, 1)[c.direction],
+                "where": names.index(c.where) if c.where else -1, "sign": c.where_sign,
+            })  # fmt: skip
+        return rows
 
     def region(self, name: str) -> Region:
         for r in self.regions:

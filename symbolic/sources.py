@@ -17,3 +17,6 @@ class IntegratorSource:
     guard: bool
     sources: dict[str, str]
     input_hash: str
+    # the recorded crossings' names (Sigma first); with more than one, each record row ends
+    # with the index of its crossing
+    crossings: tuple[str, ...] = ("sigma",)
