@@ -152,13 +152,8 @@ def _symbols(model: OdeModel) -> tuple[ca.SX, ca.SX, ca.SX, dict[sp.Symbol, ca.S
     return t, xs, ps, mapping
 
 
-# Order of the Lie series behind the full models' J observable (the mean action of the
-# region-G attitude, with the gravity-gradient terms taken from the state).
-J_OBSERVABLE_ORDER = 4
-
-
 @cache
-def mean_action_expr(order: int = J_OBSERVABLE_ORDER, gg: bool = True) -> sp.Expr:
+def mean_action_expr(order: int, gg: bool = True) -> sp.Expr:
     """J(phi, Phi; x, y, lam): the series engine's mean-action map as a Cartesian expression.
 
     The map I_new = sum c_ab z^a zb^b (with z = Phi / sqrt 2 + i phi, I = sqrt 2 J) comes from
@@ -189,13 +184,14 @@ def mean_action_expr(order: int = J_OBSERVABLE_ORDER, gg: bool = True) -> sp.Exp
 
 
 def observable_exprs(model: OdeModel) -> dict[str, sp.Expr]:
-    """Kepler elements plus the model's own observables; full models also get J."""
+    """Kepler elements plus the model's own observables, and J where the model declares its
+    order (`OdeModel.mean_action_order`)."""
     from .symbols import vx, vy, x, y
 
     obs = dict(kepler_elements(x, y, vx, vy))
     obs.update(model.observables)
-    if "Phibar" in model.observables and "J" not in obs:
-        obs["J"] = mean_action_expr()
+    if model.mean_action_order and "J" not in obs:
+        obs["J"] = mean_action_expr(model.mean_action_order)
     return obs
 
 

@@ -41,18 +41,13 @@ def local_error_log(tol: float) -> float:
     return -q * (2 + 0.7 / (q - 1))
 
 
-def has_attitude(m: model.OdeModel) -> bool:
-    """Whether the attitude (phi, Phi) is a state (`model.OdeModel.has_attitude`)."""
-    return m.has_attitude
-
-
 def order_gain(m: model.OdeModel) -> float:
     """The default order's gain for a model: ORDER_GAIN where the attitude is a state, else 0
     (Jorba and Zou's order). Their p ~ ln(1/E) / 2 is the optimum when a step costs ~p^2. With
     the attitude, every step samples three event functions and a Phi upcrossing falls in every
     few: the step costs about linearly in p, whose optimum is higher. On the averaged model q
     was the fastest at the error it needs (measured: docs/taylor.md, decisions)."""
-    return ORDER_GAIN if has_attitude(m) else 0.0
+    return ORDER_GAIN if m.has_attitude else 0.0
 
 
 def taylor_order(tol: float, gain: float) -> int:

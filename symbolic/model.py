@@ -93,6 +93,10 @@ class Crossing:
 # records are `Trajectory.records`
 SIGMA = Crossing("sigma", "x", 0, "y", -1)
 
+# the full models' J observable: the region-G mean action to this order in the action, with the
+# gravity-gradient terms taken from the state
+MEAN_ACTION_ORDER = 4
+
 
 @cacheable
 @dataclass(frozen=True)
@@ -115,6 +119,9 @@ class OdeModel:
     # the recorded events, Sigma first; the terminal and counted ones (the G guard, the Phi
     # upcrossings, the region switches) follow from guards, has_attitude and switching
     crossings: tuple[Crossing, ...] = (SIGMA,)
+    # order N of the Lie series behind the J observable (the mean action of the attitude, from
+    # the state); 0: the model has none
+    mean_action_order: int = 0
 
     @property
     def has_attitude(self) -> bool:
@@ -267,6 +274,7 @@ def full_g() -> OdeModel:
         rhs=rhs,
         guards=(alpha - phi, alpha + phi),
         observables=observables(),
+        mean_action_order=MEAN_ACTION_ORDER,
         quadratures=full_quadratures(a_u, a_perp),
     )
 
@@ -313,6 +321,7 @@ def full_piecewise() -> OdeModel:
         regions=tuple(regions),
         switching=(s_plus, s_minus),
         observables=observables(),
+        mean_action_order=MEAN_ACTION_ORDER,
         quadratures=full_quadratures(*srp_factors_g()),  # the regions' own below
     )
 
