@@ -522,9 +522,8 @@ static R poly_at_d(const R *restrict c, int i, int l, int p, R tau, R *dv, R *sc
  * (see `crossings`; glo = g(lo) as the scan saw it): Newton's steps on the polynomial from the
  * secant point, bisection where a step would leave the bracket. Done when g is within its
  * rounding error (2 p eps (|off| + sum |x_k| tau^k), Horner's bound), with one more Newton
- * step, or when a step is below 2 eps h: 2.8 evaluations per Phi upcrossing, 2.0 per Sigma
- * crossing of the averaged model. (Stopping on the bracket's width instead, as regula falsi
- * must, took 12.7 per Phi upcrossing: near the root rounding makes g noisy.) */
+ * step, or when a step is below 2 eps h. (Not on the bracket's width, as regula falsi must
+ * stop: near the root rounding makes g noisy and the bracket shrinks slowly.) */
 static R refine_root(const R *restrict c, int i, int l, int p, R h, R off, R sgn, int kind,
                      R lo, R hi, R glo, R ghi)
 {
