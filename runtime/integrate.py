@@ -10,7 +10,14 @@ import numpy as np
 
 from lieavg.runtime import ccompile
 from lieavg.runtime.source_cache import cached_source, source_of
-from lieavg.runtime.trajectory import STOP_REASONS, Trajectory, record_width, split_records
+from lieavg.runtime.trajectory import (
+    STOP_REASONS,
+    Trajectory,
+    from_interface,
+    n_times,
+    record_width,
+)
+from lieavg.symbolic.sources import COUNTS, options
 
 # the default flags with -O3: its stage loops are faster than at -O2 (docs/taylor.md, decisions)
 INTEGRATOR_FLAGS = tuple("-O3" if f == "-O2" else f for f in ccompile.DEFAULT_FLAGS)
@@ -66,36 +73,17 @@ class Integrator:
         records = np.zeros((max_records, record_width(self.ns, self.nq, self.crossings)))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
-        counts = np.zeros(8, dtype=np.int64)
-        times = np.full(3 + 2 * self.nq, np.nan)
-        opts = np.array([t0, t1, rtol, atol, h0, hmax, float(max_steps), float(max_records)])
+        counts = np.zeros(len(COUNTS), dtype=np.int64)
+        times = np.full(n_times(self.nq), np.nan)
+        opts = np.array(options(t0=t0, t1=t1, rtol=rtol, atol=atol, h0=h0, hmax=hmax,
+                                max_steps=max_steps, max_records=max_records))  # fmt: skip
         self._fn(opts, np.ascontiguousarray(p, dtype=np.float64), y, records.ravel(), t_out,
                  len(t_out), samples.ravel(), counts, times)  # fmt: skip
-        sigma, others = split_records(records[: counts[3]].copy(), self.crossings)
-        return Trajectory(
-            model=self.model,
-            state_names=self.state_names,
-            quad_names=self.quad_names,
-            t0=t0,
-            t_end=float(times[0]),
-            y_end=y,
-            records=sigma,
-            event_records=others,
-            samples=samples[: len(t_out)].copy(),
-            stop_reason=STOP_REASONS[int(counts[4])],
-            steps=int(counts[0]),
-            rejected=int(counts[1]),
-            nfev=int(counts[2]),
-            phi_upcrossings=int(counts[5]),
-            t_first_up=float(times[1]),
-            t_last_up=float(times[2]),
-            region_switches=int(counts[6]),
-            final_region=int(counts[7]),
-            extra={
-                "quad_first_up": times[3 : 3 + self.nq].copy(),
-                "quad_last_up": times[3 + self.nq :].copy(),
-            },
-        )
+        return from_interface(
+            model=self.model, state_names=self.state_names, quad_names=self.quad_names,
+            crossings=self.crossings, t0=t0, y_end=y, records=records,
+            samples=samples[: len(t_out)].copy(), counts=counts, times=times,
+        )  # fmt: skip
 
 
 @cache

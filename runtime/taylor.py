@@ -16,7 +16,8 @@ from functools import cache
 import numpy as np
 
 from lieavg.runtime import ccompile, isa
-from lieavg.runtime.trajectory import STOP_REASONS, Trajectory, record_width, split_records
+from lieavg.runtime.trajectory import Trajectory, from_interface, n_times, record_width
+from lieavg.symbolic.sources import COUNTS, options
 
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _lptr = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
@@ -174,10 +175,10 @@ class TaylorIntegrator:
         records = np.zeros((n, max_records, nrec))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
         samples = np.zeros((n, max(len(t_out), 1), self.ns + self.nq))
-        counts = np.zeros((n, 8), dtype=np.int64)
-        times = np.full((n, 3 + 2 * self.nq), np.nan)
-        opts = np.array([t0, t1, rtol, atol, 0.0, hmax, float(max_steps), float(max_records),
-                         float(order or 0)])  # fmt: skip
+        counts = np.zeros((n, len(COUNTS)), dtype=np.int64)
+        times = np.full((n, n_times(self.nq)), np.nan)
+        opts = np.array(options(t0=t0, t1=t1, rtol=rtol, atol=atol, hmax=hmax, max_steps=max_steps,
+                                max_records=max_records, order=order or 0))  # fmt: skip
         rc = fn(opts, n, p, p_stride, y, records, t_out, len(t_out),
                 samples, counts, times)  # fmt: skip
         if rc == -2:
@@ -185,36 +186,21 @@ class TaylorIntegrator:
         if rc != 0:
             raise MemoryError("the Taylor integrator could not allocate its workspace")
         p_order = order or self.order_for(rtol, atol)
-        split = [split_records(records[m, : counts[m, 3]].copy(), self.crossings)
-                 for m in range(n)]  # fmt: skip
+        extra = {"integrator": "taylor", "order": min(p_order, self.max_order), "real": self.real}
         return [
-            Trajectory(
+            from_interface(
                 model=self.model,
                 state_names=self.state_names,
                 quad_names=self.quad_names,
+                crossings=self.crossings,
                 t0=t0,
-                t_end=float(times[m, 0]),
                 y_end=y[m].copy(),
-                records=split[m][0],
-                event_records=split[m][1],
+                records=records[m],
                 samples=samples[m, : len(t_out)].copy(),
-                stop_reason=STOP_REASONS[int(counts[m, 4])],
-                steps=int(counts[m, 0]),
-                rejected=0,
-                nfev=int(counts[m, 2]),
-                phi_upcrossings=int(counts[m, 5]),
-                t_first_up=float(times[m, 1]),
-                t_last_up=float(times[m, 2]),
-                region_switches=int(counts[m, 6]),
-                final_region=int(counts[m, 7]),
-                extra={
-                    "quad_first_up": times[m, 3 : 3 + self.nq].copy(),
-                    "quad_last_up": times[m, 3 + self.nq :].copy(),
-                    "integrator": "taylor",
-                    "order": min(p_order, self.max_order),
-                    "real": self.real,
-                },
-            )
+                counts=counts[m],
+                times=times[m],
+                extra=extra,
+            )  # fmt: skip
             for m in range(n)
         ]
 

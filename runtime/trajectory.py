@@ -7,8 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-STOP_REASONS = ("done", "guard", "max_steps", "step_underflow", "records_full", "rhs_error",
-                "nonfinite")  # fmt: skip
+from lieavg.symbolic.sources import COUNTS, STOP_REASONS, TIMES
+
+__all__ = ["STOP_REASONS", "Trajectory", "from_interface", "n_times", "record_width",
+           "split_records"]  # fmt: skip
 
 
 @dataclass
@@ -76,3 +78,42 @@ def split_records(rows: np.ndarray, crossings: tuple[str, ...]):
     which, body = rows[:, -1], rows[:, :-1]
     others = {name: body[which == k].copy() for k, name in enumerate(crossings) if k > 0}
     return body[which == 0].copy(), others
+
+
+def n_times(nq: int) -> int:
+    """Length of one trajectory's times array (`sources.TIMES`, then 2 nq quadratures)."""
+    return TIMES.index("quad") + 2 * nq
+
+
+def from_interface(*, model: str, state_names, quad_names, crossings, t0: float, y_end, records,
+                   samples, counts, times, extra: dict | None = None) -> Trajectory:  # fmt: skip
+    """One trajectory's result from the generated integrators' interface arrays (its rows of
+    records, counts and times, read by field: `sources.COUNTS`, `sources.TIMES`)."""
+    c = dict(zip(COUNTS, (int(v) for v in counts), strict=True))
+    q, nq = TIMES.index("quad"), len(quad_names)
+    sigma, others = split_records(records[: c["records"]].copy(), tuple(crossings))
+    return Trajectory(
+        model=model,
+        state_names=state_names,
+        quad_names=quad_names,
+        t0=t0,
+        t_end=float(times[TIMES.index("end")]),
+        y_end=y_end,
+        records=sigma,
+        event_records=others,
+        samples=samples,
+        stop_reason=STOP_REASONS[c["stop"]],
+        steps=c["steps"],
+        rejected=c["rejected"],
+        nfev=c["nfev"],
+        phi_upcrossings=c["phi_upcrossings"],
+        t_first_up=float(times[TIMES.index("first_up")]),
+        t_last_up=float(times[TIMES.index("last_up")]),
+        region_switches=c["region_switches"],
+        final_region=c["final_region"],
+        extra={
+            "quad_first_up": times[q : q + nq].copy(),
+            "quad_last_up": times[q + nq : q + 2 * nq].copy(),
+            **(extra or {}),
+        },  # fmt: skip
+    )

@@ -439,3 +439,27 @@ def crossing_context(m) -> list[dict]:
         cond = f", {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
         row["text"] = f"{{ {c.state} = 0{cond} }}{way}"
     return rows
+
+
+def _c_enum(prefix: str, names: tuple[str, ...], last: str = "") -> str:
+    """enum { PREFIX_NAME0 = 0, ... [, last] }; wrapped at 100 columns."""
+    items = [f"{prefix}{n.upper()} = {i}" for i, n in enumerate(names)] + ([last] if last else [])
+    lines, line = [], "enum {"
+    for k, item in enumerate(items):
+        piece = f" {item}" + ("," if k < len(items) - 1 else " };")
+        if len(line) + len(piece) > 100:
+            lines.append(line)
+            line = "      "
+        line += piece
+    return "\n".join(lines + [line])
+
+
+def interface_enums() -> str:
+    """The C enums of the integrators' interface arrays and stop reasons (`sources.OPTIONS`,
+    `COUNTS`, `TIMES`, `STOP_REASONS`), one text both integrator templates include."""
+    from .sources import COUNTS, OPTIONS, STOP_REASONS, TIMES
+
+    return "\n".join([
+        _c_enum("OPT_", OPTIONS, "N_OPTS"), _c_enum("COUNT_", COUNTS, "N_COUNTS"),
+        _c_enum("TIME_", TIMES), _c_enum("STOP_", STOP_REASONS),
+    ])  # fmt: skip

@@ -13,7 +13,7 @@ import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
 
 from . import __version__, model
-from .codegen_common import crossing_context, sha256_text
+from .codegen_common import crossing_context, interface_enums, sha256_text
 from .emit_c import emit_c_program, render
 from .sources import IntegratorSource
 
@@ -65,6 +65,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "n_regions": len(m.regions),
         "region_lit": [[int(v) for v in r.lit] for r in m.regions],
         "crossings": crossing_context(m),
+        "interface_enums": interface_enums(),
         "guard": bool(m.guards),
         "iphi": names.index("phi") if full else -1,
         "ifreq": names.index("Phi") if full else -1,

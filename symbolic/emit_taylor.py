@@ -17,7 +17,7 @@ from collections.abc import Callable
 import sympy as sp
 
 from . import __version__, model
-from .codegen_common import crossing_context, sha256_text
+from .codegen_common import crossing_context, interface_enums, sha256_text
 from .emit_c import CPrinter, environment
 from .sources import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
@@ -404,6 +404,7 @@ def taylor_source(
         "with_coeffs": with_coeffs,
         "ops": sorted({nd.op for nd in d.nodes}),
         "crossings": crossings,
+        "interface_enums": interface_enums(),
         "ev0": len(crossings),  # the guard's or the switching functions' first event slot
         "guard": guard,
         "iphi": names.index("phi") if guard else -1,

@@ -131,6 +131,13 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     ctx_values = dict(ctx)
     ctx_values["params"] = [(n, repr(float(v))) for n, v in setup["params"]]
     ctx_values["x0"] = [(n, repr(float(v))) for n, v in setup["x0"]]
+    from lieavg.runtime.trajectory import record_width
+    from lieavg.symbolic.codegen_common import interface_enums
+
+    ctx_values["interface_enums"] = interface_enums()
+    ctx_values["record_width"] = record_width(
+        len(model.states), len(model.quadratures), tuple(c.name for c in model.crossings)
+    )
     files["main.c"] = render("example_main.c.j2", **ctx_values).encode()
     # the runtime's adaptive DOP853 with events: one translation unit with the model inlined
     from lieavg.symbolic.emit_integrator import integrator_source
