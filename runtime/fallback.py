@@ -30,9 +30,10 @@ class FallbackIntegrator:
         self.quad_names = tuple(quad)
         self.ns, self.nq = len(m.states), len(quad)
         self._rhs = casadi_functions(aug)[f"{aug.name}_rhs"]
-        self.guard = bool(m.guards)
+        self.guard = m.guard is not None
         self.crossings = tuple(c.name for c in m.crossings)
         self._crossing_table = m.crossing_table()
+        self._guard, self._period = m.guard_table(), m.period_index()
         if reason:
             print(f"lieavg: {reason}; integrating {m.name} with the CasADi backend and scipy "
                   "(slower)", file=sys.stderr)  # fmt: skip
@@ -57,25 +58,24 @@ class FallbackIntegrator:
             g.direction = (0, -1, 1)[kind]  # the C kinds: 0 any, 1 downward, 2 upward
             return g
 
-        table = self._crossing_table
+        table, guard, period = self._crossing_table, self._guard, self._period
         events = [crossing(c["i"], c["kind"]) for c in table]
         n_cross = len(table)
-        if self.guard:
-            alpha = p[self.param_names.index("alpha")]
+        if guard:  # |state| = limit, from either side: terminal
+            limit, ig = p[guard["limit"]], guard["i"]
 
             def guard_hi(t, yy):
-                return alpha - yy[0]
+                return limit - yy[ig]
 
             def guard_lo(t, yy):
-                return alpha + yy[0]
-
-            def phi_up(t, yy):
-                return yy[1]
+                return limit + yy[ig]
 
             for g in (guard_hi, guard_lo):
                 g.terminal, g.direction = True, -1
-            phi_up.direction = 1
-            events += [guard_hi, guard_lo, phi_up]
+            events += [guard_hi, guard_lo]
+        i_up = len(events)  # the period's upward zero crossings
+        if period >= 0:
+            events.append(crossing(period, 2))
         sol = solve_ivp(f, (t0, t1), y, method="DOP853", rtol=max(rtol, 2.3e-14), atol=atol,
                         events=events, t_eval=None if t_out is None else np.asarray(t_out),
                         dense_output=False)  # fmt: skip
@@ -88,16 +88,16 @@ class FallbackIntegrator:
             found.append(np.array(rows).reshape(-1, width))
         records, others = found[0], dict(zip(self.crossings[1:], found[1:], strict=True))
         stop = "done"
-        if self.guard and any(len(sol.t_events[n_cross + k]) for k in (0, 1)):
+        if guard and any(len(sol.t_events[n_cross + k]) for k in (0, 1)):
             stop = "guard"
-        ups = sol.t_events[n_cross + 2] if self.guard else []
+        ups = sol.t_events[i_up] if period >= 0 else []
         extra = {
             "quad_first_up": np.full(self.nq, np.nan),
             "quad_last_up": np.full(self.nq, np.nan),
         }
         if len(ups):
-            extra["quad_first_up"] = sol.y_events[n_cross + 2][0][self.ns :]
-            extra["quad_last_up"] = sol.y_events[n_cross + 2][-1][self.ns :]
+            extra["quad_first_up"] = sol.y_events[i_up][0][self.ns :]
+            extra["quad_last_up"] = sol.y_events[i_up][-1][self.ns :]
         return Trajectory(
             model=self.model, state_names=self.state_names, quad_names=self.quad_names,
             t0=t0, t_end=float(sol.t[-1]), y_end=sol.y[:, -1].copy(), records=records,

@@ -68,7 +68,7 @@ def cached_source(m, kind: str = "dop853", build=None):
     key = sha256_text(
         kind, GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
         [(r.name, r.index, r.lit, r.rhs, r.srp, r.quadratures) for r in m.regions],
-        m.guards, m.quadratures, m.crossings,
+        m.guard, m.period, m.quadratures, m.crossings,
         template_sources(None), _generator_code(),
     )  # fmt: skip
     path = _source_path(key)

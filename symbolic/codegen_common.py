@@ -430,15 +430,18 @@ def rounding_scale(expr: sp.Expr) -> sp.Expr:
     raise ValueError(f"rounding_scale: unsupported {type(e).__name__} in {e}")
 
 
-def crossing_context(m) -> list[dict]:
-    """The model's recorded crossings for the templates: its `crossing_table` with a
-    description for the generated file's header."""
+def event_context(m) -> dict:
+    """The events the model declares, for the integrator templates: ``crossings`` (its
+    `crossing_table`, each with a description for the generated file's header), ``guard`` (its
+    `guard_table` or None), ``period`` (the counted state's index, -1: none) and
+    ``period_name``."""
     rows = m.crossing_table()
     for c, row in zip(m.crossings, rows, strict=True):
         way = ("", ", upward", ", downward")[c.direction]
         cond = f", {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
         row["text"] = f"{{ {c.state} = 0{cond} }}{way}"
-    return rows
+    return {"crossings": rows, "guard": m.guard_table(), "period": m.period_index(),
+            "period_name": m.period}  # fmt: skip
 
 
 def _c_enum(prefix: str, names: tuple[str, ...], last: str = "") -> str:

@@ -245,7 +245,7 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
 def event_indicators(model: OdeModel) -> list[tuple[str, str]]:
     """(variable name, description) of the Model Exchange event indicators, in order."""
     out = [("z_sigma", "x: Sigma's line; a crossing with y < 0 counts in n_sigma")]
-    if model.guards:
+    if model.guard is not None:
         out += [
             ("z_guard_plus", "alpha - phi: the G guard (the simulation ends at 0)"),
             ("z_guard_minus", "alpha + phi: the G guard (the simulation ends at 0)"),
@@ -327,7 +327,7 @@ def glue_source(
         "iy": states.index("y"),
         "ivx": states.index("vx"),
         "ivy": states.index("vy"),
-        "guard": bool(model.guards),
+        "guard": model.guard is not None,
         "piecewise": bool(model.regions),
         "iphi": states.index("phi") if model.has_attitude else -1,
         "iPhi": states.index("Phi") if model.has_attitude else -1,

@@ -13,7 +13,7 @@ import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
 
 from . import __version__, model
-from .codegen_common import crossing_context, interface_enums, sha256_text
+from .codegen_common import event_context, interface_enums, sha256_text
 from .emit_c import emit_c_program, render
 from .sources import IntegratorSource
 
@@ -48,7 +48,6 @@ def with_quadratures(m: model.OdeModel) -> tuple[dict[str, sp.Expr], model.OdeMo
 def integrator_source(m: model.OdeModel) -> IntegratorSource:
     """Render the integrator for ``m`` (full_g, full_piecewise or an averaged model)."""
     names = m.state_names
-    full = m.has_attitude
     piecewise = bool(m.regions)
     quad, aug = with_quadratures(m)
     emitted = emit_c_program(aug)
@@ -64,12 +63,8 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         "piecewise": piecewise,
         "n_regions": len(m.regions),
         "region_lit": [[int(v) for v in r.lit] for r in m.regions],
-        "crossings": crossing_context(m),
+        **event_context(m),
         "interface_enums": interface_enums(),
-        "guard": bool(m.guards),
-        "iphi": names.index("phi") if full else -1,
-        "ifreq": names.index("Phi") if full else -1,
-        "guard_alpha_index": m.param_names.index("alpha") if full else -1,
         "C": [_lit(v) for v in dp.C[:16]],
         "A": [[_lit(v) for v in row] for row in dp.A[:16, :16]],
         "B": [_lit(v) for v in dp.B],
@@ -87,7 +82,7 @@ def integrator_source(m: model.OdeModel) -> IntegratorSource:
         state_names=names,
         param_names=m.param_names,
         quad_names=tuple(quad),
-        guard=bool(m.guards),
+        guard=m.guard is not None,
         crossings=tuple(c.name for c in m.crossings),
         sources={f"lieavg_{m.name}_dop853.c": unit},
         input_hash=ctx["input_hash"],

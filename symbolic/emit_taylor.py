@@ -17,7 +17,7 @@ from collections.abc import Callable
 import sympy as sp
 
 from . import __version__, model
-from .codegen_common import crossing_context, interface_enums, sha256_text
+from .codegen_common import event_context, interface_enums, sha256_text
 from .emit_c import CPrinter, environment
 from .sources import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
@@ -299,8 +299,8 @@ class _Code:
 
 def model_for_taylor(m: model.OdeModel) -> tuple[dict[str, sp.Expr], bool]:
     """The quadratures the model declares (for the piecewise model its model-level ones, region
-    0's: each region gives its own) and whether it has the G guard."""
-    return dict(m.quadratures), bool(m.guards)
+    0's: each region gives its own) and whether it has a guard."""
+    return dict(m.quadratures), m.guard is not None
 
 
 def taylor_source(
@@ -317,9 +317,10 @@ def taylor_source(
     if not isinstance(lanes, int) or not 1 <= lanes <= 64:
         raise ValueError(f"lanes must be an integer in 1..64, got {lanes!r}")
     quad, guard = model_for_taylor(m)
-    alpha_sym = next((s for s in m.params if s.name == "alpha"), None)
-    # alpha itself is a constant of the decomposition when the guard needs it
-    extra = {"guard": [alpha_sym]} if guard else {}
+    events = event_context(m)
+    # the guard's limit (a parameter) is a constant of the decomposition
+    limit_sym = m.params[events["guard"]["limit"]] if guard else None
+    extra = {"guard": [limit_sym]} if guard else {}
     regions = sorted(m.regions, key=lambda r: r.index)
     if regions:  # all regions in one decomposition; each lane follows its own region
         outs = {"switch": list(m.switching)}
@@ -372,7 +373,20 @@ def taylor_source(
     rhs0 = per_region(rhs_sets, lambda i, o: f"out[{i}] = (double)({code.operand(o, vs, ks)});")
     integrand = per_region(quad_sets, lambda q, o: f"dq[{q}] = {code.operand(o, vs, ks)};")
     sw_nodes = [o.node for o in d.outputs["switch"]] if regions else []
-    crossings = crossing_context(m)
+    crossings = events["crossings"]
+    # the slots whose polynomials are checked for events, in this order: the recorded
+    # crossings' states, the guard's state, the period's state, the switching functions' nodes;
+    # at_zero 0 for the guard's (its events are at state = +-limit), 1 for events at zero
+    slot_of_event: list[tuple[int, int]] = [(c["i"], 1) for c in crossings]
+    slots = {"guard_slot": -1, "period_slot": -1}
+    if guard:
+        slots["guard_slot"] = len(slot_of_event)
+        slot_of_event.append((events["guard"]["i"], 0))
+    if events["period"] >= 0:
+        slots["period_slot"] = len(slot_of_event)
+        slot_of_event.append((events["period"], 1))
+    slots["sw_slot"] = len(slot_of_event)
+    slot_of_event += [(node, 1) for node in sw_nodes]
     ctx = {
         "version": __version__,
         "model": m.name,
@@ -403,21 +417,12 @@ def taylor_source(
         "rhs0_code": rhs0,
         "with_coeffs": with_coeffs,
         "ops": sorted({nd.op for nd in d.nodes}),
-        "crossings": crossings,
         "interface_enums": interface_enums(),
-        "ev0": len(crossings),  # the guard's or the switching functions' first event slot
-        "guard": guard,
-        "iphi": names.index("phi") if guard else -1,
-        "ifreq": names.index("Phi") if guard else -1,
-        "guard_alpha_index": m.param_names.index("alpha") if guard else -1,
-        # slots whose polynomials are checked for events: the recorded crossings' states, then
-        # phi and Phi (guard) or the switching functions
-        "event_slots": [c["i"] for c in crossings]
-        + ([names.index("phi"), names.index("Phi")] if guard else [])
-        + sw_nodes,
-        # 0 for the guard's slot (its events are at phi = +-alpha), 1 for events at zero
-        "event_at_zero": [1] * len(crossings) + ([0, 1] if guard else []) + [1] * len(sw_nodes),
-        "alpha_const": code.kidx[alpha_sym] if guard else -1,
+        **events,
+        **slots,
+        "event_slots": [i for i, _ in slot_of_event],
+        "event_at_zero": [z for _, z in slot_of_event],
+        "limit_const": code.kidx[limit_sym] if guard else -1,
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))
     text = environment(trim_blocks=False).get_template("taylor.c.j2").render(**ctx)

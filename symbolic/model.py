@@ -89,6 +89,16 @@ class Crossing:
     where_sign: int = 0
 
 
+@cacheable
+@dataclass(frozen=True)
+class Bound:
+    """A terminal event: the model holds while |state| < limit (a parameter); the integrators
+    stop where |state| reaches it (stop reason "guard")."""
+
+    state: str
+    limit: str
+
+
 # Sigma = {x = 0, y < 0}, the paper's Poincare section: every model's first crossing, whose
 # records are `Trajectory.records`
 SIGMA = Crossing("sigma", "x", 0, "y", -1)
@@ -111,14 +121,17 @@ class OdeModel:
     rhs: tuple[sp.Expr, ...]
     regions: tuple[Region, ...] = ()
     switching: tuple[sp.Expr, ...] = ()  # n+.u and n-.u: a panel is lit where positive
-    guards: tuple[sp.Expr, ...] = ()  # functions whose zero ends the model's validity
+    guard: Bound | None = None  # where the model ends its validity (region G: |phi| < alpha)
     observables: dict[str, sp.Expr] = field(default_factory=dict)
     # time integrals the integrators carry along (not error-controlled), for averages over a
     # run: {name: integrand}; a piecewise model's regions give their own integrands
     quadratures: dict[str, sp.Expr] = field(default_factory=dict)
-    # the recorded events, Sigma first; the terminal and counted ones (the G guard, the Phi
-    # upcrossings, the region switches) follow from guards, has_attitude and switching
+    # the events every integrator renders from this declaration: the recorded crossings
+    # (Sigma first), the terminal guard, the counted upward zero crossings of `period` (the
+    # attitude period: first and last time and the quadratures there) and the switching
+    # functions of the regions
     crossings: tuple[Crossing, ...] = (SIGMA,)
+    period: str = ""
     # order N of the Lie series behind the J observable (the mean action of the attitude, from
     # the state); 0: the model has none
     mean_action_order: int = 0
@@ -157,6 +170,23 @@ class OdeModel:
                 "where": names.index(c.where) if c.where else -1, "sign": c.where_sign,
             })  # fmt: skip
         return rows
+
+    def guard_table(self) -> dict | None:
+        """The guard as the integrators read it: ``i`` the state's index, ``limit`` the
+        parameter's; None without one."""
+        g = self.guard
+        if g is None:
+            return None
+        if g.state not in self.state_names or g.limit not in self.param_names:
+            raise ValueError(f"{self.name}: bad guard {g}")
+        return {"i": self.state_names.index(g.state), "limit": self.param_names.index(g.limit),
+                "state": g.state, "limit_name": g.limit}  # fmt: skip
+
+    def period_index(self) -> int:
+        """The index of the state whose upward zero crossings are counted, or -1."""
+        if self.period and self.period not in self.state_names:
+            raise ValueError(f"{self.name}: bad period state {self.period!r}")
+        return self.state_names.index(self.period) if self.period else -1
 
     def region(self, name: str) -> Region:
         for r in self.regions:
@@ -272,7 +302,8 @@ def full_g() -> OdeModel:
         states=FULL_STATES,
         params=FULL_G_PARAMS,
         rhs=rhs,
-        guards=(alpha - phi, alpha + phi),
+        guard=Bound("phi", "alpha"),
+        period="Phi",
         observables=observables(),
         mean_action_order=MEAN_ACTION_ORDER,
         quadratures=full_quadratures(a_u, a_perp),

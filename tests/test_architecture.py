@@ -84,6 +84,34 @@ def test_no_import_cycle_through_functions_either():
     assert not (c := _cycle(graph)), " -> ".join(c)
 
 
+# The symbolic half's stages along the data flow (docs/architecture.md): a module imports only
+# from its own stage or an earlier one, at import time or inside functions. The folder stays
+# flat (the stages are this table, not subpackages: docs/architecture.md, decisions).
+STAGES = [
+    # exact data and its storage: symbols, parameters, Poisson series, caches, sources
+    {"symbols", "parameters", "series", "trig", "files", "sources", "cache_codec",
+     "derived_cache"},
+    {"derivation", "scaling"},  # physics: torque and force from first principles, constants
+    {"model"},  # the model objects: what runs
+    {"series_convert", "lie", "adiabatic", "averaged", "series_numeric", "inversion"},
+    {"averaged_model", "baseline_model", "registry"},  # the averaged models and their names
+    {"codegen_common", "emit_c", "emit_integrator", "taylor_decompose", "emit_taylor",
+     "emit_casadi", "emit_fmu"},  # emitters
+]  # fmt: skip
+
+
+def test_the_symbolic_stages_import_only_earlier_ones():
+    mods = _modules()
+    stage = {m: k for k, names in enumerate(STAGES) for m in names}
+    symbolic = {n.rsplit(".", 1)[1]: n for n in mods if n.startswith("lieavg.symbolic.")}
+    assert set(symbolic) == set(stage), "every symbolic module has a stage (and only those)"
+    for short, name in symbolic.items():
+        for dep in _imports(name, mods[name], set(mods), everywhere=True):
+            if dep.startswith("lieavg.symbolic."):
+                d = dep.rsplit(".", 1)[1]
+                assert stage[d] <= stage[short], f"{short} (stage {stage[short]}) imports {d}"
+
+
 def test_the_symbolic_half_does_not_import_the_runtime():
     mods = _modules()
     for name, path in mods.items():

@@ -14,7 +14,7 @@ from lieavg.runtime.fallback import FallbackIntegrator
 from lieavg.runtime.integrate import Integrator, cached_source
 from lieavg.runtime.taylor import TaylorIntegrator
 from lieavg.symbolic import emit_taylor
-from lieavg.symbolic.model import Crossing, full_g
+from lieavg.symbolic.model import Bound, Crossing, full_g
 from lieavg.symbolic.parameters import SailParameters
 from lieavg.symbolic.scaling import constants
 
@@ -115,3 +115,32 @@ def test_bad_crossings_are_refused():
                 (Crossing("c", "x", 0, "y", 0),)):  # a condition without a sign  # fmt: skip
         with pytest.raises(ValueError, match="crossing"):
             replace(base, crossings=bad).crossing_table()
+
+
+def test_guard_and_period_are_declarations(setup):
+    """The guard and the counted period are the model's too: full_g with the guard moved to
+    |Phi| < alpha and no period stops where |Phi| reaches alpha and counts no upcrossing, in
+    every integrator."""
+    base, _, pars, _, _ = setup
+    m = replace(base, guard=Bound("Phi", "alpha"), period="")
+    p = SailParameters.from_degrees(45)
+    # |phi| stays below alpha = 0.785; the libration's |Phi| (~ sqrt 2 |phi|) reaches it
+    y0 = xp.full_initial_state(p, 0.7)
+    ends = []
+    tay = TaylorIntegrator(emit_taylor.taylor_source(m, lanes=1))
+    iP = m.state_names.index("Phi")
+    for integ in (Integrator(cached_source(m)), tay, FallbackIntegrator(m)):
+        tr = integ.run(y0, pars, 50.0)
+        assert tr.stop_reason == "guard" and tr.phi_upcrossings == 0
+        # on the guard to its root finder's accuracy: a time within 8 u (1 + t) times |Phi'|
+        # there, plus the dense output's rounding
+        rate = abs(tay.rhs(tr.y_end, pars)[iP])
+        bound = 8 * U * (1 + tr.t_end) * rate + gamma(16) * p.alpha
+        agree(abs(abs(tr.y_end[iP]) - p.alpha), bound, bound=bound,
+              why="root finder + rounding", label="|Phi| = alpha at the guard")  # fmt: skip
+        assert abs(tr.y_end[m.state_names.index("phi")]) < p.alpha
+        ends.append(tr.t_end)
+    # the same event in each: the integrators' global errors at tol 1e-12 over t_end ~ 1
+    # (1e-12 per unit time, |Phi'| of order 1) are far below the 1e-9 allowed here
+    agree(np.ptp(ends), 1e-9, bound=None, why="tol 1e-12 over one libration, |Phi'| ~ 1",
+          label="guard time across integrators")  # fmt: skip
