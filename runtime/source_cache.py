@@ -62,15 +62,12 @@ def cached_source(m, kind: str = "dop853", build=None):
     reuses a stale file.
     """
     from lieavg.symbolic import emit_integrator
-    from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_text
+    from lieavg.symbolic.codegen_common import GENERATOR_VERSION
     from lieavg.symbolic.emit_c import template_sources
+    from lieavg.symbolic.hashing import sha256_text
 
-    key = sha256_text(
-        kind, GENERATOR_VERSION, m.name, m.states, m.params, m.rhs, m.observables, m.switching,
-        [(r.name, r.index, r.lit, r.rhs, r.srp, r.quadratures) for r in m.regions],
-        m.guard, m.period, m.quadratures, m.crossings,
-        template_sources(None), _generator_code(),
-    )  # fmt: skip
+    key = sha256_text(kind, GENERATOR_VERSION, m.fingerprint(), template_sources(None),
+                      _generator_code())  # fmt: skip
     path = _source_path(key)
     src = _read_source(path)
     if src is None:

@@ -32,8 +32,8 @@ from .codegen_common import (
     cse_program,
     prepare,
     prune,
-    sha256_text,
 )
+from .hashing import sha256_text
 from .model import OdeModel
 
 

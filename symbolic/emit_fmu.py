@@ -21,9 +21,10 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 from . import __version__
-from .codegen_common import cse_program, sha256_text
+from .codegen_common import cse_program
 from .emit_c import CPrinter, render
 from .emit_integrator import integrator_source, with_quadratures
+from .hashing import sha256_text
 from .model import OdeModel
 from .scaling import physical_symbols, symbolic_constants
 

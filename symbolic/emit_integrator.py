@@ -13,8 +13,9 @@ import sympy as sp
 from scipy.integrate._ivp import dop853_coefficients as dp
 
 from . import __version__, model
-from .codegen_common import event_context, interface_enums, sha256_text
+from .codegen_common import event_context, interface_enums
 from .emit_c import emit_c_program, render
+from .hashing import sha256_text
 from .sources import IntegratorSource
 
 

@@ -17,8 +17,9 @@ from collections.abc import Callable
 import sympy as sp
 
 from . import __version__, model
-from .codegen_common import event_context, interface_enums, sha256_text
+from .codegen_common import event_context, interface_enums
 from .emit_c import CPrinter, environment
+from .hashing import sha256_text
 from .sources import IntegratorSource
 from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
 

@@ -24,6 +24,7 @@ import sympy as sp
 from .cache_codec import cacheable
 from .derivation import srp_factor, torque_coefficients
 from .derived_cache import disk_cached
+from .hashing import sha256_text
 from .symbols import (
     FULL_G_PARAMS,
     FULL_STATES,
@@ -170,6 +171,11 @@ class OdeModel:
                 "where": names.index(c.where) if c.where else -1, "sign": c.where_sign,
             })  # fmt: skip
         return rows
+
+    def fingerprint(self) -> str:
+        """sha256 of everything the model declares (equations, events, quadratures, names):
+        the caches of code generated from it key on this, so a change in any field is a miss."""
+        return sha256_text(self)
 
     def guard_table(self) -> dict | None:
         """The guard as the integrators read it: ``i`` the state's index, ``limit`` the

@@ -89,7 +89,7 @@ def test_no_import_cycle_through_functions_either():
 # flat (the stages are this table, not subpackages: docs/architecture.md, decisions).
 STAGES = [
     # exact data and its storage: symbols, parameters, Poisson series, caches, sources
-    {"symbols", "parameters", "series", "trig", "files", "sources", "cache_codec",
+    {"symbols", "parameters", "series", "trig", "files", "sources", "hashing", "cache_codec",
      "derived_cache"},
     {"derivation", "scaling"},  # physics: torque and force from first principles, constants
     {"model"},  # the model objects: what runs

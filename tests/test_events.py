@@ -144,3 +144,15 @@ def test_guard_and_period_are_declarations(setup):
     # (1e-12 per unit time, |Phi'| of order 1) are far below the 1e-9 allowed here
     agree(np.ptp(ends), 1e-9, bound=None, why="tol 1e-12 over one libration, |Phi'| ~ 1",
           label="guard time across integrators")  # fmt: skip
+
+
+def test_fingerprint_covers_every_declaration(setup):
+    """The generated-code caches key on the model's fingerprint: equal models share it, and a
+    change in any declaration (a crossing, the guard, the period, a quadrature) is a new key."""
+    base, m, *_ = setup
+    assert replace(base).fingerprint() == base.fingerprint()
+    changed = [m, replace(base, guard=Bound("Phi", "alpha")), replace(base, period=""),
+               replace(base, quadratures=dict(list(base.quadratures.items())[:-1])),
+               replace(base, mean_action_order=2)]  # fmt: skip
+    prints = {base.fingerprint(), *(c.fingerprint() for c in changed)}
+    assert len(prints) == 1 + len(changed)

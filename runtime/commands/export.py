@@ -107,8 +107,9 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
     """{filename: bytes} of the bundle."""
     import json
 
-    from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_bytes
+    from lieavg.symbolic.codegen_common import GENERATOR_VERSION
     from lieavg.symbolic.emit_c import emit_c, model_input_hash, render
+    from lieavg.symbolic.hashing import sha256_bytes
 
     files = {k: v.encode() for k, v in emit_c(model).items()}
     ctx = {

@@ -81,8 +81,9 @@ def models(orders: tuple[int, ...], gg: bool, full: bool = True, eps_order: int 
 
 def build_outputs(model_list: list, backend: str = "all") -> dict[str, bytes]:
     """{relative path: bytes} for every file, manifest.json included."""
-    from lieavg.symbolic.codegen_common import GENERATOR_VERSION, sha256_bytes
+    from lieavg.symbolic.codegen_common import GENERATOR_VERSION
     from lieavg.symbolic.emit_c import emit_c, model_input_hash
+    from lieavg.symbolic.hashing import sha256_bytes
 
     files: dict[str, bytes] = {}
     entries: dict[str, dict] = {}
@@ -171,7 +172,7 @@ def stale_files(out: Path, files: dict[str, bytes]) -> list[Path]:
     the earlier generation's: a relative path that stays inside ``out`` (no ``..``, no link
     out), a regular file, with the content hash the manifest recorded. Anything else a manifest
     names is left alone: a manifest is input, and may have been edited."""
-    from lieavg.symbolic.codegen_common import sha256_bytes
+    from lieavg.symbolic.hashing import sha256_bytes
 
     if not is_lieavg_output(out):
         return []
