@@ -206,13 +206,15 @@ def make_fig11(study: Study, alphas, js, out: Path) -> list[Path]:
 
 
 def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=None,
-              scheduler=None, integrator: str = "auto") -> list[Path]:  # fmt: skip
+              scheduler=None, integrator: str = "auto",
+              tol: float = 1e-12) -> list[Path]:  # fmt: skip
     from lieavg.runtime.studies import spread_indices
 
     out.mkdir(parents=True, exist_ok=True)
     if not (out / MARKER).exists():  # what lets a later reproduce write here again
         write_atomic(out / MARKER, json.dumps({"generator": "lieavg reproduce"}).encode())
-    study = Study(out, years=years, workers=workers, scheduler=scheduler, integrator=integrator)
+    study = Study(out, years=years, tol=tol, workers=workers, scheduler=scheduler,
+                  integrator=integrator)  # fmt: skip
     js = spread_indices(ics)
     todo = ["table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"] if what == "all" \
         else [what]  # fmt: skip

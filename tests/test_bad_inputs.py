@@ -40,6 +40,8 @@ CASES = [
     ([*FULL, "--out", ""], "--out"),
     (["reproduce", "table2", "--out", ""], "--out"),
     (["reproduce", "table2", "--out", "foreign"], "--out"),
+    (["reproduce", "fig8", "--tol", "0", "--out", "new"], "--tol"),
+    (["reproduce", "fig8", "--tol", "1", "--out", "new"], "--tol"),
 ]
 FMU = ["export", "--format", "fmu"]
 CASES += [  # the FMU export

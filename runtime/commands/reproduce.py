@@ -32,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="initial conditions per aperture, spread over j = 0..479 (8; paper 480)",
     )
     p.add_argument("--years", type=finite_float, default=1.0, help="span in years (1)")
+    p.add_argument("--tol", type=finite_float, default=1e-12,
+                   help="integration tolerance, rtol = atol (default 1e-12)")  # fmt: skip
     p.add_argument(
         "--alphas",
         type=alpha_list,
@@ -55,12 +57,13 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.ics <= 480:
         raise UsageError(f"--ics {args.ics} must be in 1..480")
     validate.years(args.years, maximum=10)
+    validate.tolerance(args.tol)
     validate.scheduler(args.scheduler)
     validate.out_folder(args.out, marker=(REPRODUCE_MARKER, "runs-*/manifest.json"),
                         force=args.force)  # fmt: skip
     paths = reproduce(args.what, Path(args.out), ics=args.ics, years=args.years,
                       alphas=args.alphas, scheduler=args.scheduler,
-                      integrator=args.integrator)  # fmt: skip
+                      integrator=args.integrator, tol=args.tol)  # fmt: skip
     for path in paths:
         print(path)
     return 0
