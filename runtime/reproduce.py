@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,12 @@ PRINTED = {  # Tables 2-3 as printed: c1, c2, c3, c4, eps, time unit [s]
            3.738547970136426e-6, 2.705424915355282e-2, 1.212025036217823e2),
 }  # fmt: skip
 ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
+# The tolerances the figures need (docs/results.md, "Tolerances of reproduce"): Fig. 10's
+# ensemble plots A_eff* and <Phibar> and |A_eff* - series| >= 7e-6, which tol 1e-9 moves by
+# less than 1e-7; Figs. 8 and 11 plot orbit elements and the differences of two runs down to
+# the first iterates (1e-10 and below), which need the tight tolerance.
+ENSEMBLE_TOL = 1e-9
+TIGHT_TOL = 1e-12
 MARKER = "lieavg-reproduce.json"  # says the folder is a reproduce output (it may be resumed)
 
 
@@ -207,7 +214,9 @@ def make_fig11(study: Study, alphas, js, out: Path) -> list[Path]:
 
 def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=None,
               scheduler=None, integrator: str = "auto",
-              tol: float = 1e-12) -> list[Path]:  # fmt: skip
+              tol: float = ENSEMBLE_TOL) -> list[Path]:  # fmt: skip
+    """Write the tables and figures ``what`` names (or all) into ``out``. ``tol`` is the Fig. 10
+    ensemble's tolerance; Figs. 8 and 11 run at min(tol, TIGHT_TOL)."""
     from lieavg.runtime.studies import spread_indices
 
     out.mkdir(parents=True, exist_ok=True)
@@ -215,6 +224,7 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
         write_atomic(out / MARKER, json.dumps({"generator": "lieavg reproduce"}).encode())
     study = Study(out, years=years, tol=tol, workers=workers, scheduler=scheduler,
                   integrator=integrator)  # fmt: skip
+    tight = replace(study, tol=min(tol, TIGHT_TOL))
     js = spread_indices(ics)
     todo = ["table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"] if what == "all" \
         else [what]  # fmt: skip
@@ -225,13 +235,13 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
         elif item == "fig6":
             paths += make_fig6(out)
         elif item == "fig8":
-            paths += make_fig8(study, alphas, out)
+            paths += make_fig8(tight, alphas, out)
         elif item == "fig9":
             paths += make_fig9(out)
         elif item == "fig10":
             paths += make_fig10(study, alphas, js, out)
         elif item == "fig11":
-            paths += make_fig11(study, alphas, js, out)
+            paths += make_fig11(tight, alphas, js, out)
     return paths
 
 

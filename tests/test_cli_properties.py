@@ -50,7 +50,7 @@ TAKES = {
     "compare": ["--alpha", "--eta", "--d", "--years", "--tol", "--ics", "--case"],
     "export": ["--alpha", "--eta", "--d", "--order", "--J", "--case"],
     "demo": ["--alpha", "--years", "--j", "--case"],
-    "reproduce": ["--years", "--ics"],
+    "reproduce": ["--years", "--ics", "--tol"],
     "series": ["--order"],
     "generate": ["--order"],
     "case": ["--case"],
