@@ -29,11 +29,11 @@ PRINTED = {  # Tables 2-3 as printed: c1, c2, c3, c4, eps, time unit [s]
            3.738547970136426e-6, 2.705424915355282e-2, 1.212025036217823e2),
 }  # fmt: skip
 ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
-# The tolerances the figures need (docs/results.md, "Tolerances of reproduce"): Fig. 10's
-# ensemble plots A_eff* and <Phibar> and |A_eff* - series| >= 7e-6, which tol 1e-9 moves by
-# less than 1e-7; Figs. 8 and 11 plot orbit elements and the differences of two runs down to
-# the first iterates (1e-10 and below), which need the tight tolerance.
-ENSEMBLE_TOL = 1e-9
+# The tolerances the figures need (docs/results.md, "Tolerances of reproduce"). Fig. 10's
+# ensemble: 1e-12, because its runs near the commensurabilities amplify the integration error
+# (a looser tolerance moves their A_eff* visibly); Figs. 8 and 11 plot orbit elements and the
+# differences of two runs down to the first iterates, and never run looser than TIGHT_TOL.
+ENSEMBLE_TOL = 1e-12
 TIGHT_TOL = 1e-12
 MARKER = "lieavg-reproduce.json"  # says the folder is a reproduce output (it may be resumed)
 

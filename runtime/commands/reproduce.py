@@ -34,8 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--years", type=finite_float, default=1.0, help="span in years (1)")
     p.add_argument("--tol", type=finite_float, default=ENSEMBLE_TOL,
-                   help="tolerance (rtol = atol) of the Fig. 10 ensemble (default 1e-9, what its "
-                        "data need); Figs. 8 and 11 run at min(tol, 1e-12)")  # fmt: skip
+                   help="tolerance (rtol = atol) of the Fig. 10 ensemble (default 1e-12); Figs. 8 "
+                        "and 11 run at min(tol, 1e-12)")  # fmt: skip
     p.add_argument(
         "--alphas",
         type=alpha_list,
