@@ -16,6 +16,18 @@ from scipy.integrate import solve_ivp
 from lieavg.runtime.trajectory import Trajectory
 
 
+class _Event:
+    """A scipy event function offset + sign * y[i], with its direction and terminal flag."""
+
+    def __init__(self, i: int, direction: int, *, terminal: bool = False, offset: float = 0.0,
+                 sign: float = 1.0) -> None:  # fmt: skip
+        self.i, self.direction, self.terminal = i, direction, terminal
+        self.offset, self.sign = offset, sign
+
+    def __call__(self, t, yy) -> float:
+        return self.offset + self.sign * yy[self.i]
+
+
 class FallbackIntegrator:
     def __init__(self, m, reason: str = ""):
         from lieavg.symbolic.emit_casadi import casadi_functions
@@ -51,31 +63,16 @@ class FallbackIntegrator:
         def f(t, yy):
             return np.asarray(rhs(t, yy, p)).ravel()
 
-        def crossing(i: int, kind: int):
-            def g(t, yy):
-                return yy[i]
-
-            g.direction = (0, -1, 1)[kind]  # the C kinds: 0 any, 1 downward, 2 upward
-            return g
-
         table, guard, period = self._crossing_table, self._guard, self._period
-        events = [crossing(c["i"], c["kind"]) for c in table]
+        # the C kinds of sign change: 0 any, 1 downward, 2 upward
+        events = [_Event(c["i"], (0, -1, 1)[c["kind"]]) for c in table]
         n_cross = len(table)
-        if guard:  # |state| = limit, from either side: terminal
-            limit, ig = p[guard["limit"]], guard["i"]
-
-            def guard_hi(t, yy):
-                return limit - yy[ig]
-
-            def guard_lo(t, yy):
-                return limit + yy[ig]
-
-            for g in (guard_hi, guard_lo):
-                g.terminal, g.direction = True, -1
-            events += [guard_hi, guard_lo]
+        if guard:  # limit -+ state reaches 0 from above (|state| = limit): terminal
+            limit, ig = float(p[guard["limit"]]), guard["i"]
+            events += [_Event(ig, -1, terminal=True, offset=limit, sign=s) for s in (-1.0, 1.0)]
         i_up = len(events)  # the period's upward zero crossings
         if period >= 0:
-            events.append(crossing(period, 2))
+            events.append(_Event(period, 1))
         sol = solve_ivp(f, (t0, t1), y, method="DOP853", rtol=max(rtol, 2.3e-14), atol=atol,
                         events=events, t_eval=None if t_out is None else np.asarray(t_out),
                         dense_output=False)  # fmt: skip

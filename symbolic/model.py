@@ -156,7 +156,7 @@ class OdeModel:
         condition's state index (-1: none) and ``sign`` its sign. Checks the declaration."""
         names, rows = self.state_names, []
         if not self.crossings or len({c.name for c in self.crossings}) != len(self.crossings):
-            raise ValueError(f"{self.name}: crossings need distinct names, Sigma first")
+            raise ValueError(f"{self.name}: crossings need one at least, with distinct names")
         for c in self.crossings:
             if not c.name.isidentifier() or c.state not in names or c.direction not in (-1, 0, 1):
                 raise ValueError(f"{self.name}: bad crossing {c}")
