@@ -55,12 +55,14 @@ def main() -> None:
     pars = xp.model_parameters(p, c, gravity_gradient=True)
     t1 = args.years * xp.year_fast(c)
     start = time.perf_counter()
-    probe = integrator("full_g").run(xp.full_initial_state(p, xp.phi0_of_index(args.j, p.alpha)),
-                                     pars, t1)  # fmt: skip
+    # the orbital period from a short probe (a few orbits at the default span), for the sampling
+    y0 = xp.full_initial_state(p, xp.phi0_of_index(args.j, p.alpha))
+    probe = integrator("full_g").run(y0, pars, t1 / 50)
+    if len(probe.records) < 2:  # a short --years: probe the whole span
+        probe = integrator("full_g").run(y0, pars, t1)
     orbit = float(np.diff(probe.records[:, 0]).mean())
     t_out = np.linspace(0.0, t1, int(t1 / orbit * SAMPLES_PER_ORBIT))
-    tr = integrator("full_g").run(xp.full_initial_state(p, xp.phi0_of_index(args.j, p.alpha)),
-                                  pars, t1, t_out=t_out)  # fmt: skip
+    tr = integrator("full_g").run(y0, pars, t1, t_out=t_out)
     ts = tr.records[:, 0]
     rows = {}
     for K in range(4):

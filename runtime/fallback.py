@@ -42,7 +42,6 @@ class FallbackIntegrator:
         self.quad_names = tuple(quad)
         self.ns, self.nq = len(m.states), len(quad)
         self._rhs = casadi_functions(aug)[f"{aug.name}_rhs"]
-        self.guard = m.guard is not None
         self.crossings = tuple(c.name for c in m.crossings)
         self._crossing_table = m.crossing_table()
         self._guard, self._period = m.guard_table(), m.period_index()

@@ -39,7 +39,7 @@ def _read_source(path):
         for name in ("state_names", "param_names", "quad_names", "crossings"):
             fields[name] = tuple(fields[name])
         return IntegratorSource(**fields)
-    except (OSError, ValueError, TypeError):
+    except (OSError, ValueError, TypeError, KeyError):  # a damaged file: built again
         return None
 
 

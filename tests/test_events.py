@@ -126,10 +126,11 @@ def test_guard_and_period_are_declarations(setup):
     p = SailParameters.from_degrees(45)
     # |phi| stays below alpha = 0.785; the libration's |Phi| (~ sqrt 2 |phi|) reaches it
     y0 = xp.full_initial_state(p, 0.7)
-    ends = []
+    ends, self_errors = [], []
     tay = TaylorIntegrator(emit_taylor.taylor_source(m, lanes=1))
     iP = m.state_names.index("Phi")
-    for integ in (Integrator(cached_source(m)), tay, FallbackIntegrator(m)):
+    for integ, tight in ((Integrator(cached_source(m)), 1e-14), (tay, 1e-14),
+                         (FallbackIntegrator(m), 2.3e-14)):  # fmt: skip
         tr = integ.run(y0, pars, 50.0)
         assert tr.stop_reason == "guard" and tr.phi_upcrossings == 0
         # on the guard to its root finder's accuracy: a time within 8 u (1 + t) times |Phi'|
@@ -140,9 +141,13 @@ def test_guard_and_period_are_declarations(setup):
               why="root finder + rounding", label="|Phi| = alpha at the guard")  # fmt: skip
         assert abs(tr.y_end[m.state_names.index("phi")]) < p.alpha
         ends.append(tr.t_end)
-    # the same event in each: the integrators' global errors at tol 1e-12 over t_end ~ 1
-    # (1e-12 per unit time, |Phi'| of order 1) are far below the 1e-9 allowed here
-    agree(np.ptp(ends), 1e-9, bound=None, why="tol 1e-12 over one libration, |Phi'| ~ 1",
+        # each integrator's own error in the guard time: against itself at tol / 100
+        self_errors.append(abs(tr.t_end - integ.run(y0, pars, 50.0, rtol=tight, atol=tight).t_end))
+    # the same event in each: to the sum of the two largest self errors, plus the root finders'
+    # time accuracy 8 u (1 + t) each
+    errs = sorted(self_errors)
+    bound = errs[-1] + errs[-2] + 16 * U * (1 + max(ends))
+    agree(np.ptp(ends), 10 * bound, bound=bound, why="each integrator vs itself at tol/100",
           label="guard time across integrators")  # fmt: skip
 
 
