@@ -21,7 +21,13 @@ from collections.abc import Callable, Sequence
 
 import sympy as sp
 
-from .model import OdeModel, radius, slow_rate_substitution, slow_substitution
+from .model import (
+    OdeModel,
+    radius,
+    slow_definitions,
+    slow_rate_substitution,
+    slow_substitution,
+)
 from .series_numeric import check_eps_order
 from .symbols import (
     AVERAGED_STATES,
@@ -29,13 +35,16 @@ from .symbols import (
     J,
     alpha,
     c2,
+    c2t,
     c3,
     c4,
     eps,
     eta,
     lam,
     nsun,
+    s2t,
     tau,
+    theta,
     vx,
     vy,
     x,
@@ -43,6 +52,10 @@ from .symbols import (
 )
 
 AVERAGED_PARAMS = (alpha, eta, eps, c2, c3, c4, nsun, J)
+
+# the averaged factors as named intermediates of the eps-order models
+A_EFF = sp.Symbol("A_eff", real=True)
+A_PERP = sp.Symbol("A_perp", real=True)
 
 FactorSource = Callable[[int, bool], tuple[sp.Expr, sp.Expr]]
 
@@ -77,9 +90,14 @@ def averaged_model(
     extra = {s for e in (A_eff, A_perp) for s in e.free_symbols} - allowed
     if extra:
         raise ValueError(f"averaged factors depend on unexpected symbols {sorted(map(str, extra))}")
-    if eps_order:  # one coefficient per slow monomial, so that each is emitted once
-        A_eff, A_perp = (by_slow_monomial(e, tuple(sub)) for e in (A_eff, A_perp))
-    if gg:
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
+    if eps_order:  # the slow quantities and the factors as named intermediates
+        slow_defs = slow_definitions(eps_order)
+        slow = tuple(s for s, _ in slow_defs)
+        factors_in_slow = [by_slow_monomial(in_slow_symbols(e), slow) for e in (A_eff, A_perp)]
+        definitions = (*slow_defs, *zip((A_EFF, A_PERP), factors_in_slow, strict=True))
+        A_eff, A_perp = A_EFF, A_PERP
+    elif gg:
         A_eff, A_perp = A_eff.subs(sub), A_perp.subs(sub)
     r = radius()
     rhs = (
@@ -95,9 +113,9 @@ def averaged_model(
 
         phibar = full_observables()["Phibar"]
         mean_phibar = averaged.averaged_observable(phibar, order, gg, eps_order=eps_order)
-        observables["Phibar"] = mean_phibar.subs(sub) if gg else mean_phibar
+        observables["Phibar"] = slow_form(mean_phibar, gg, eps_order)
     if frequency is not None:
-        observables["frequency"] = frequency.subs(sub) if gg else frequency
+        observables["frequency"] = slow_form(frequency, gg, eps_order)
     return OdeModel(
         name=model_name(order, gg, eps_order),
         description=(
@@ -111,7 +129,26 @@ def averaged_model(
         params=AVERAGED_PARAMS,
         rhs=rhs,
         observables=observables,
+        definitions=definitions,
     )
+
+
+def in_slow_symbols(expr: sp.Expr) -> sp.Expr:
+    """A series' averaged quantity with cos 2 theta, sin 2 theta as the symbols c2t, s2t (the
+    only form in which theta enters them)."""
+    out = expr.xreplace({sp.cos(2 * theta): c2t, sp.sin(2 * theta): s2t})
+    if theta in out.free_symbols:
+        raise ValueError("theta enters an averaged quantity other than as cos 2theta, sin 2theta")
+    return out
+
+
+def slow_form(expr: sp.Expr, gg: bool, eps_order: int) -> sp.Expr:
+    """An averaged observable in the model's terms: in the slow symbols (`slow_definitions`)
+    with eps_order K > 0, in the state with gg alone."""
+    if eps_order:
+        return in_slow_symbols(expr)
+    sub = slow_substitution()
+    return expr.subs(sub) if gg else expr
 
 
 def by_slow_monomial(expr: sp.Expr, slow: tuple[sp.Symbol, ...]) -> sp.Expr:

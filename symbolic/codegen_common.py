@@ -335,6 +335,29 @@ def prepare(
     return Prepared(states, params, cache=cache, state=list(new_defs), outputs=outputs)
 
 
+def prepare_defined(
+    exprs: Sequence[sp.Expr],
+    states: Sequence[sp.Symbol],
+    params: Sequence[sp.Symbol],
+    definitions: Sequence[tuple[sp.Symbol, sp.Expr]],
+    *,
+    cache: list[tuple[sp.Symbol, sp.Expr]],
+) -> Prepared:
+    """`prepare` for expressions in the states, the parameters and named intermediates
+    (``definitions``: (symbol, expression in the states and parameters), in order). Each
+    intermediate is one value of the program and a generator of the output polynomials, where
+    expanding it into every output would multiply their terms."""
+    atoms = _Atoms(states, params)
+    head: list[tuple[sp.Symbol, sp.Expr]] = []
+    for sym, e in definitions:
+        p = prepare([e], states, params, atoms=atoms, cache=cache)
+        head += p.state + [(sym, p.outputs[0])]
+        atoms.defs.append((sym, p.outputs[0]))
+    body = prepare(exprs, states, params, atoms=atoms, cache=cache)
+    return Prepared(tuple(states), tuple(params), cache=cache, state=head + body.state,
+                    outputs=body.outputs)  # fmt: skip
+
+
 def cse_program(
     defs: Sequence[tuple[sp.Symbol, sp.Expr]],
     outputs: Sequence[sp.Expr],

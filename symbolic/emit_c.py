@@ -31,6 +31,7 @@ from .codegen_common import (
     Prepared,
     cse_program,
     prepare,
+    prepare_defined,
     prune,
 )
 from .hashing import sha256_text
@@ -184,12 +185,58 @@ def model_input_hash(model: OdeModel, extra: object = None) -> str:
         sorted(model.observables.items()),
         extra,
         template_sources(),
+        *([model.definitions] if model.definitions else []),  # the hashes of the others stay
     )
 
 
 def jacobian(rhs: Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> list[sp.Expr]:
     """Row-major entries of d rhs / d states (SymPy's Matrix.jacobian)."""
     return list(sp.Matrix(list(rhs)).jacobian(list(states)))
+
+
+def defined_jacobian(
+    model: OdeModel,
+) -> tuple[list[sp.Expr], tuple[tuple[sp.Symbol, sp.Expr], ...]]:
+    """Row-major d rhs / d states of a model with definitions, forward through them: the
+    entries, and the definitions extended by each one's partial derivatives d<s>_d<u> in the
+    earlier definitions u and its total derivatives d<s>_d<state> (the chain rule, each partial
+    a value of the program once, not expanded into every entry)."""
+    out: list[tuple[sp.Symbol, sp.Expr]] = []
+    total: dict[tuple[sp.Symbol, sp.Symbol], sp.Expr] = {}  # (definition, state) -> derivative
+    defined = [s for s, _ in model.definitions]
+    for k, (s, e) in enumerate(model.definitions):
+        out.append((s, e))
+        partials = []
+        for u in defined[:k]:
+            if (pe := sp.diff(e, u)) != 0:
+                if not (pe.is_Number or pe.is_Symbol):
+                    out.append((sym := sp.Symbol(f"d{s.name}_d{u.name}", real=True), pe))
+                    pe = sym
+                partials.append((u, pe))
+        for q in model.states:
+            d = sp.diff(e, q) + sum((pe * total[u, q] for u, pe in partials if (u, q) in total),
+                                    sp.S.Zero)  # fmt: skip
+            if d != 0:
+                out.append((sym := sp.Symbol(f"d{s.name}_d{q.name}", real=True), d))
+                total[s, q] = sym
+    entries = [
+        sp.diff(f, q) + sum((sp.diff(f, s) * total[s, q] for s in defined if (s, q) in total),
+                            sp.S.Zero)
+        for f in model.rhs for q in model.states
+    ]  # fmt: skip
+    return entries, tuple(out)
+
+
+def _rhs_programs(model: OdeModel, cache: list) -> tuple[Prepared, Prepared]:
+    """The rhs and Jacobian programs; a model's definitions are computed once each."""
+    if not model.definitions:
+        rp = prepare(model.rhs, model.states, model.params, cache=cache)
+        jp = prepare(jacobian(model.rhs, model.states), model.states, model.params, cache=cache)
+        return rp, jp
+    st, pa = model.states, model.params
+    rp = prepare_defined(model.rhs, st, pa, model.definitions, cache=cache)
+    entries, defs = defined_jacobian(model)
+    return rp, prepare_defined(entries, st, pa, defs, cache=cache)
 
 
 @dataclass(frozen=True)
@@ -212,6 +259,8 @@ def emit_c_program(model: OdeModel, *, comment: str = "", extra_hash: object = N
     n = len(model.states)
     cache: list[tuple[sp.Symbol, sp.Expr]] = []
     piecewise = bool(model.regions)
+    if piecewise and model.definitions:
+        raise ValueError(f"{model.name}: definitions in a piecewise model are not supported")
     region_blocks = []
     if piecewise:
         for r in model.regions:
@@ -231,8 +280,7 @@ def emit_c_program(model: OdeModel, *, comment: str = "", extra_hash: object = N
         rhs_body: list[str] = []
         jac_body: list[str] = []
     else:
-        rp = prepare(model.rhs, model.states, model.params, cache=cache)
-        jp = prepare(jacobian(model.rhs, model.states), model.states, model.params, cache=cache)
+        rp, jp = _rhs_programs(model, cache)
         rhs_body = _body(rp, rp.outputs, "dxdt", zero_fill=True)
         jac_body = _body(jp, jp.outputs, "jac_out", zero_fill=False)
         switching = []

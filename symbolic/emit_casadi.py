@@ -199,6 +199,8 @@ def casadi_functions(model: OdeModel) -> dict[str, ca.Function]:
     """{'<model>_rhs', '<model>_jac', '<model>_obs'}: casadi.Function(t, x, p) of the model."""
     t, xs, ps, mapping = _symbols(model)
     tr = CasadiTranslator(mapping)
+    for sym, e in model.definitions:  # each named intermediate once in the graph
+        tr.mapping[sym] = tr(e)
     dxdt = ca.vertcat(*[tr(e) for e in model.rhs])
     names_in = ["t", "x", "p"]
     outs = [dxdt]

@@ -318,6 +318,7 @@ def taylor_source(
     if not isinstance(lanes, int) or not 1 <= lanes <= 64:
         raise ValueError(f"lanes must be an integer in 1..64, got {lanes!r}")
     quad, guard = model_for_taylor(m)
+    quad = {k: m.closed(e) for k, e in quad.items()}
     events = event_context(m)
     # the guard's limit (a parameter) is a constant of the decomposition
     limit_sym = m.params[events["guard"]["limit"]] if guard else None
@@ -336,7 +337,8 @@ def taylor_source(
         if any(o.is_const for o in d.outputs["switch"]):
             raise ValueError("switching functions must depend on the state")
     else:
-        d = decompose(m.states, m.params, m.rhs, {"quad": list(quad.values()), **extra})
+        rhs = [m.closed(e) for e in m.rhs]  # the decomposition shares what SymPy shares
+        d = decompose(m.states, m.params, rhs, {"quad": list(quad.values()), **extra})
         rhs_sets, quad_sets = [d.rhs], [d.outputs["quad"]]
     code = _Code(d, rhs_sets, quad_sets)
     names = m.state_names

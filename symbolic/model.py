@@ -32,6 +32,7 @@ from .symbols import (
     Phi,
     alpha,
     c2,
+    c2t,
     c3,
     c4,
     delta,
@@ -39,6 +40,7 @@ from .symbols import (
     lam,
     nsun,
     phi,
+    s2t,
     slow_rate,
     t,
     theta,
@@ -136,6 +138,30 @@ class OdeModel:
     # order N of the Lie series behind the J observable (the mean action of the attitude, from
     # the state); 0: the model has none
     mean_action_order: int = 0
+    # named intermediate quantities, in order: (symbol, its expression in the states, the
+    # parameters and the earlier definitions). rhs, observables and quadratures may use the
+    # symbols; emit_c and emit_casadi evaluate each once, the other consumers read the closed
+    # forms (`closed`)
+    definitions: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
+
+    def __post_init__(self) -> None:
+        defined = [s for s, _ in self.definitions]
+        known = set(self.states) | set(self.params) | {self.time}
+        if len(set(defined)) != len(defined) or known & set(defined):
+            raise ValueError(f"{self.name}: definitions need new, distinct symbols")
+        for s, e in self.definitions:
+            if not isinstance(s, sp.Symbol) or sp.sympify(e).free_symbols - known:
+                raise ValueError(f"{self.name}: definition of {s} uses a symbol that is not a "
+                                 "state, a parameter or an earlier definition")  # fmt: skip
+            known.add(s)
+
+    def closed(self, expr: sp.Expr) -> sp.Expr:
+        """``expr`` in the states and parameters alone: the definitions' symbols replaced by
+        their expressions (the last first, since each uses only earlier ones)."""
+        expr = sp.sympify(expr)
+        for s, e in reversed(self.definitions):
+            expr = expr.xreplace({s: e})
+        return expr
 
     @property
     def has_attitude(self) -> bool:
@@ -230,6 +256,14 @@ def slow_rate_substitution(eps_order: int) -> dict[sp.Symbol, sp.Expr]:
             # factored: the raw chain rule is several times longer (x ay - y ax = 0 uncancelled)
             out[slow_rate(name.name, k)] = sp.factor(sp.cancel((eps / sp.sqrt(2)) ** k * f))
     return out
+
+
+def slow_definitions(eps_order: int) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    """The slow quantities of the averaged gg models as named intermediates: delta, c2t =
+    cos 2 theta, s2t = sin 2 theta and the slow rates to ``eps_order``, each in the state."""
+    sub = slow_substitution()
+    trig = ((c2t, sp.cos(2 * sub[theta])), (s2t, sp.sin(2 * sub[theta])))
+    return ((delta, sub[delta]), *trig, *slow_rate_substitution(eps_order).items())
 
 
 @disk_cached

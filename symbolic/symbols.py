@@ -29,6 +29,9 @@ J = sp.Symbol("J", positive=True)
 # Slow parameters of the frozen attitude problem: delta = eps^2 c2 / r^3, theta = atan2(y,x) - lam.
 delta = sp.Symbol("delta", nonnegative=True)
 theta = sp.Symbol("theta", real=True)
+# cos 2 theta and sin 2 theta, the only form in which theta enters the averaged factors
+c2t = sp.Symbol("c2t", real=True)
+s2t = sp.Symbol("s2t", real=True)
 
 
 def slow_rate(name: str, k: int) -> sp.Symbol:

@@ -50,6 +50,58 @@ def test_k0_models_and_names_are_unchanged():
     assert m.name == m0.name and m.rhs == m0.rhs
 
 
+def test_named_intermediates_close_to_the_factors_in_the_state():
+    """The K = 2 model keeps delta, cos 2theta, sin 2theta, the slow rates and A_eff, A_perp as
+    definitions. Closed, its rhs is the series' factors with delta, theta and the rates put in
+    as functions of the state directly (an independent substitution), at random states, to
+    rounding; K = 0 has none."""
+    m = averaged_model(2, gg=True, eps_order=2)
+    assert [s.name for s, _ in m.definitions] == [
+        "delta",
+        "c2t",
+        "s2t",
+        "delta_s1",
+        "delta_s2",
+        "theta_s1",
+        "theta_s2",
+        "A_eff",
+        "A_perp",
+    ]
+    assert not averaged_model(2, gg=True).definitions
+    sub = model.slow_substitution() | model.slow_rate_substitution(2)
+    A_eff, A_perp = (e.subs(sub) for e in averaged.averaged_factors(2, gg=True, eps_order=2))
+    r = model.radius()
+    direct = (
+        -m.states[0] / r**3
+        - m.params[4] * m.states[0] / r**5
+        + m.params[5] * (-A_eff * sp.cos(m.states[4]) - A_perp * sp.sin(m.states[4]))
+    )
+    args = m.states + m.params
+    got = sp.lambdify(args, m.closed(m.rhs[2]), "math")
+    want = sp.lambdify(args, direct, "math")
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        st = [*rng.uniform(-2, 2, 2), *rng.uniform(-1, 1, 2), rng.uniform(0, 6)]
+        pa = [0.8, 0.8, 0.04, 1.8, 1.6e-4, 0.3, 9e-4, 0.1]  # c4 large: the factors show
+        assert got(*st, *pa) == pytest.approx(want(*st, *pa), rel=1e-12, abs=1e-14)
+
+
+def test_definitions_are_checked_and_closed_in_order():
+    """A definition may use the states, the parameters and earlier definitions only; closed()
+    replaces them all, the later first."""
+    from dataclasses import replace
+
+    m = averaged_model(1)
+    a, b = sp.symbols("a b", real=True)
+    x0, y0 = m.states[:2]
+    ok = replace(m, definitions=((a, x0 * y0), (b, a + m.params[0])), rhs=(b,) + m.rhs[1:])
+    assert ok.closed(ok.rhs[0]) == x0 * y0 + m.params[0]
+    with pytest.raises(ValueError, match="earlier definition"):
+        replace(m, definitions=((b, a), (a, x0)))
+    with pytest.raises(ValueError, match="distinct"):
+        replace(m, definitions=((x0, y0),))
+
+
 def test_eps_order_needs_the_gravity_gradient_terms():
     with pytest.raises(ValueError, match="gg"):
         averaged.averaged_factors(2, gg=False, eps_order=1)

@@ -122,6 +122,8 @@ MODELS = {
     "averaged_n4": lambda: averaged_model(4),
     "averaged_n8": lambda: averaged_model(8),
     "averaged_n2_gg": lambda: averaged_model(2, gg=True),
+    # named intermediates (delta, cos 2theta, sin 2theta, the slow rates) computed once
+    "averaged_n2_gg_k2": lambda: averaged_model(2, gg=True, eps_order=2),
 }
 
 
@@ -142,10 +144,11 @@ def check_agreement(model, key: str) -> None:
     lib = build_lib(model)
     fns = casadi_functions(model)
     xs, p = sample(model, N_SAMPLES, seed=zlib.crc32(key.encode()))
-    jac = jacobian(model.rhs, model.states)
-    ref = lambdified(model, model.rhs)(xs, p)
+    rhs = [model.closed(e) for e in model.rhs]  # the reference expands the definitions
+    jac = jacobian(rhs, model.states)
+    ref = lambdified(model, rhs)(xs, p)
     ref_j = lambdified(model, jac)(xs, p)
-    scale = lambdified(model, [rounding_scale(e) for e in model.rhs])(xs, p)
+    scale = lambdified(model, [rounding_scale(e) for e in rhs])(xs, p)
     scale_j = lambdified(model, [rounding_scale(e) for e in jac])(xs, p)
     c_rhs = c_eval(lib, f"lieavg_{model.name}_rhs", xs, p, n)
     c_jac = c_eval(lib, f"lieavg_{model.name}_jac", xs, p, n * n)
@@ -153,7 +156,7 @@ def check_agreement(model, key: str) -> None:
     # CasADi's jacobian output is column-major; transpose each to row-major.
     ca_jac_raw = casadi_eval(fns[f"{model.name}_jac"], xs, p)
     ca_jac = ca_jac_raw.reshape(len(xs), n, n).transpose(0, 2, 1).reshape(len(xs), n * n)
-    b_rhs, b_jac = rounding_bound(model.rhs), rounding_bound(jac)
+    b_rhs, b_jac = rounding_bound(rhs), rounding_bound(jac)
     assert_agree(c_rhs, ref, scale, "rhs C vs SymPy", b_rhs)
     assert_agree(ca_rhs, ref, scale, "rhs CasADi vs SymPy", b_rhs)
     assert_agree(c_jac, ref_j, scale_j, "jac C vs SymPy", b_jac)

@@ -126,6 +126,5 @@ def case_from_args(args: argparse.Namespace, warn: bool = True):
 def warn_slow_emission(eps_order: int) -> None:
     """The C and CasADi of a slow-rate corrected model take long to emit: say so up front."""
     if eps_order:
-        print("lieavg: note: the C/CasADi emission of a model with --eps-order expands the slow "
-              "rates into polynomials of the state and can take many minutes at high orders "
-              "(docs/results.md)", file=sys.stderr)  # fmt: skip
+        print("lieavg: note: the C emission of a model with --eps-order takes seconds at low "
+              "orders and minutes at order 8 (docs/results.md)", file=sys.stderr)  # fmt: skip
