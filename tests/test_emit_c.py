@@ -122,7 +122,7 @@ MODELS = {
     "averaged_n4": lambda: averaged_model(4),
     "averaged_n8": lambda: averaged_model(8),
     "averaged_n2_gg": lambda: averaged_model(2, gg=True),
-    # named intermediates (delta, cos 2theta, sin 2theta, the slow rates) computed once
+    # named intermediates (delta, cos 2theta, sin 2theta, the slow rates, A_eff, A_perp)
     "averaged_n2_gg_k2": lambda: averaged_model(2, gg=True, eps_order=2),
 }
 
