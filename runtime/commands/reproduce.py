@@ -7,7 +7,7 @@ from pathlib import Path
 
 from lieavg.runtime.commands._common import comma_list, finite_float
 from lieavg.runtime.errors import UsageError
-from lieavg.runtime.reproduce import ENSEMBLE_TOL
+from lieavg.runtime.reproduce import ENSEMBLE_TOL, TIGHT_TOL
 from lieavg.runtime.reproduce import MARKER as REPRODUCE_MARKER
 
 NAME = "reproduce"
@@ -34,8 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--years", type=finite_float, default=1.0, help="span in years (1)")
     p.add_argument("--tol", type=finite_float, default=ENSEMBLE_TOL,
-                   help="tolerance (rtol = atol) of the Fig. 10 ensemble (default 1e-12); Figs. 8 "
-                        "and 11 run at min(tol, 1e-12)")  # fmt: skip
+                   help=f"tolerance (rtol = atol) of the Fig. 10 ensemble (default "
+                        f"{ENSEMBLE_TOL:g}); Figs. 8 and 11 run at "
+                        f"min(tol, {TIGHT_TOL:g})")  # fmt: skip
     p.add_argument(
         "--alphas",
         type=alpha_list,
