@@ -45,6 +45,21 @@ class Task:
         return d
 
 
+@dataclass
+class Timings:
+    """Where the wall time of ensembles went, summed over `run_ensemble` calls (seconds)."""
+
+    trajectories: int = 0  # run now (stored ones are not rerun)
+    ensemble_s: float = 0.0  # all of run_ensemble: what follows and its bookkeeping
+    integrator_s: float = 0.0  # inside the C integrator, lane batches
+    analysis_s: float = 0.0  # lane batches around it: set-up, series values, elements
+    write_s: float = 0.0  # the trajectory files
+    singles_s: float = 0.0  # trajectories one per thread: integration and analysis together
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
 def run_task(task: Task) -> tuple[dict, dict[str, np.ndarray]]:
     """Integrate one task; returns (summary, arrays). Pure: safe on any worker."""
     return simulate(task)
@@ -155,15 +170,29 @@ def run_ensemble(
     scheduler: str | None = None,
     on_result: Callable[[Task, dict], None] | None = None,
     label: str = "trajectories",
+    timings: Timings | None = None,
 ) -> list[str]:
-    """Run every task whose file is missing; return the keys run now (in completion order)."""
+    """Run every task whose file is missing; return the keys run now (in completion order).
+    ``timings``, when given, accumulates where the time went."""
+    start = time.perf_counter()
+    tm = timings if timings is not None else Timings()
+    try:
+        return _run_ensemble(tasks, rundir, workers, scheduler, on_result, label, tm)
+    finally:
+        tm.ensemble_s += time.perf_counter() - start
+
+
+def _run_ensemble(tasks, rundir, workers, scheduler, on_result, label, tm: Timings) -> list[str]:
     todo = [t for t in tasks if not rundir.done(t.key)]
     progress = Progress(len(todo), label)
     finished: list[str] = []
 
     def store(task: Task, result: tuple[dict, dict]) -> None:
         summary, arrays = result
+        t0 = time.perf_counter()
         rundir.save(task.key, arrays, summary)
+        tm.write_s += time.perf_counter() - t0
+        tm.trajectories += 1
         finished.append(task.key)
         progress.step()
         if on_result:
@@ -192,10 +221,17 @@ def run_ensemble(
         for b in lane_batches:
             if interrupted:
                 break
-            for t, r in zip(b, run_batch(b), strict=True):
+            t0 = time.perf_counter()
+            results = run_batch(b)
+            inside = sum(r[0]["wall_s"] for r in results)  # each: the batch's C time / len(b)
+            tm.integrator_s += inside
+            tm.analysis_s += time.perf_counter() - t0 - inside
+            for t, r in zip(b, results, strict=True):
                 store(t, r)
         if not interrupted:
+            t0, w0 = time.perf_counter(), tm.write_s
             _run_singles(singles, store, workers or os.cpu_count() or 1, interrupted)
+            tm.singles_s += time.perf_counter() - t0 - (tm.write_s - w0)
     if interrupted:
         raise KeyboardInterrupt
     return finished

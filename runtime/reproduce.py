@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from lieavg.runtime import plots
+from lieavg.runtime import isa, plots
 from lieavg.runtime.rundir import write_atomic, write_csv_atomic
 from lieavg.runtime.studies import PAPER_ALPHAS, Study, sigma_differences
 from lieavg.symbolic.parameters import DAY_S, SailParameters
@@ -229,7 +230,9 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
     todo = ["table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"] if what == "all" \
         else [what]  # fmt: skip
     paths: list[Path] = []
+    clock = _Clock(study)
     for item in todo:
+        clock.start()
         if item in ("table2", "table3"):
             paths += make_table(item, out)
         elif item == "fig6":
@@ -242,7 +245,43 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
             paths += make_fig10(study, alphas, js, out)
         elif item == "fig11":
             paths += make_fig11(tight, alphas, js, out)
-    return paths
+        clock.stop(item)
+    params = {"what": what, "ics": ics, "years": years, "alphas": list(alphas), "tol": tol,
+              "integrator": integrator, "scheduler": scheduler}  # fmt: skip
+    return paths + [clock.write(out / TIMINGS, params)]
+
+
+TIMINGS = "timings.json"
+
+
+class _Clock:
+    """Wall time of each item, split as the study's `Timings` split its ensembles; the rest of
+    an item (reading runs back, CSV, plots) is ``other_s``."""
+
+    def __init__(self, study: Study):
+        self.study = study
+        self.begin, self.cpu0 = time.perf_counter(), time.process_time()
+        self.t0, self.before = self.begin, study.timings.as_dict()
+        self.items: dict[str, dict] = {}
+
+    def start(self) -> None:
+        self.t0, self.before = time.perf_counter(), self.study.timings.as_dict()
+
+    def stop(self, item: str) -> None:
+        now = self.study.timings.as_dict()
+        row = {k: now[k] - self.before[k] for k in now}
+        row["wall_s"] = time.perf_counter() - self.t0
+        row["other_s"] = row["wall_s"] - row["ensemble_s"]
+        self.items[item] = row
+
+    def write(self, path: Path, params: dict) -> Path:
+        body = {"generator": "lieavg reproduce", "parameters": params,
+                "wall_s": time.perf_counter() - self.begin,
+                "cpu_s": time.process_time() - self.cpu0,
+                "cpu": isa.cpu_model(), "isa": isa.describe(), "items": self.items,
+                "note": "seconds; trajectories already stored are read, not rerun"}  # fmt: skip
+        write_atomic(path, (json.dumps(body, indent=2) + "\n").encode())
+        return path
 
 
 __all__ = ["PAPER_ALPHAS", "reproduce"]

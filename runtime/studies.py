@@ -8,13 +8,13 @@ commands write as JSON/CSV and plot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from lieavg.runtime.case import Case, paper
-from lieavg.runtime.ensemble import Task, run_ensemble
+from lieavg.runtime.ensemble import Task, Timings, run_ensemble
 from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 from lieavg.runtime.rundir import RunDir
 
@@ -61,6 +61,7 @@ class Study:
     workers: int | None = None
     scheduler: str | None = None
     case: Case | None = None  # the sail and orbit (None: the paper's); tasks set alpha
+    timings: Timings = field(default_factory=Timings)  # of its ensembles (copies share it)
 
     def base_case(self) -> Case:
         return self.case if self.case is not None else paper()
@@ -80,7 +81,8 @@ class Study:
 
     def run(self, tasks: list[Task], label: str) -> dict[str, Run]:
         rd = self.rundir()
-        run_ensemble(tasks, rd, workers=self.workers, scheduler=self.scheduler, label=label)
+        run_ensemble(tasks, rd, workers=self.workers, scheduler=self.scheduler, label=label,
+                     timings=self.timings)  # fmt: skip
         return {t.key: Run(rd.load_summary(t.key), rd.file(t.key)) for t in tasks}
 
     def task(self, model: str, alpha_deg: float, j: int, **kw) -> Task:

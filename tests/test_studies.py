@@ -66,8 +66,19 @@ def test_reproduce_run_figures_small(tmp_path):
     runs = list(out.glob("runs-*/*.npz"))
     assert runs
     mtimes = {p: p.stat().st_mtime_ns for p in runs}
+    # where the time went, item by item: the runs counted once, each part within its whole
+    first = json.loads((out / "timings.json").read_text())
+    items = first["items"]
+    assert set(items) == {"table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"}
+    assert sum(r["trajectories"] for r in items.values()) == len(runs)
+    for r in items.values():
+        parts = r["integrator_s"] + r["analysis_s"] + r["write_s"] + r["singles_s"]
+        assert 0 <= parts <= r["ensemble_s"] + 1e-6 and r["ensemble_s"] <= r["wall_s"] + 1e-6
+    assert first["wall_s"] >= sum(r["wall_s"] for r in items.values()) - 1e-6
     assert main(argv) == 0
     assert all(p.stat().st_mtime_ns == m for p, m in mtimes.items())
+    again = json.loads((out / "timings.json").read_text())  # nothing was rerun
+    assert sum(r["trajectories"] for r in again["items"].values()) == 0
 
 
 def test_demo_small(tmp_path, capsys):
