@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -28,9 +27,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from experiment import max_position_error, reference  # noqa: E402
+from report import write_report  # noqa: E402
 
 from lieavg.runtime import experiment as xp  # noqa: E402
-from lieavg.runtime import isa  # noqa: E402
 from lieavg.runtime.taylor import TaylorIntegrator  # noqa: E402
 from lieavg.symbolic import emit_taylor  # noqa: E402
 from lieavg.symbolic.parameters import SailParameters  # noqa: E402
@@ -124,12 +123,8 @@ def main(argv=None) -> int:
     base = rows[0]["s_per_traj_year"] if rows and rows[0]["slow_order"] is None else np.nan
     for r in rows:
         r["ratio_vs_uncut"] = r["s_per_traj_year"] / base
-    out = {"benchmark": "multirate", "date": time.strftime("%Y-%m-%d"), "cpu": isa.cpu_model(),
-           "isa": isa.describe(), "alpha_deg": 45.0, "years": args.years, "ics": args.ics,
-           "tol": tol, "rows": rows}  # fmt: skip
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "multirate.json").write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps(out, indent=2))
+    write_report("multirate", args.out, {"alpha_deg": 45.0, "years": args.years,
+                                         "ics": args.ics, "tol": tol, "rows": rows})  # fmt: skip
     return 0
 
 

@@ -14,15 +14,16 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import write_report  # noqa: E402
+
 from lieavg.runtime import experiment as xp
-from lieavg.runtime import isa
 from lieavg.runtime.integrate import integrator
 from lieavg.runtime.taylor import taylor_integrator
 from lieavg.symbolic.parameters import SailParameters
@@ -79,11 +80,7 @@ def main(argv=None) -> int:
                              "pos_error": float(np.abs(tr.y_end[2:4] - ref[2:4]).max()),
                              "steps": tr.steps, "stop_reason": tr.stop_reason})  # fmt: skip
                 print(f"  {rows[-1]}", file=sys.stderr)
-    out = {"benchmark": "single", "date": time.strftime("%Y-%m-%d"), "cpu": isa.cpu_model(),
-           "isa": isa.describe(), "alpha_deg": 45.0, "years": args.years, "rows": rows}  # fmt: skip
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "single.json").write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps(out, indent=2))
+    write_report("single", args.out, {"alpha_deg": 45.0, "years": args.years, "rows": rows})
     return 0
 
 
