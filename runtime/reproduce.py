@@ -227,7 +227,9 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
                   integrator=integrator)  # fmt: skip
     tight = replace(study, tol=min(tol, TIGHT_TOL))
     js = spread_indices(ics)
-    todo = ["table2", "table3", "fig6", "fig8", "fig9", "fig10", "fig11"] if what == "all" \
+    # Fig. 10 before Fig. 8: its lane batches run the j = 0 trajectories Fig. 8 plots (at the
+    # default tolerance), which Fig. 8 alone runs one lane per aperture
+    todo = ["table2", "table3", "fig6", "fig9", "fig10", "fig8", "fig11"] if what == "all" \
         else [what]  # fmt: skip
     paths: list[Path] = []
     clock = _Clock(study)
