@@ -54,6 +54,13 @@ HEYOKA_TOLS = (1e-10, 1e-12, 1e-14)
 REFERENCE_TOL = 1e-19
 
 
+def aperture(alpha_deg: float, years: float):
+    """(sail, model parameters, span in fast time) of the paper's case at ``alpha_deg``."""
+    p = SailParameters.from_degrees(alpha_deg)
+    c = constants(p)
+    return p, xp.model_parameters(p, c), years * xp.year_fast(c)
+
+
 def max_position_error(ends, ref) -> float:
     return float(max(np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)))
 
@@ -229,10 +236,7 @@ def main(argv=None) -> int:
         "apertures": {},
     }
     for alpha in (float(a) for a in args.alphas.split(",")):
-        p = SailParameters.from_degrees(alpha)
-        c = constants(p)
-        pars = xp.model_parameters(p, c)
-        span = years * xp.year_fast(c)
+        p, pars, span = aperture(alpha, years)
         per_year = 1.0 / years
         js = np.linspace(0, xp.N_PAPER_ICS - 1, ics).astype(int)
         y0s = np.array([xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js])

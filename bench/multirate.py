@@ -26,15 +26,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from experiment import max_position_error, reference  # noqa: E402
+from experiment import aperture, max_position_error, reference  # noqa: E402
 from report import write_report  # noqa: E402
 
 from lieavg.runtime import experiment as xp  # noqa: E402
 from lieavg.runtime.taylor import TaylorIntegrator  # noqa: E402
 from lieavg.symbolic import emit_taylor  # noqa: E402
-from lieavg.symbolic.parameters import SailParameters  # noqa: E402
 from lieavg.symbolic.registry import model_key, model_object  # noqa: E402
-from lieavg.symbolic.scaling import constants  # noqa: E402
 from lieavg.symbolic.taylor_decompose import INF  # noqa: E402
 
 CUT_OPS = {"sqr", "mul", "pow", "div", "sqrt", "atan2", "sin", "cos", "exp"}
@@ -92,10 +90,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     args = ap.parse_args(argv)
-    p = SailParameters.from_degrees(45.0)
-    c = constants(p)
-    pars = xp.model_parameters(p, c)
-    span = args.years * xp.year_fast(c)
+    p, pars, span = aperture(45.0, args.years)
     js = np.linspace(0, xp.N_PAPER_ICS - 1, args.ics).astype(int)  # as bench/experiment.py
     y0s = np.array([xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js])
     ref = reference(y0s, pars, span, Path(args.out) / "references")

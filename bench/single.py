@@ -21,13 +21,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from experiment import aperture  # noqa: E402
 from report import write_report  # noqa: E402
 
 from lieavg.runtime import experiment as xp
 from lieavg.runtime.integrate import integrator
 from lieavg.runtime.taylor import taylor_integrator
-from lieavg.symbolic.parameters import SailParameters
-from lieavg.symbolic.scaling import constants
 
 TAYLOR_TOLS = (1e-8, 1e-10, 1e-12)
 DOP853_TOLS = (1e-10, 1e-12, 1e-14)
@@ -54,10 +53,7 @@ def main(argv=None) -> int:
     ap.add_argument("--years", type=float, default=1.0)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     args = ap.parse_args(argv)
-    p = SailParameters.from_degrees(45.0)
-    c = constants(p)
-    pars = xp.model_parameters(p, c)
-    span = args.years * xp.year_fast(c)
+    p, pars, span = aperture(45.0, args.years)
     regimes = [
         ("full_g", "libration j = 60", xp.full_initial_state(p, xp.phi0_of_index(60, p.alpha))),
         ("full_g", "libration j = 400", xp.full_initial_state(p, xp.phi0_of_index(400, p.alpha))),
