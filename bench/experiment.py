@@ -65,14 +65,14 @@ def max_position_error(ends, ref) -> float:
     return float(max(np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)))
 
 
-def reference(y0s, pars, span, folder: Path) -> np.ndarray:
-    """Final states of the long-double runs, from ``folder`` when computed before."""
-    ld = taylor_integrator("full_g", real="long double")
+def reference(y0s, pars, span, folder: Path, model: str = "full_g") -> np.ndarray:
+    """Final states of ``model``'s long-double runs, from ``folder`` when computed before."""
+    ld = taylor_integrator(model, real="long double")
     key = hashlib.sha256(
         repr((ld.source.input_hash, REFERENCE_TOL, float(span), sorted(pars.items()))).encode()
         + np.ascontiguousarray(y0s).tobytes()
     ).hexdigest()[:24]
-    path = folder / f"full_g_{key}.npz"
+    path = folder / f"{model}_{key}.npz"
     if path.exists():
         with np.load(path) as z:
             return z["y_end"]

@@ -86,7 +86,8 @@ def main(argv=None) -> int:
     ap.add_argument("--years", type=float, default=1.0)
     ap.add_argument("--ics", type=int, default=16)
     ap.add_argument("--tol", type=float, default=1e-12)
-    ap.add_argument("--orders", default="0,16,15,14,12", help="slow orders Q (0: no cut)")
+    ap.add_argument("--orders", default="0,16,14,12,0",
+                    help="slow orders Q (0: no cut; twice, for the run-to-run spread)")  # fmt: skip
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     args = ap.parse_args(argv)

@@ -6,14 +6,14 @@ the single-lane Taylor integrator, each over a range of tolerances, by model and
 Regimes at alpha 45 deg: a small libration (j = 60), a large one (j = 400) and, in the
 piecewise model, a rotation through every region (phi0 = 0, Phi0 = 1.5). For each: wall seconds
 and the position error at the end against lieavg's Taylor integrator in long double at tol 1e-19
-(kept in ``<out>/references/``), so the two integrators are compared at the accuracy each
-delivers over the run, not at the same tolerance. Writes ``<out>/single.json``.
+(bench/experiment.py's references, kept in ``<out>/references/``), so the two integrators are
+compared at the accuracy each delivers over the run, not at the same tolerance. Writes
+``<out>/single.json``.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import sys
 import time
 from pathlib import Path
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from experiment import aperture  # noqa: E402
+from experiment import aperture, reference  # noqa: E402
 from report import write_report  # noqa: E402
 
 from lieavg.runtime import experiment as xp
@@ -30,22 +30,6 @@ from lieavg.runtime.taylor import taylor_integrator
 
 TAYLOR_TOLS = (1e-8, 1e-10, 1e-12)
 DOP853_TOLS = (1e-10, 1e-12, 1e-14)
-REFERENCE_TOL = 1e-19
-
-
-def reference(model: str, y0, pars, span, folder: Path) -> np.ndarray:
-    ld = taylor_integrator(model, real="long double")
-    ident = (ld.source.input_hash, REFERENCE_TOL, float(span), sorted(pars.items()),
-             [float(v) for v in y0])  # fmt: skip
-    key = hashlib.sha256(repr(ident).encode()).hexdigest()
-    path = folder / f"{model}_single_{key[:24]}.npz"
-    if path.exists():
-        with np.load(path) as z:
-            return z["y_end"]
-    y_end = ld.run(y0, pars, span, rtol=REFERENCE_TOL, atol=REFERENCE_TOL).y_end
-    folder.mkdir(parents=True, exist_ok=True)
-    np.savez(path, y_end=y_end)
-    return y_end
 
 
 def main(argv=None) -> int:
@@ -63,7 +47,7 @@ def main(argv=None) -> int:
     ]  # fmt: skip
     rows = []
     for model, regime, y0 in regimes:
-        ref = reference(model, y0, pars, span, Path(args.out) / "references")
+        ref = reference(np.array([y0]), pars, span, Path(args.out) / "references", model)[0]
         lines = [("taylor", taylor_integrator(model), TAYLOR_TOLS),
                  ("dop853", integrator(model), DOP853_TOLS)]  # fmt: skip
         for name, integ, tols in lines:

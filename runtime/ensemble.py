@@ -182,7 +182,15 @@ def run_ensemble(
         tm.ensemble_s += time.perf_counter() - start
 
 
-def _run_ensemble(tasks, rundir, workers, scheduler, on_result, label, tm: Timings) -> list[str]:
+def _run_ensemble(
+    tasks: Iterable[Task],
+    rundir: RunDir,
+    workers: int | None,
+    scheduler: str | None,
+    on_result: Callable[[Task, dict], None] | None,
+    label: str,
+    tm: Timings,
+) -> list[str]:
     todo = [t for t in tasks if not rundir.done(t.key)]
     progress = Progress(len(todo), label)
     finished: list[str] = []

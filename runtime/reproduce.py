@@ -37,6 +37,7 @@ ROWS = ("c1", "c2", "c3", "c4", "eps", "time_unit_s")
 ENSEMBLE_TOL = 1e-12
 TIGHT_TOL = 1e-12
 MARKER = "lieavg-reproduce.json"  # says the folder is a reproduce output (it may be resumed)
+TIMINGS = "timings.json"  # where each item's time went (the last call's)
 
 
 def _csv(path: Path, header: list[str], rows) -> Path:
@@ -253,9 +254,6 @@ def reproduce(what: str, out: Path, *, ics: int, years: float, alphas, workers=N
     return paths + [clock.write(out / TIMINGS, params)]
 
 
-TIMINGS = "timings.json"
-
-
 class _Clock:
     """Wall time of each item, split as the study's `Timings` split its ensembles; the rest of
     an item (reading runs back, CSV, plots) is ``other_s``."""
@@ -263,7 +261,6 @@ class _Clock:
     def __init__(self, study: Study):
         self.study = study
         self.begin, self.cpu0 = time.perf_counter(), time.process_time()
-        self.t0, self.before = self.begin, study.timings.as_dict()
         self.items: dict[str, dict] = {}
 
     def start(self) -> None:

@@ -345,9 +345,8 @@ def prepare_defined(
 ) -> Prepared:
     """`prepare` for expressions in the states, the parameters and named intermediates
     (``definitions``: (symbol, expression in the states, the parameters and the earlier
-    definitions), in order). Each
-    intermediate is one value of the program and a generator of the output polynomials, where
-    expanding it into every output would multiply their terms."""
+    definitions), in order). Each intermediate is one value of the program and a generator of
+    the output polynomials, where expanding it into every output would multiply their terms."""
     atoms = _Atoms(states, params)
     head: list[tuple[sp.Symbol, sp.Expr]] = []
     for sym, e in definitions:
