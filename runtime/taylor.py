@@ -310,7 +310,9 @@ class TaylorIntegrator:
 
     def step_estimate(self, y, params, order: int, rtol: float, atol: float) -> float:
         """The integrator's first step from y at this order (the rule of the C driver:
-        rho E^(1/order), rho from the last RHO_ORDERS coefficients)."""
+        rho E^(1/order), rho from the last RHO_ORDERS coefficients). It leaves out the driver's
+        cap for cut sine-cosine pairs (`taylor_decompose.trig_step_cap`), which the paper's
+        models stay far from: the Sun's longitude turns by ~1e-5 rad a step, the cap ~1e-2."""
         from lieavg.symbolic.emit_taylor import RHO_ORDERS, local_error_log
 
         cf = self.coefficients(y, params, order)[:, : self.ns]

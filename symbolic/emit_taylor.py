@@ -21,7 +21,7 @@ from .codegen_common import event_context, interface_enums
 from .emit_c import CPrinter, environment
 from .hashing import sha256_text
 from .sources import IntegratorSource
-from .taylor_decompose import INF, Operand, TaylorDecomposition, decompose
+from .taylor_decompose import INF, TRIG_TRUNCATION, Operand, TaylorDecomposition, decompose
 
 PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)
 # Default order of the models with the attitude (see `order_gain`): ceil(ORDER_GAIN ln(1/E)).
@@ -426,6 +426,10 @@ def taylor_source(
         "event_slots": [i for i, _ in slot_of_event],
         "event_at_zero": [z for _, z in slot_of_event],
         "limit_const": code.kidx[limit_sym] if guard else -1,
+        # the arguments of the cut sine-cosine pairs, whose rates cap the step
+        "trig_args": sorted({nd.args[0] for nd in d.nodes if nd.op == "sin" and nd.truncated}),
+        "trig_order": TRIG_TRUNCATION,
+        "trig_factorial": math.factorial(TRIG_TRUNCATION + 1),
     }
     ctx["input_hash"] = sha256_text(sorted(ctx.items()))
     text = environment(trim_blocks=False).get_template("taylor.c.j2").render(**ctx)

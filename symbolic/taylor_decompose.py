@@ -15,19 +15,32 @@ operations. This module builds that sequence from the model's SymPy expressions:
 - positive integer powers are products (binary powering, no division by a_0, so sin(phi)^3 is
   fine at phi = 0); other real powers use the power recurrence;
 - each node knows an upper bound of its degree as a polynomial in time (lam' = const makes lam
-  linear), so convolutions skip coefficients that are zero.
+  linear), so convolutions skip coefficients that are zero;
+- the sine-cosine pair of a linear argument a0 + s t is cut after order `TRIG_TRUNCATION`
+  (``truncated``): its remainder over a step h is at most |s h|^(K+1) / (K+1)!, which the
+  integrator keeps below a tenth of the unit roundoff by capping h (`trig_step_cap`). The Sun's
+  longitude moves so slowly against the step that its pair's terms past the first few are below
+  rounding anyway; cut, every product with the pair costs K+1 terms per order instead of n+1.
 
 The result is a plain `TaylorDecomposition`; `symbolic.emit_taylor` turns it into C.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
 INF = 1 << 30  # degree of a node that is not a polynomial in time
+TRIG_TRUNCATION = 6  # order after which the sine-cosine pair of a linear argument is cut
+
+
+def trig_step_cap(unit_roundoff: float, order: int = TRIG_TRUNCATION) -> float:
+    """c with |s h| <= c keeping the cut pair's remainder |s h|^(K+1) / (K+1)! below a tenth of
+    ``unit_roundoff``: the integrator's steps are at most c / |s| (s the argument's rate)."""
+    return (math.factorial(order + 1) * unit_roundoff / 10) ** (1 / (order + 1))
 
 OPS = ("var", "const", "lin", "mul", "sqr", "sqrt", "pow", "div", "sin", "cos", "atan2", "exp")
 
@@ -44,7 +57,8 @@ class Node:
     const: consts[0]; var: the state args[0] (no args)
     pow:   args[0] ** consts[0] (a number); sqrt, sqr, exp: of args[0]
     mul:   args[0] * args[1]; div: args[0] / args[1]
-    sin/cos: of args[0]; ``partner`` is the other member of the pair
+    sin/cos: of args[0]; ``partner`` is the other member of the pair; ``truncated``: args[0] is
+           linear in time and the pair's series stops at ``degree`` (see `TRIG_TRUNCATION`)
     atan2: atan2(args[0], args[1]) with args[2] = args[0]^2 + args[1]^2
     """
 
@@ -54,6 +68,7 @@ class Node:
     degree: int = INF
     partner: int = -1
     state: int = -1
+    truncated: bool = False
 
 
 @dataclass(frozen=True)
@@ -198,9 +213,12 @@ class _Builder:
             )
         elif isinstance(e, (sp.sin, sp.cos)):
             a = self.series(e.args[0])
-            s = self._add(Node("sin", (a.node,), degree=INF, partner=len(self.nodes) + 1))
+            cut = self.deg(a.node) == 1  # a linear argument: cut (see TRIG_TRUNCATION)
+            deg = TRIG_TRUNCATION if cut else INF
+            s = self._add(Node("sin", (a.node,), degree=deg, partner=len(self.nodes) + 1,
+                               truncated=cut))  # fmt: skip
             if self.nodes[s].partner == len(self.nodes):  # new pair: add its cosine next
-                self.nodes.append(Node("cos", (a.node,), degree=INF, partner=s))
+                self.nodes.append(Node("cos", (a.node,), degree=deg, partner=s, truncated=cut))
                 self.index[("cos", (a.node,), ())] = s + 1
             out = Operand(s if isinstance(e, sp.sin) else self.nodes[s].partner)
         elif isinstance(e, sp.atan2):
@@ -373,8 +391,7 @@ def _prune(d: TaylorDecomposition) -> TaylorDecomposition:
     for old in keep:
         nd = d.nodes[old]
         partner = new[nd.partner] if nd.partner >= 0 else -1
-        nodes.append(Node(nd.op, tuple(new[a] for a in nd.args), nd.consts, nd.degree, partner,
-                          nd.state))  # fmt: skip
+        nodes.append(replace(nd, args=tuple(new[a] for a in nd.args), partner=partner))
 
     def ren(o: Operand) -> Operand:
         return o if o.is_const else Operand(new[o.node])
@@ -385,7 +402,8 @@ def _prune(d: TaylorDecomposition) -> TaylorDecomposition:
 
 def evaluate(decomp: TaylorDecomposition, state: Sequence, params: Sequence, order: int):
     """Taylor coefficients (order+1 per state) by the same recurrences in Python floats or
-    mpmath numbers: a readable twin of the generated C, used to debug the emitter."""
+    mpmath numbers: a readable twin of the generated C, used to debug the emitter. It keeps
+    every term of a cut sine-cosine pair (`TRIG_TRUNCATION`), where the C stops."""
     import mpmath
 
     subs = dict(zip(decomp.params, params, strict=True))

@@ -341,8 +341,40 @@ def test_decomposition_hoists_parameters_and_shares_nodes():
     # parameters only in constants: no node is a function of parameters alone
     assert all(nd.op != "const" for nd in d.nodes)
     assert any("alpha" in str(k) for k in d.constants())
-    # lam' is constant: lam is degree 1 and its sine-cosine pair costs O(1) per order
-    assert d.nodes[m.state_names.index("lam")].degree == 1
+    # lam' is constant: lam is degree 1 and its sine-cosine pair costs O(1) per order; the
+    # pair is cut after TRIG_TRUNCATION, no other sine-cosine pair is
+    lam_slot = m.state_names.index("lam")
+    assert d.nodes[lam_slot].degree == 1
+    for nd in d.nodes:
+        if nd.op in ("sin", "cos"):
+            cut = nd.args == (lam_slot,)
+            assert nd.truncated == cut
+            assert nd.degree == (taylor_decompose.TRIG_TRUNCATION if cut else taylor_decompose.INF)
+
+
+def test_cut_pair_of_a_linear_argument_caps_the_step():
+    """x' = cos lam, lam' = w: the pair of lam stops after TRIG_TRUNCATION, so every step keeps
+    w h <= trig_step_cap (remainder below U / 10). With w = 40 the cap binds (the series alone
+    would allow w h ~ 1.6, a remainder ~5e-3 per step), and x ends at the exact
+    (sin(lam0 + w t1) - sin lam0) / w within the rounding of its steps: each adds at most
+    (p + 1) U times the sizes of x (<= 2 / w) and of its increment (<= the step)."""
+    x, lam = sp.symbols("x y", real=True)  # y plays lam (the default crossing needs x, y)
+    w = sp.Symbol("w", positive=True)
+    m = OdeModel("trig", "cut pair", sp.Symbol("t"), (x, lam), (w,), (sp.cos(lam), w))
+    d = taylor_decompose.decompose(m.states, m.params, m.rhs)
+    pair = [nd for nd in d.nodes if nd.op in ("sin", "cos")]
+    assert len(pair) == 2 and all(nd.truncated for nd in pair)
+    integ = TaylorIntegrator(emit_taylor.taylor_source(m), model=m)
+    wv, t1, lam0 = 40.0, 3.0, 0.3
+    cap = taylor_decompose.trig_step_cap(U) / wv
+    tr = integ.run([0.0, lam0], {"w": wv}, t1, rtol=1e-12, atol=1e-12)
+    assert tr.steps >= t1 / cap
+    exact = (math.sin(lam0 + wv * t1) - math.sin(lam0)) / wv
+    p = integ.order_for(1e-12, 1e-12)
+    assert abs(tr.y_end[0] - exact) <= tr.steps * (p + 1) * U * (2 / wv + cap)
+    # a slow argument leaves the step to the series: no more steps than without the pair
+    slow = integ.run([0.0, lam0], {"w": 1e-5}, t1, rtol=1e-12, atol=1e-12)
+    assert slow.steps <= 2
 
 
 def test_unsupported_function_is_a_clear_error():
