@@ -42,6 +42,7 @@ def trig_step_cap(unit_roundoff: float, order: int = TRIG_TRUNCATION) -> float:
     ``unit_roundoff``: the integrator's steps are at most c / |s| (s the argument's rate)."""
     return (math.factorial(order + 1) * unit_roundoff / 10) ** (1 / (order + 1))
 
+
 OPS = ("var", "const", "lin", "mul", "sqr", "sqrt", "pow", "div", "sin", "cos", "atan2", "exp")
 
 
