@@ -138,6 +138,7 @@ class _Code:
         self.kidx = {c: i for i, c in enumerate(consts)}
         self.consts = consts
         self.fused = self._fused()
+        self.masks = self._region_masks()
 
     def weight(self, w: sp.Expr, K: Callable[[int], str]) -> str:
         return _literal(w) if w.is_Number else K(self.kidx[w])
@@ -230,6 +231,31 @@ class _Code:
                 cand.add(ops[0].node)
         return {j for j in cand if d.nodes[j].op == "lin" and j not in blocked}
 
+    def _region_masks(self) -> list[int]:
+        """Per node, the bit mask of the regions whose rhs, integrands or switching functions
+        need it (one region: none). The order-n recurrences of a node run only while a lane is
+        in one of its regions: the coefficients start afresh at every step, and a node a region
+        needs reads only nodes that region needs."""
+        d, n_reg = self.d, len(self.rhs_sets)
+        if n_reg == 1:
+            return []
+        switch = [o for o in d.outputs.get("switch", ()) if not o.is_const]
+        masks = [0] * len(d.nodes)
+        for r in range(n_reg):
+            stack = [o.node for o in (*self.rhs_sets[r], *self.quad_sets[r], *switch)
+                     if not o.is_const] + list(range(len(d.states)))  # fmt: skip
+            seen: set[int] = set()
+            while stack:
+                k = stack.pop()
+                if k in seen:
+                    continue
+                seen.add(k)
+                masks[k] |= 1 << r
+                stack += d.nodes[k].args
+                if d.nodes[k].partner >= 0:
+                    stack.append(d.nodes[k].partner)
+        return masks
+
     def var_code(self) -> list[str]:
         lines = []
         d = self.d
@@ -294,6 +320,9 @@ class _Code:
                 raise AssertionError(op)
             if nd.degree < INF:  # higher coefficients are zero (the workspace starts zeroed)
                 line = f"if (n <= {nd.degree}) {{ {line} }}"
+            every = (1 << len(self.rhs_sets)) - 1
+            if self.masks and self.masks[i] != every:  # only while a lane is in its regions
+                line = f"if (rmask & {self.masks[i]}u) {{ {line} }}"
             out.append(line)
         return out
 
@@ -414,6 +443,7 @@ def taylor_source(
         "ordern_code": code.ordern(),
         "integrand_code": integrand,
         "piecewise": bool(regions),
+        "region_masks": bool(code.masks),
         "n_regions": max(1, len(regions)),
         "region_lit": [[int(v) for v in r.lit] for r in regions] or [[1, 1]],
         "sw_nodes": sw_nodes,

@@ -8,6 +8,7 @@ atan2 through the complex logarithm), so it shares nothing with the recurrences 
 """
 
 import math
+import re
 
 import mpmath
 import numpy as np
@@ -660,6 +661,17 @@ def test_piecewise_equals_full_g_inside_g(setup45, piecewise_taylor, full_taylor
     agree(a.y_end - b.y_end, 2 * rnd, bound=rnd, label="piecewise vs full_g inside G",
           why="rounding of both runs (same steps), with shear")  # fmt: skip
     assert np.array_equal(a.records[:, 0], b.records[:, 0])
+
+
+def test_piecewise_recurrences_run_only_for_the_lanes_regions():
+    """A node that only some regions need has its order-n recurrence under the lanes' region
+    mask (the results above, across switches and with lanes in different regions, show the
+    masks complete); a model with one region has no masks."""
+    (pw,) = emit_taylor.taylor_source(model.full_piecewise(), lanes=8).sources.values()
+    masks = {int(v) for v in re.findall(r"if \(rmask & (\d+)u\)", pw)}
+    assert {1, 2, 4, 8} <= masks and 15 not in masks
+    (g,) = emit_taylor.taylor_source(model.full_g(), lanes=8).sources.values()
+    assert "rmask" not in g
 
 
 def test_piecewise_batch_equals_single(setup45, piecewise_taylor):
