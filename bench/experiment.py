@@ -61,6 +61,12 @@ def aperture(alpha_deg: float, years: float):
     return p, xp.model_parameters(p, c), years * xp.year_fast(c)
 
 
+def initial_conditions(p, ics: int) -> tuple[np.ndarray, np.ndarray]:
+    """(js, initial states) of ``ics`` runs evenly over Eq. 36's j at the sail ``p``."""
+    js = np.linspace(0, xp.N_PAPER_ICS - 1, ics).astype(int)
+    return js, np.array([xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js])
+
+
 def max_position_error(ends, ref) -> float:
     return float(max(np.abs(e[2:4] - r[2:4]).max() for e, r in zip(ends, ref, strict=True)))
 
@@ -238,8 +244,7 @@ def main(argv=None) -> int:
     for alpha in (float(a) for a in args.alphas.split(",")):
         p, pars, span = aperture(alpha, years)
         per_year = 1.0 / years
-        js = np.linspace(0, xp.N_PAPER_ICS - 1, ics).astype(int)
-        y0s = np.array([xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js])
+        js, y0s = initial_conditions(p, ics)
         print(f"alpha {alpha:g}: {ics} initial conditions, {years:g} year", file=sys.stderr)
         ref = reference(y0s, pars, span, Path(args.out) / "references")
         entry = {

@@ -20,10 +20,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from experiment import aperture, reference  # noqa: E402
+from experiment import aperture, initial_conditions, reference  # noqa: E402
 from report import write_report  # noqa: E402
 
-from lieavg.runtime import experiment as xp  # noqa: E402
 from lieavg.runtime.taylor import taylor_integrator  # noqa: E402
 
 
@@ -35,8 +34,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     args = ap.parse_args(argv)
     p, pars, span = aperture(45.0, args.years)
-    js = np.linspace(0, xp.N_PAPER_ICS - 1, args.ics).astype(int)  # as bench/experiment.py
-    y0s = np.array([xp.full_initial_state(p, xp.phi0_of_index(int(j), p.alpha)) for j in js])
+    js, y0s = initial_conditions(p, args.ics)  # as bench/experiment.py
     ref = reference(y0s, pars, span, Path(args.out) / "references")
     rows = []
     for tol in (float(t) for t in args.tols.split(",")):
