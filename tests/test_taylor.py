@@ -355,10 +355,10 @@ def test_decomposition_hoists_parameters_and_shares_nodes():
 
 def test_cut_pair_of_a_linear_argument_caps_the_step():
     """x' = cos lam, lam' = w: the pair of lam stops after TRIG_TRUNCATION, so every step keeps
-    w h <= trig_step_cap (remainder below U / 10). With w = 40 the cap binds (the series alone
-    would allow w h ~ 1.6, a remainder ~5e-3 per step), and x ends at the exact
-    (sin(lam0 + w t1) - sin lam0) / w within the rounding of its steps: each adds at most
-    (p + 1) U times the sizes of x (<= 2 / w) and of its increment (<= the step)."""
+    w h <= trig_step_cap (remainder below U / 10). With w = 40 the cap binds (without it the
+    run ends in one step: the cut series has no terms past order 7 to limit it), and x ends at
+    the exact (sin(lam0 + w t1) - sin lam0) / w within the rounding of its steps: each adds at
+    most (p + 1) U times the sizes of x (<= 2 / w) and of its increment (<= the step)."""
     x, lam = sp.symbols("x y", real=True)  # y plays lam (the default crossing needs x, y)
     w = sp.Symbol("w", positive=True)
     m = OdeModel("trig", "cut pair", sp.Symbol("t"), (x, lam), (w,), (sp.cos(lam), w))
@@ -373,7 +373,7 @@ def test_cut_pair_of_a_linear_argument_caps_the_step():
     exact = (math.sin(lam0 + wv * t1) - math.sin(lam0)) / wv
     p = integ.order_for(1e-12, 1e-12)
     assert abs(tr.y_end[0] - exact) <= tr.steps * (p + 1) * U * (2 / wv + cap)
-    # a slow argument leaves the step to the series: no more steps than without the pair
+    # a slow argument leaves the step to the series (the cap, 1.3e3, lies beyond the span)
     slow = integ.run([0.0, lam0], {"w": 1e-5}, t1, rtol=1e-12, atol=1e-12)
     assert slow.steps <= 2
 
