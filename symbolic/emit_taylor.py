@@ -21,7 +21,14 @@ from .codegen_common import event_context, interface_enums
 from .emit_c import CPrinter, environment
 from .hashing import sha256_text
 from .sources import IntegratorSource
-from .taylor_decompose import INF, TRIG_TRUNCATION, Operand, TaylorDecomposition, decompose
+from .taylor_decompose import (
+    INF,
+    TRIG_TRUNCATION,
+    Operand,
+    TaylorDecomposition,
+    decompose,
+    needed,
+)
 
 PMAX = 32  # highest Taylor order the generated code supports (tol ~ 1e-27)
 # Default order of the models with the attitude (see `order_gain`): ceil(ORDER_GAIN ln(1/E)).
@@ -239,21 +246,12 @@ class _Code:
         d, n_reg = self.d, len(self.rhs_sets)
         if n_reg == 1:
             return []
-        switch = [o for o in d.outputs.get("switch", ()) if not o.is_const]
+        switch = [o.node for o in d.outputs.get("switch", ()) if not o.is_const]
         masks = [0] * len(d.nodes)
         for r in range(n_reg):
-            stack = [o.node for o in (*self.rhs_sets[r], *self.quad_sets[r], *switch)
-                     if not o.is_const] + list(range(len(d.states)))  # fmt: skip
-            seen: set[int] = set()
-            while stack:
-                k = stack.pop()
-                if k in seen:
-                    continue
-                seen.add(k)
+            roots = [o.node for o in (*self.rhs_sets[r], *self.quad_sets[r]) if not o.is_const]
+            for k in needed(d.nodes, [*roots, *switch, *range(len(d.states))]):
                 masks[k] |= 1 << r
-                stack += d.nodes[k].args
-                if d.nodes[k].partner >= 0:
-                    stack.append(d.nodes[k].partner)
         return masks
 
     def var_code(self) -> list[str]:
@@ -286,6 +284,7 @@ class _Code:
     def ordern(self) -> list[str]:
         out = []
         nodes = self.d.nodes
+        every = (1 << len(self.rhs_sets)) - 1  # a node every region needs runs unmasked
         for i, nd in enumerate(nodes):
             op, a = nd.op, nd.args
             if op in ("var", "cos", "const") or i in self.fused:
@@ -320,7 +319,6 @@ class _Code:
                 raise AssertionError(op)
             if nd.degree < INF:  # higher coefficients are zero (the workspace starts zeroed)
                 line = f"if (n <= {nd.degree}) {{ {line} }}"
-            every = (1 << len(self.rhs_sets)) - 1
             if self.masks and self.masks[i] != every:  # only while a lane is in its regions
                 line = f"if (rmask & {self.masks[i]}u) {{ {line} }}"
             out.append(line)

@@ -373,19 +373,26 @@ def decompose(
     return _prune(TaylorDecomposition(tuple(states), tuple(params), tuple(b.nodes), rhs_ops, outs))
 
 
-def _prune(d: TaylorDecomposition) -> TaylorDecomposition:
-    """Drop nodes no output needs (left behind by flattening) and renumber the rest."""
-    need = set(range(len(d.states)))
-    stack = [o.node for ops in (d.rhs, *d.outputs.values()) for o in ops if not o.is_const]
+def needed(nodes: Sequence[Node], roots) -> set[int]:
+    """The nodes that ``roots`` (node indices) read, themselves included: their arguments and
+    the partners of their sine-cosine pairs, transitively."""
+    need: set[int] = set()
+    stack = list(roots)
     while stack:
         k = stack.pop()
-        if k in need and k >= len(d.states):
+        if k in need:
             continue
         need.add(k)
-        nd = d.nodes[k]
-        stack.extend(a for a in nd.args if a not in need)
-        if nd.partner >= 0 and nd.partner not in need:
-            stack.append(nd.partner)
+        stack.extend(nodes[k].args)
+        if nodes[k].partner >= 0:
+            stack.append(nodes[k].partner)
+    return need
+
+
+def _prune(d: TaylorDecomposition) -> TaylorDecomposition:
+    """Drop nodes no output needs (left behind by flattening) and renumber the rest."""
+    roots = [o.node for ops in (d.rhs, *d.outputs.values()) for o in ops if not o.is_const]
+    need = needed(d.nodes, roots) | set(range(len(d.states)))
     keep = sorted(need)
     new = {old: i for i, old in enumerate(keep)}
     nodes = []
