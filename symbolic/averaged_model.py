@@ -130,6 +130,10 @@ def averaged_model(
         rhs=rhs,
         observables=observables,
         definitions=definitions,
+        header_note=(
+            "Slow time tau. The order-N area factors A_eff(J), A_perp(J) of the Lie series "
+            "are parameter-only and live in the cache k[]."
+        ),
     )
 
 

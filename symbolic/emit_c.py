@@ -287,11 +287,7 @@ def emit_c_program(model: OdeModel, *, comment: str = "", extra_hash: object = N
     all_prep = Prepared(model.states, model.params, cache=cache)
     prepare_body = _cache_body(all_prep)
     input_hash = model_input_hash(model, extra_hash)
-    if not comment and model.name.startswith("averaged_n"):
-        comment = (
-            "Slow time tau. The order-N area factors A_eff(J), A_perp(J) of the Lie series "
-            "are parameter-only and live in the cache k[]."
-        )
+    comment = comment or model.header_note
     ctx = {
         "version": GENERATOR_VERSION,
         "input_hash": input_hash,

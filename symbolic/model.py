@@ -143,6 +143,9 @@ class OdeModel:
     # symbols; emit_c and emit_casadi evaluate each once, the other consumers read the closed
     # forms (`closed`)
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
+    # what a reader of the generated header needs beyond the description (its time unit, where
+    # parameter-only values live); the emitters print it, and it is not part of the input hash
+    header_note: str = ""
 
     def __post_init__(self) -> None:
         defined = [s for s, _ in self.definitions]

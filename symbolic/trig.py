@@ -55,8 +55,23 @@ def fourier_coefficients(expr: sp.Expr, angle: sp.Symbol) -> dict[tuple[str, int
     return out
 
 
+def _nonzero_somewhere(expr: sp.Expr) -> bool:
+    """True when expr is far from zero at one rational point, which proves it is not identically
+    zero: evalf tracks its error, far below the 1e-20 asked. False says nothing."""
+    names = sorted(expr.free_symbols, key=str)
+    point = {s: sp.Rational(k + 3, k + 7) for k, s in enumerate(names)}
+    try:
+        value = sp.N(expr, 30, subs=point)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return False
+    return bool(value.is_number and value.is_finite and abs(value) > 1e-20)
+
+
 def is_zero(expr: sp.Expr) -> bool:
-    """Exact test that a trigonometric expression vanishes identically."""
+    """Exact test that a trigonometric expression vanishes identically (a nonzero value at one
+    point answers False at once; identities go through the exact simplification)."""
     if expr == 0:
         return True
+    if _nonzero_somewhere(expr):
+        return False
     return sp.simplify(product_to_sum(sp.expand_trig(expr))) == 0

@@ -95,19 +95,37 @@ def _snapshot(root: Path) -> dict:
             for p in sorted(root.rglob("*"))}  # fmt: skip
 
 
+# The first case of each command runs as the user runs it, in a new `python -m` process; the
+# others call the same `main` in this process (0.3 s of interpreter start and imports less
+# each), with any warning counted as a line of stderr, as a new process would print it.
+IN_A_PROCESS = {id(argv) for argv in {a[0]: a for a, _ in reversed(CASES)}.values()}
+
+
+def _cli(argv: list[str], cwd: Path, cli_in_process) -> tuple[int, str]:
+    if id(argv) in IN_A_PROCESS:
+        proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", *argv], cwd=cwd,
+                              capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+        return proc.returncode, proc.stderr
+    code, _, err = cli_in_process(argv, cwd)
+    return code, err
+
+
 @pytest.mark.parametrize(
     ("argv", "option"), CASES, ids=lambda v: " ".join(v) if isinstance(v, list) else v
 )
-def test_refused_cleanly(tmp_path, argv, option):
+def test_refused_cleanly(tmp_path, argv, option, cli_in_process):
     (tmp_path / "a_file.txt").write_text("a user's file\n")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "notes.txt").write_text("not lieavg's\n")
     (tmp_path / "theirs.fmu").write_bytes(b"PK another tool's FMU")
     before = _snapshot(tmp_path)
-    proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", *argv], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
-    lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
-    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    code, stderr = _cli(argv, tmp_path, cli_in_process)
+    lines = stderr.strip().splitlines()
+    assert code == 2, (code, stderr[-2000:])
+    assert len(lines) == 1 and "Traceback" not in stderr, stderr
     assert option in lines[0], lines[0]
     assert _snapshot(tmp_path) == before
+
+
+def test_every_command_is_tried_in_a_process_of_its_own():
+    assert len(IN_A_PROCESS) == len({a[0] for a, _ in CASES}) >= 9

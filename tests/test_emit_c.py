@@ -133,9 +133,7 @@ def test_three_way_agreement(key: str) -> None:
 
 
 @pytest.mark.slow
-def test_three_way_agreement_averaged_n8_gg(request) -> None:
-    if "slow" not in (request.config.getoption("markexpr") or ""):
-        pytest.skip("slow (about 45 s): run with -m slow")
+def test_three_way_agreement_averaged_n8_gg() -> None:
     check_agreement(averaged_model(8, gg=True), "averaged_n8_gg")
 
 

@@ -190,6 +190,7 @@ def test_bundle_taylor_integrator_matches_the_runtime(tmp_path) -> None:
               label="bundle Taylor y_end vs runtime")  # fmt: skip
 
 
+@pytest.mark.slow  # a fixed-order build takes gcc 16 s; test_taylor's fixed-order test stays fast
 def test_bundle_taylor_builds_for_one_order(tmp_path) -> None:
     """The README's fixed-order build: the same steps and end states as the any-order build at
     that order's tolerance, and a clear refusal at another one."""

@@ -142,7 +142,7 @@ def test_co_simulation_matches_lieavg_simulate(built, name, fmi):
     assert res["r_x_m"][-1] == pytest.approx(res["x"][-1] * case.sail.L, rel=4 * U)
 
 
-@pytest.mark.parametrize("fmi", [3, 2])
+@pytest.mark.parametrize("fmi", [3, pytest.param(2, marks=pytest.mark.slow)])
 def test_model_exchange_with_cvode_matches_lieavg_simulate(built, fmi):
     """Positions after 0.01 year within 1e-7 (the export's stated accuracy in Model Exchange at
     rtol 1e-10). The bound is CVode's own global error there, estimated from a run at rtol
@@ -161,6 +161,7 @@ def test_model_exchange_with_cvode_matches_lieavg_simulate(built, fmi):
     assert res["n_sigma"][-1] == ref.crossings
 
 
+@pytest.mark.slow  # CVode through 2000 switches (20 s); co-simulation of full_piecewise stays fast
 def test_model_exchange_of_the_piecewise_fmu_converges_to_lieavg_across_switches(tmp_path):
     """From phi0 = 1.2 rad (outside G) the attitude crosses the switching manifolds over a
     thousand times in 0.01 year. CVode's result approaches lieavg's as its tolerance

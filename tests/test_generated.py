@@ -33,6 +33,7 @@ def test_manifest_lists_every_model_and_hash() -> None:
         assert f"Input hash: sha256:{entry['input_hash']}" in src.splitlines()[1]
 
 
+@pytest.mark.slow  # a whole regeneration in a subprocess; .ci/run also runs generate --check
 def test_check_is_clean_under_another_hash_seed() -> None:
     # A fresh process with a different hash seed regenerates byte-identical files.
     env = dict(os.environ, PYTHONHASHSEED="12345")

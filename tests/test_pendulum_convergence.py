@@ -129,6 +129,7 @@ def test_mean_action_of_the_turning_point():
     )
 
 
+@pytest.mark.slow  # order 40: the lower orders above stay in the default suite
 def test_order40_near_the_edge_of_G():
     w, a = errors(0.7, 40)
     bw, ba = series_bounds(exact(0.7)[0], 40)

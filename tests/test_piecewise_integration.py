@@ -53,6 +53,7 @@ def test_frozen_attitude_energy_conserved_across_switches(sail):
     )
 
 
+@pytest.mark.slow  # scipy on the lambdified rhs: 20 s; the switches stay covered by the others here
 def test_piecewise_matches_brute_force_reference(sail):
     p, c = sail
     from scipy.integrate import solve_ivp

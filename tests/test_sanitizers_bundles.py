@@ -16,6 +16,10 @@ from lieavg.symbolic.model import full_g, full_piecewise
 
 SAN = ["-std=c99", "-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
        "-Wall", "-Wextra", "-Werror", "-pedantic"]  # fmt: skip
+# the sanitizer matrix: the long suite (tests/test_sanitizers.py keeps one sanitized run and
+# tests/test_export.py the bundles' builds and runs in the default suite)
+pytestmark = pytest.mark.slow
+
 MODELS = {"full_piecewise": full_piecewise, "averaged_n2": lambda: averaged_model(2),
           "full_g": full_g}  # fmt: skip
 

@@ -86,51 +86,78 @@ def _series(e, env, n, cache):
     return r
 
 
-def _abs_mul(a, b, n):
-    return [mpmath.fsum(abs(a[j]) * abs(b[k - j]) for j in range(k + 1)) for k in range(n + 1)]
+def _mag(a):
+    """The magnitudes of a series' coefficients, in double: an error bound's arithmetic needs
+    no more (a relative 1e-15 on a first-order bound)."""
+    return np.array([float(abs(v)) for v in a])
+
+
+def _conv(a, b, n):
+    """Cauchy product of two magnitude series (double), orders 0..n."""
+    return np.convolve(a, b)[: n + 1]
+
+
+def _terms(n):
+    """k + 1 for k = 0..n: the number of terms of each order's convolution sum."""
+    return np.arange(1, n + 2, dtype=float)
 
 
 def _mul_err(x, y, n):
     """Product of (value, error bound) series: first-order propagation with the true
     coefficients' magnitudes, plus the rounding of each convolution sum (k + 1 terms)."""
     (a, ea), (b, eb) = x, y
-    terms = _abs_mul(a, b, n)
-    prop = [p + q for p, q in zip(_abs_mul(a, eb, n), _abs_mul(ea, b, n), strict=True)]
-    return _mul(a, b, n), [prop[k] + (k + 1) * terms[k] for k in range(n + 1)]
+    ma, mb = _mag(a), _mag(b)
+    err = _conv(ma, eb, n) + _conv(ea, mb, n) + _terms(n) * _conv(ma, mb, n)
+    return _mul(a, b, n), err
 
 
 def _compose_err(derivs, x, n):
     """f(a) from f^(k)(a_0) / k! (as `_compose`) with its error bound series."""
     a, ea = x
-    d = ([mpmath.mpf(0)] + list(a[1 : n + 1]), [mpmath.mpf(0)] + list(ea[1 : n + 1]))
+    d = ([mpmath.mpf(0)] + list(a[1 : n + 1]), np.concatenate([[0.0], ea[1 : n + 1]]))
     out = [derivs[0]] + [mpmath.mpf(0)] * n
-    err = [abs(derivs[0])] + [mpmath.mpf(0)] * n
-    pw = ([mpmath.mpf(1)] + [mpmath.mpf(0)] * n, [mpmath.mpf(0)] * (n + 1))
+    err = np.zeros(n + 1)
+    err[0] = float(abs(derivs[0]))
+    pw = ([mpmath.mpf(1)] + [mpmath.mpf(0)] * n, np.zeros(n + 1))
     for k in range(1, n + 1):
         pw = _mul_err(pw, d, n)
         out = [o + derivs[k] * q for o, q in zip(out, pw[0], strict=True)]
-        err = [e + abs(derivs[k]) * (q + abs(v)) for e, q, v in zip(err, pw[1], pw[0], strict=True)]
+        err = err + float(abs(derivs[k])) * (pw[1] + _mag(pw[0]))
     return out, err
+
+
+def _compose_mag_err(derivs, w, ew, n):
+    """The error bound series of `_compose_err` for a series of magnitudes w (double), whose
+    values are not needed."""
+    d, ed = np.concatenate([[0.0], w[1 : n + 1]]), np.concatenate([[0.0], ew[1 : n + 1]])
+    err = np.zeros(n + 1)
+    err[0] = abs(derivs[0])
+    pw, epw = np.eye(1, n + 1)[0], np.zeros(n + 1)
+    for k in range(1, n + 1):
+        pw, epw = _conv(pw, d, n), _conv(pw, ed, n) + _conv(epw, d, n) + _terms(n) * _conv(pw, d, n)
+        err = err + abs(derivs[k]) * (epw + pw)
+    return err
 
 
 def _series_err(e, env, n, cache):
     """(series, rounding-error bound series) of e, in units of the unit roundoff u: each sum or
     product of k + 1 terms adds (k + 1) times the sum of its terms' magnitudes, and the errors of
     the operands propagate with the true coefficients' magnitudes (first order in u). This is the
-    scale `gamma_N |terms|` of the issue's bound, counted along the composition route."""
+    scale `gamma_N |terms|` of the issue's bound, counted along the composition route. The
+    values are 40-digit mpmath; the bounds, double."""
     if e in cache:
         return cache[e]
     if e in env:
         r = env[e]
     elif e.is_Number or e.is_NumberSymbol:
         v = mpmath.mpf(sp.N(e, 45))
-        r = ([v] + [mpmath.mpf(0)] * n, [abs(v)] + [mpmath.mpf(0)] * n)
+        r = ([v] + [mpmath.mpf(0)] * n, np.eye(1, n + 1)[0] * float(abs(v)))
     elif isinstance(e, sp.Add):
         parts = [_series_err(a, env, n, cache) for a in e.args]
         m = len(parts)
         r = (
             [mpmath.fsum(p[0][k] for p in parts) for k in range(n + 1)],
-            [mpmath.fsum(p[1][k] + m * abs(p[0][k]) for p in parts) for k in range(n + 1)],
+            sum(p[1] + m * _mag(p[0]) for p in parts),
         )
     elif isinstance(e, sp.Mul):
         r = _series_err(e.args[0], env, n, cache)
@@ -143,8 +170,7 @@ def _series_err(e, env, n, cache):
         derivs = [mpmath.binomial(ex, k) * b0 ** (ex - k) for k in range(n + 1)]
         out, err = _compose_err(derivs, b, n)
         # the base's own error at order 0 moves every derivative: |f'(b0)| e_0 per term
-        err = [x + abs(ex / b0) * b[1][0] * abs(o) for x, o in zip(err, out, strict=True)]
-        r = (out, err)
+        r = (out, err + float(abs(ex / b0)) * b[1][0] * _mag(out))
     elif isinstance(e, (sp.sin, sp.cos, sp.exp)):
         a = _series_err(e.args[0], env, n, cache)
         if isinstance(e, sp.exp):
@@ -159,13 +185,13 @@ def _series_err(e, env, n, cache):
         r = (out, err)
     elif isinstance(e, sp.atan2):
         (yy, ey), (xx, ex_) = (_series_err(a, env, n, cache) for a in e.args)
-        z0 = abs(mpmath.mpc(xx[0], yy[0]))
-        w = [mpmath.mpf(0)] + [(abs(u) + abs(v)) / z0 for u, v in zip(xx[1:], yy[1:], strict=True)]
-        ew = [(ey[0] + ex_[0]) / z0] + [(u + v) / z0 for u, v in zip(ex_[1:], ey[1:], strict=True)]
+        z0 = float(abs(mpmath.mpc(xx[0], yy[0])))
+        w = np.concatenate([[0.0], (_mag(xx[1:]) + _mag(yy[1:])) / z0])
+        ew = np.concatenate([[(ey[0] + ex_[0]) / z0], (ex_[1:] + ey[1:]) / z0])
         val = _series(e, {k: v[0] for k, v in env.items()}, n, {})
-        logs = [mpmath.mpf(0)] + [1 / mpmath.mpf(k) for k in range(1, n + 1)]
-        _, err = _compose_err(logs, (w, ew), n)
-        r = (val, [err[k] + ew[0] * (k + 1) * (abs(val[k]) + (k == 0)) for k in range(n + 1)])
+        logs = [0.0] + [1 / k for k in range(1, n + 1)]
+        err = _compose_mag_err(logs, w, ew, n)
+        r = (val, err + ew[0] * _terms(n) * (_mag(val) + np.eye(1, n + 1)[0]))
     else:
         raise NotImplementedError(type(e))
     cache[e] = r
@@ -179,14 +205,14 @@ def flow_series(m: OdeModel, state, pars, order, error_bound=False):
     pmap = {s: sp.Float(pars[s.name], 45) for s in m.params}
     rhs = [sp.sympify(e).xreplace(pmap) for e in m.rhs]
     X = [[mpmath.mpf(v)] for v in state]
-    E = [[mpmath.mpf(0)] for _ in state]  # the states are exact doubles
+    E = [np.zeros(1) for _ in state]  # the states are exact doubles
     for n in range(1, order + 1):  # each Picard sweep fixes one more order
         env = dict(zip(m.states, X, strict=True))  # orders 0..n-1 known: F to order n-1
         cache: dict = {}
         if error_bound:  # values and bounds in one pass (the values are `_series`'s)
             envx = {s: (x, ee) for s, x, ee in zip(m.states, X, E, strict=True)}
             F, FE = zip(*(_series_err(e, envx, n - 1, cache) for e in rhs), strict=True)
-            E = [ee[:n] + [(f[n - 1] + abs(F[i][n - 1])) / n] for i, (ee, f) in
+            E = [np.append(ee[:n], (f[n - 1] + float(abs(F[i][n - 1]))) / n) for i, (ee, f) in
                  enumerate(zip(E, FE, strict=True))]  # fmt: skip
         else:
             F = [_series(e, env, n - 1, cache) for e in rhs]
@@ -695,8 +721,10 @@ def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
     p, c, pars = setup45
     y0s = [xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha)) for j in (0, 150, 300, 450)]
     y0s.append(xp.full_initial_state(p, 0.0, Phi0=1.2))  # leaves G: guard stop
-    kw = dict(rtol=1e-8, atol=1e-8, threads=1)
-    q = full_taylor.order_for(1e-8, 1e-8)  # 15
+    # the unrolled kernel repeats the any-order one's arithmetic at every order; order 9 (tol
+    # 1e-4) compiles in a third of the time of order 15 (tol 1e-8)
+    kw = dict(rtol=1e-4, atol=1e-4, threads=1)
+    q = full_taylor.order_for(1e-4, 1e-4)  # 9
     gen = full_taylor.run_batch(y0s, pars, 300.0, specialize=False, **kw)
     fix = full_taylor.run_batch(y0s, pars, 300.0, specialize=True, **kw)
     assert q in full_taylor._fixed_fns
