@@ -42,11 +42,36 @@ def rng():
     return np.random.default_rng(20191115)
 
 
-def pytest_sessionfinish(session, exitstatus):
-    """With LIEAVG_TOLERANCE_AUDIT=FILE, write every `bounds.agree` check to FILE (JSON)."""
-    path = os.environ.get("LIEAVG_TOLERANCE_AUDIT")
-    if path:
-        from bounds import RECORDS
+def _audit_parts(path: str) -> list[str]:
+    import glob
 
-        with open(path, "w") as fh:
-            json.dump(RECORDS, fh, indent=1)
+    return sorted(glob.glob(glob.escape(path) + ".gw*"))
+
+
+def pytest_sessionstart(session):
+    path = os.environ.get("LIEAVG_TOLERANCE_AUDIT")
+    if path and not os.environ.get("PYTEST_XDIST_WORKER"):
+        for part in _audit_parts(path):  # an earlier run's
+            os.remove(part)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """With LIEAVG_TOLERANCE_AUDIT=FILE, write every `bounds.agree` check to FILE (JSON): each
+    xdist worker writes FILE.gwN, and the controller, which finishes last, merges them."""
+    path = os.environ.get("LIEAVG_TOLERANCE_AUDIT")
+    if not path:
+        return
+    from bounds import RECORDS
+
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    if worker:
+        with open(f"{path}.{worker}", "w") as fh:
+            json.dump(RECORDS, fh)
+        return
+    records = list(RECORDS)
+    for part in _audit_parts(path):
+        with open(part) as fh:
+            records += json.load(fh)
+        os.remove(part)
+    with open(path, "w") as fh:
+        json.dump(records, fh, indent=1)

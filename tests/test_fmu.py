@@ -53,25 +53,33 @@ def _model(name: str):
     return averaged_model(8) if name == "averaged_n8" else MODELS[name]()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def built(tmp_path_factory):
-    """{(model, fmi): (path of the .fmu, folder it is unpacked and built in)}, made on demand."""
-    made: dict = {}
+    """(model, fmi) -> (path of the .fmu, folder it is unpacked and built in), made on demand,
+    once per test run: the xdist workers share one folder and take turns under a lock."""
+    import fcntl
+    import os
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # this run's folder, the workers' common parent
     case = paper()
     phi0 = api.make_task(case, "full", j=0, years=YEARS).phi0
 
     def get(name: str, fmi: int = 3):
-        if (name, fmi) not in made:
-            root = tmp_path_factory.mktemp(f"{name}_{fmi}")
-            model = _model(name)
-            start = fmu.setup(model, case, phi0, order=8 if "averaged" in name else None)
-            path = root / f"{name}.fmu"
-            fmu.export_fmu(model, path, start, fmi=fmi)
-            unzipped = root / "unzipped"
-            zipfile.ZipFile(path).extractall(unzipped)
-            build_platform_binary(unzipped)
-            made[name, fmi] = (path, unzipped)
-        return made[name, fmi]
+        root = base / "fmus" / f"{name}_{fmi}"
+        root.mkdir(parents=True, exist_ok=True)
+        path, unzipped = root / f"{name}.fmu", root / "unzipped"
+        with open(root / ".lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not (root / "built").exists():
+                model = _model(name)
+                start = fmu.setup(model, case, phi0, order=8 if "averaged" in name else None)
+                fmu.export_fmu(model, path, start, fmi=fmi)
+                zipfile.ZipFile(path).extractall(unzipped)
+                build_platform_binary(unzipped)
+                (root / "built").touch()
+        return path, unzipped
 
     return get
 
