@@ -5,7 +5,9 @@
 hashes the function's name, its arguments, the SymPy version and the code of the whole symbolic
 package, so an edited derivation never reads a stale result. The files are data, never code
 (`cache_codec`: no pickle, no eval); one that does not decode (cut short, edited, from another
-layout) is derived again and replaced; files are written atomically.
+layout) is derived again and replaced; files are written atomically. Processes that miss the
+same key at once (xdist or Dask workers on a cold cache) take turns under a lock file in
+``derived-locks/``: the first derives, the others read its file.
 ``LIEAVG_DERIVED_CACHE=0`` switches the disk cache off (every process derives).
 """
 
@@ -18,6 +20,11 @@ import importlib.resources
 import json
 import os
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # no POSIX locks: processes that miss together each derive
+    fcntl = None  # type: ignore[assignment]
 
 
 def cache_root() -> Path:
@@ -123,6 +130,30 @@ def _store(path: Path, value: object) -> None:
         write_atomic(path, data)
 
 
+_HELD: set[Path] = set()  # the keys whose lock this process holds (a derivation within one)
+
+
+@contextlib.contextmanager
+def _turn(path: Path):
+    """Hold the lock of path's key; re-entered within this process without waiting."""
+    if fcntl is None or path in _HELD:
+        yield
+        return
+    try:
+        folder = trusted_dir(cache_root() / "derived-locks")
+        fh = open(folder / f"{path.stem}.lock", "a")  # noqa: SIM115 (closed below)
+    except (OSError, UntrustedCacheError):
+        yield
+        return
+    with fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        _HELD.add(path)
+        try:
+            yield
+        finally:
+            _HELD.discard(path)
+
+
 def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None, check=None):
     """The value of ``name(*args, **kwargs)`` from the disk cache, ``compute()`` on a miss
     (then stored). The key is the one `disk_cached` gives a function of that name, so a caller
@@ -141,12 +172,16 @@ def cached_result(name: str, args: tuple, compute, kwargs: dict | None = None, c
     hit, value = _load(path, check) if usable else (False, None)
     if hit:
         return value
-    if usable:  # a damaged file goes first: compute() may read the same key again
-        with contextlib.suppress(OSError):
-            path.unlink()
-    value = compute()
-    if usable:
-        _store(path, value)
+    with _turn(path) if usable else contextlib.nullcontext():
+        hit, value = _load(path, check) if usable else (False, None)  # stored while we waited
+        if hit:
+            return value
+        if usable:  # a damaged file goes first: compute() may read the same key again
+            with contextlib.suppress(OSError):
+                path.unlink()
+        value = compute()
+        if usable:
+            _store(path, value)
 
     return value.data if isinstance(value, RawJSON) else value  # as a hit would return it
 

@@ -144,7 +144,14 @@ def test_a_tree_that_does_not_compile_is_derived_again(tmp_path, monkeypatch):
 
     env = {"XDG_CACHE_HOME": str(tmp_path)}
     import os
+    import shutil
 
+    # what this session has derived already, so that only the damaged tree is derived again
+    here = derived_cache.cache_root() / "derived"
+    if here.is_dir() and derived_cache.enabled():
+        shutil.copytree(here, tmp_path / "lieavg" / "derived")
+        for p in (tmp_path / "lieavg", tmp_path / "lieavg" / "derived"):
+            os.chmod(p, 0o700)
     run = [sys.executable, "-m", "lieavg.runtime.cli", "constants", "--json"]
     first = sp_.run(run, env=os.environ | env, capture_output=True, check=True)
     (f,) = (tmp_path / "lieavg" / "derived").glob("scaling.constant_trees-*.json")
@@ -186,3 +193,33 @@ def test_umask_002_still_makes_private_folders(tmp_path, monkeypatch):
     _new_process()
     _square(5)
     assert CALLS == [5]  # and the next process reads it
+
+
+def test_processes_that_miss_together_derive_once(tmp_path):
+    # two processes ask for one key on a cold cache at once: one derives, the other waits for
+    # its file (the derivation sleeps so that both are in it together without the lock)
+    import os
+    import textwrap
+
+    child = textwrap.dedent(
+        """
+        import sys, time
+        from lieavg.symbolic.derived_cache import disk_cached
+
+        @disk_cached
+        def slow_square(n):
+            with open(sys.argv[1], "a") as fh:
+                fh.write("derived\\n")
+            time.sleep(1.0)
+            return n * n
+
+        print(slow_square(12))
+        """
+    )
+    log = tmp_path / "log"
+    env = os.environ | {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    procs = [subprocess.Popen([sys.executable, "-c", child, str(log)], env=env,
+                              stdout=subprocess.PIPE, text=True) for _ in range(2)]  # fmt: skip
+    outs = [p.communicate(timeout=60)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0] and outs == ["144\n", "144\n"]
+    assert log.read_text() == "derived\n"

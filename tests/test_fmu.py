@@ -433,6 +433,10 @@ def test_docs_export_lists_every_variable():
     assert documented == names
 
 
+# slow: one more FMU build (the eps-order model's C is checked in the default suite by
+# test_emit_c's three-way agreement on averaged_n2_gg_k2, an averaged FMU's co-simulation here
+# on averaged_n8)
+@pytest.mark.slow
 def test_the_slow_rate_corrected_model_exports_and_matches_lieavg(tmp_path):
     """averaged_n2_gg_k2 (delta, theta moving along the orbit, eps order 2): its source FMU,
     built by FMPy, in Co-Simulation against lieavg simulate --model averaged --gg
