@@ -218,8 +218,9 @@ def reproduce_timing(ics: int) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--years", type=float, default=1.0, help="span (default 1 year)")
-    ap.add_argument("--ics", type=int, default=16, help="initial conditions per aperture")
+    ap.add_argument("--years", type=float, help="span (default 1 year; 0.05 with --quick)")
+    ap.add_argument("--ics", type=int, help="initial conditions per aperture (default 16; 8 "
+                    "with --quick)")  # fmt: skip
     ap.add_argument("--alphas", default="45", help="apertures in degrees, comma separated")
     ap.add_argument(
         "--reproduce-ics",
@@ -227,10 +228,12 @@ def main(argv=None) -> int:
         default=0,
         help="also time `lieavg reproduce all --ics N` (0: skip)",
     )
-    ap.add_argument("--quick", action="store_true", help="0.05 year, 8 initial conditions")
+    ap.add_argument("--quick", action="store_true",
+                    help="0.05 year, 8 initial conditions (unless --years, --ics say)")  # fmt: skip
     ap.add_argument("--out", default="bench/results", help="folder for the JSON")
     args = ap.parse_args(argv)
-    years, ics = (0.05, 8) if args.quick else (args.years, args.ics)
+    years = args.years if args.years is not None else (0.05 if args.quick else 1.0)
+    ics = args.ics if args.ics is not None else (8 if args.quick else 16)
     out: dict = {
         "span_years": years,
         "n_initial_conditions": ics,

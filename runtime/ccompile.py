@@ -8,6 +8,7 @@ half-written file.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import os
@@ -96,6 +97,28 @@ def compile_shared(
     stamp = target_dir / f"lib{key[:32]}.sha256"  # the library's hash, written after it
     if lib.exists() and _intact(lib, stamp):
         return lib  # else damaged or not vouched for: built again below, renamed over it
+    with _turn(target_dir / f".{lib.stem}.lock"):
+        if lib.exists() and _intact(lib, stamp):
+            return lib  # built by another thread or process while this one waited
+        _build(sources, compiler, flags, libs, target_dir, lib, stamp)
+    return lib
+
+
+@contextlib.contextmanager
+def _turn(lock: Path):
+    """One build of a library at a time, across threads and processes (an ensemble's threads
+    or xdist workers that miss the same library wait for the first build)."""
+    try:
+        import fcntl
+    except ImportError:  # no POSIX locks: each builds, and the renames stay atomic
+        yield
+        return
+    with open(lock, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+
+
+def _build(sources, compiler, flags, libs, target_dir: Path, lib: Path, stamp: Path) -> None:
     _remove_stale(target_dir)
     with tempfile.TemporaryDirectory(prefix="lieavg-cc-", dir=target_dir) as tmp:
         tmpdir = Path(tmp)
@@ -117,7 +140,6 @@ def compile_shared(
         # the stamp first: whoever sees the library also sees its hash
         write_atomic(stamp, hashlib.sha256(Path(partial).read_bytes()).hexdigest())
         os.replace(partial, lib)
-    return lib
 
 
 def trusted_folder(folder: Path) -> None:

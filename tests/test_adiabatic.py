@@ -226,7 +226,10 @@ def test_the_study_rows_per_eps_order():
     alone, so its row equals K = 0's to the bit; K = 2 changes the model."""
     import lieavg
 
-    r = lieavg.compare(None, orders=[1], ics=2, years=0.003, gg=True, eps_order=2)
+    # DOP853: one library per model where Taylor builds two lane widths; the rows' relations
+    # hold whichever integrator runs them
+    r = lieavg.compare(None, orders=[1], ics=2, years=0.003, gg=True, eps_order=2,
+                       integrator="dop853")  # fmt: skip
     rows = {row["eps_order"]: row for row in r.orders}
     assert sorted(rows) == [0, 1, 2] and r.eps_order == 2
     for key in ("max_da", "max_de", "max_dgamma"):

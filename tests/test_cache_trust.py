@@ -64,3 +64,30 @@ def test_the_cli_says_why_in_one_line(tmp_path):
     proc = subprocess.run(argv, capture_output=True, text=True, env=env, check=False)
     (line,) = proc.stderr.strip().splitlines()
     assert proc.returncode == 1 and "writable by group or others" in line and "chmod" in line
+
+
+def test_threads_that_miss_one_library_build_it_once(tmp_path, monkeypatch):
+    # an ensemble's threads asking for one model's library on a cold cache: one compiles, the
+    # others wait for it (the compiler is slowed so that both ask while it runs)
+    import subprocess
+    import threading
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    real_run, calls = subprocess.run, []
+
+    def slow_compiler(cmd, *args, **kwargs):
+        calls.append(cmd[0])
+        time.sleep(0.5)
+        return real_run(cmd, *args, **kwargs)
+
+    monkeypatch.setattr(ccompile.subprocess, "run", slow_compiler)
+    ccompile.find_compiler()  # its --version probe before the count
+    calls.clear()
+    libs: list = []
+    threads = [threading.Thread(target=lambda: libs.append(ccompile.compile_shared(SRC)))
+               for _ in range(3)]  # fmt: skip
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(libs) == 3 and len(set(libs)) == 1 and len(calls) == 1, calls

@@ -721,10 +721,11 @@ def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
     p, c, pars = setup45
     y0s = [xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha)) for j in (0, 150, 300, 450)]
     y0s.append(xp.full_initial_state(p, 0.0, Phi0=1.2))  # leaves G: guard stop
-    # the unrolled kernel repeats the any-order one's arithmetic at every order; order 9 (tol
-    # 1e-4) compiles in a third of the time of order 15 (tol 1e-8)
-    kw = dict(rtol=1e-4, atol=1e-4, threads=1)
-    q = full_taylor.order_for(1e-4, 1e-4)  # 9
+    # the unrolled kernel repeats the any-order one's arithmetic at every order; order 6 (tol
+    # 1e-2) compiles in a sixth of the time of order 15 (tol 1e-8)
+    kw = dict(rtol=1e-2, atol=1e-2, threads=1)
+    q = full_taylor.order_for(1e-2, 1e-2)
+    assert q == 6
     gen = full_taylor.run_batch(y0s, pars, 300.0, specialize=False, **kw)
     fix = full_taylor.run_batch(y0s, pars, 300.0, specialize=True, **kw)
     assert q in full_taylor._fixed_fns
