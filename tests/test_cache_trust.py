@@ -76,13 +76,12 @@ def test_threads_that_miss_one_library_build_it_once(tmp_path, monkeypatch):
     real_run, calls = subprocess.run, []
 
     def slow_compiler(cmd, *args, **kwargs):
-        calls.append(cmd[0])
-        time.sleep(0.5)
+        if "-o" in cmd:  # a build, not the compiler's --version
+            calls.append(cmd[0])
+            time.sleep(0.5)
         return real_run(cmd, *args, **kwargs)
 
     monkeypatch.setattr(ccompile.subprocess, "run", slow_compiler)
-    ccompile.find_compiler()  # its --version probe before the count
-    calls.clear()
     libs: list = []
     threads = [threading.Thread(target=lambda: libs.append(ccompile.compile_shared(SRC)))
                for _ in range(3)]  # fmt: skip
