@@ -152,6 +152,16 @@ def trusted_folder(folder: Path) -> None:
         raise CompilerError(str(exc)) from None
 
 
+def refuse_an_untrusted_cache() -> None:
+    """The CompilerError that compiling would raise later for a cache folder others can write
+    (none without a compiler: the no-compiler fallback compiles nothing)."""
+    try:
+        find_compiler()
+    except CompilerError:
+        return
+    trusted_folder(cache_dir())
+
+
 def _intact(lib: Path, stamp: Path) -> bool:
     """The cached library is this user's, not writable by others, and has the content its
     builder recorded (a library cut short by a crash, or replaced, is rebuilt)."""

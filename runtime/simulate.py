@@ -133,6 +133,9 @@ def model_key_of(task):
 
 
 def _integrator(kind: str, key):
+    from lieavg.runtime import ccompile
+
+    ccompile.refuse_an_untrusted_cache()  # before the model's derivation, not after it
     args = (key.kind, key.averaging_order, key.gg, key.eps_order)
     if kind == "taylor":
         from lieavg.runtime.taylor import taylor_integrator

@@ -57,6 +57,9 @@ def row_label(row: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime.ccompile import refuse_an_untrusted_cache
+
+    refuse_an_untrusted_cache()  # a one-line error now, not after the derivation
     from lieavg.runtime import api, plots
 
     case = case_from_args(args)

@@ -36,6 +36,9 @@ def _say(msg: str, start: float) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime.ccompile import refuse_an_untrusted_cache
+
+    refuse_an_untrusted_cache()  # a one-line error now, not after the derivation
     from lieavg.runtime import plots
     from lieavg.runtime.errors import UsageError
     from lieavg.runtime.simulate import integrator_for

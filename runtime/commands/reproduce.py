@@ -54,6 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime.ccompile import refuse_an_untrusted_cache
+
+    refuse_an_untrusted_cache()  # a one-line error now, not after the derivation
     from lieavg.runtime import validate
     from lieavg.runtime.reproduce import reproduce
 

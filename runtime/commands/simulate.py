@@ -60,6 +60,9 @@ def task_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from lieavg.runtime.ccompile import refuse_an_untrusted_cache
+
+    refuse_an_untrusted_cache()  # a one-line error now, not after the derivation
     from lieavg.runtime import validate
     from lieavg.runtime.simulate import simulate, with_mean_action_drift
 
