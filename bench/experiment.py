@@ -104,10 +104,10 @@ def timed(fn):
     return time.perf_counter() - t0, time.process_time() - c0, out
 
 
-def taylor_line(y0s, pars, span, ref, per_year):
+def taylor_line(y0s, pars, span, ref, per_year, tols=TAYLOR_TOLS):
     tay = taylor_integrator("full_g")
     pts = []
-    for tol in TAYLOR_TOLS:
+    for tol in tols:
 
         def go(tol=tol):
             return tay.run_batch(y0s, pars, span, rtol=tol, atol=tol, threads=1, specialize=True)
@@ -230,8 +230,12 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--quick", action="store_true",
                     help="0.05 year, 8 initial conditions (unless --years, --ics say)")  # fmt: skip
+    ap.add_argument("--taylor-tols", help="the Taylor line's tolerances, comma separated "
+                    "(default: nine, 1e-6 to 1e-13; each builds a kernel)")  # fmt: skip
     ap.add_argument("--out", default="bench/results", help="folder for the JSON")
     args = ap.parse_args(argv)
+    taylor_tols = (tuple(float(t) for t in args.taylor_tols.split(",")) if args.taylor_tols
+                   else TAYLOR_TOLS)  # fmt: skip
     years = args.years if args.years is not None else (0.05 if args.quick else 1.0)
     ics = args.ics if args.ics is not None else (8 if args.quick else 16)
     out: dict = {
@@ -252,7 +256,7 @@ def main(argv=None) -> int:
         ref = reference(y0s, pars, span, Path(args.out) / "references")
         entry = {
             "js": [int(j) for j in js],
-            "lieavg_taylor_batch": taylor_line(y0s, pars, span, ref, per_year),
+            "lieavg_taylor_batch": taylor_line(y0s, pars, span, ref, per_year, taylor_tols),
             "lieavg_dop853": dop853_line(y0s, pars, span, ref, per_year),
         }
         try:

@@ -55,21 +55,28 @@ def fourier_coefficients(expr: sp.Expr, angle: sp.Symbol) -> dict[tuple[str, int
     return out
 
 
+# functions whose evaluation sympy's evalf tracks to the precision asked
+_TRACKED = (sp.sin, sp.cos, sp.tan, sp.exp, sp.log, sp.atan, sp.atan2)
+
+
 def _nonzero_somewhere(expr: sp.Expr) -> bool:
-    """True when expr is far from zero at one rational point, which proves it is not identically
-    zero: evalf tracks its error, far below the 1e-20 asked. False says nothing."""
+    """True when expr is nonzero at one rational point, which proves it is not identically
+    zero: evalf(strict) gives 30 correct digits of the value there or raises. Only for sums,
+    products and powers of the functions evalf tracks; False says nothing."""
+    if any(not isinstance(f, _TRACKED) for f in expr.atoms(sp.Function)):
+        return False
     names = sorted(expr.free_symbols, key=str)
     point = {s: sp.Rational(k + 3, k + 7) for k, s in enumerate(names)}
     try:
-        value = sp.N(expr, 30, subs=point)
-    except (TypeError, ValueError, ZeroDivisionError):
+        value = sp.N(expr, 30, subs=point, strict=True)
+    except Exception:  # PrecisionExhausted (a zero there), a pole, a point off the domain
         return False
-    return bool(value.is_number and value.is_finite and abs(value) > 1e-20)
+    return bool(value.is_number and value.is_finite and value != 0)
 
 
 def is_zero(expr: sp.Expr) -> bool:
-    """Exact test that a trigonometric expression vanishes identically (a nonzero value at one
-    point answers False at once; identities go through the exact simplification)."""
+    """Exact test that a trigonometric expression vanishes identically (a value proved nonzero
+    at one point answers False at once; identities go through the exact simplification)."""
     if expr == 0:
         return True
     if _nonzero_somewhere(expr):

@@ -9,29 +9,40 @@ import pytest
 def pytest_collection_modifyitems(config, items):
     """Without -m, the tests marked slow are deselected (the README's default suite); any -m
     expression selects by itself, so `-m slow` runs them and `-m "slow or not slow"` lists
-    every test."""
+    every test. A test named by its node id on the command line runs whatever its marks."""
     if config.getoption("markexpr"):
         return
-    slow = [it for it in items if it.get_closest_marker("slow")]
+    named = tuple(a for a in config.args if "::" in a)
+    slow = [it for it in items if it.get_closest_marker("slow") and not _named(it, named)]
     if slow:
         config.hook.pytest_deselected(items=slow)
-        items[:] = [it for it in items if not it.get_closest_marker("slow")]
+        items[:] = [it for it in items if it not in slow]
+
+
+def _named(item, args: tuple[str, ...]) -> bool:
+    path = str(item.path)
+    for a in args:
+        file, _, node = a.partition("::")
+        if path.endswith(file.lstrip("./")) and item.nodeid.split("::", 1)[1].startswith(node):
+            return True
+    return False
 
 
 @pytest.fixture
-def cli_in_process(capsys, monkeypatch):
-    """Run `lieavg ARGV` in this process from folder cwd: (exit code, stdout, stderr), with any
-    warning written into stderr as a new process would print it (pytest would keep it)."""
+def cli_in_process(capfd, monkeypatch):
+    """Run `lieavg ARGV` in this process from folder cwd: (exit code, stdout, stderr), read at
+    the file descriptors (what C code or a child writes too), with any warning written into
+    stderr as a new process would print it (pytest would keep it)."""
 
     def run(argv, cwd):
         from lieavg.runtime.cli import main
 
         monkeypatch.chdir(cwd)
-        capsys.readouterr()
+        capfd.readouterr()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             code = main([str(a) for a in argv])
-        out, err = capsys.readouterr()
+        out, err = capfd.readouterr()
         return code, out, err + "".join(f"{w.category.__name__}: {w.message}\n" for w in caught)
 
     return run

@@ -220,16 +220,17 @@ def test_vectorised_evaluation_agrees_with_the_pointwise_one():
         assert abs(many[i] - one) <= 1e-14 * max(1.0, abs(one))
 
 
-def test_the_study_rows_per_eps_order():
+# DOP853 builds one library per model where Taylor builds two lane widths; the rows'
+# relations hold whichever integrator runs them, and the slow run checks the default one
+@pytest.mark.parametrize("integrator", ["dop853", pytest.param("auto", marks=pytest.mark.slow)])
+def test_the_study_rows_per_eps_order(integrator):
     """compare --gg --eps-order 2: rows for K = 0, 1, 2 at each order. From Phi = 0 the K = 1
     map adds nothing (time reversal: its terms are odd in Phi) and K = 1 leaves the averages
     alone, so its row equals K = 0's to the bit; K = 2 changes the model."""
     import lieavg
 
-    # DOP853: one library per model where Taylor builds two lane widths; the rows' relations
-    # hold whichever integrator runs them
     r = lieavg.compare(None, orders=[1], ics=2, years=0.003, gg=True, eps_order=2,
-                       integrator="dop853")  # fmt: skip
+                       integrator=integrator)  # fmt: skip
     rows = {row["eps_order"]: row for row in r.orders}
     assert sorted(rows) == [0, 1, 2] and r.eps_order == 2
     for key in ("max_da", "max_de", "max_dgamma"):

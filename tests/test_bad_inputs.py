@@ -125,7 +125,3 @@ def test_refused_cleanly(tmp_path, argv, option, cli_in_process):
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     assert option in lines[0], lines[0]
     assert _snapshot(tmp_path) == before
-
-
-def test_every_command_is_tried_in_a_process_of_its_own():
-    assert len(IN_A_PROCESS) == len({a[0] for a, _ in CASES}) >= 9

@@ -143,15 +143,20 @@ def test_a_tree_that_does_not_compile_is_derived_again(tmp_path, monkeypatch):
     import subprocess as sp_
 
     env = {"XDG_CACHE_HOME": str(tmp_path)}
+    import contextlib
     import os
     import shutil
 
-    # what this session has derived already, so that only the damaged tree is derived again
-    here = derived_cache.cache_root() / "derived"
+    # what this session has derived already, but the trees under test, so that the first run
+    # derives those alone (other workers' temporaries and stale entries are not copied)
+    here, there = derived_cache.cache_root() / "derived", tmp_path / "lieavg" / "derived"
+    there.mkdir(parents=True, mode=0o700)
+    os.chmod(tmp_path / "lieavg", 0o700)
     if here.is_dir() and derived_cache.enabled():
-        shutil.copytree(here, tmp_path / "lieavg" / "derived")
-        for p in (tmp_path / "lieavg", tmp_path / "lieavg" / "derived"):
-            os.chmod(p, 0o700)
+        for f in here.glob("*.json"):
+            if not f.name.startswith("scaling.constant_trees-"):
+                with contextlib.suppress(OSError):  # replaced or removed meanwhile
+                    shutil.copy(f, there / f.name)
     run = [sys.executable, "-m", "lieavg.runtime.cli", "constants", "--json"]
     first = sp_.run(run, env=os.environ | env, capture_output=True, check=True)
     (f,) = (tmp_path / "lieavg" / "derived").glob("scaling.constant_trees-*.json")
@@ -203,7 +208,7 @@ def test_processes_that_miss_together_derive_once(tmp_path):
 
     child = textwrap.dedent(
         """
-        import sys, time
+        import glob, os, sys, time
         from lieavg.symbolic.derived_cache import disk_cached
 
         @disk_cached
@@ -213,13 +218,17 @@ def test_processes_that_miss_together_derive_once(tmp_path):
             time.sleep(1.0)
             return n * n
 
+        open(sys.argv[2] + ".ready." + str(os.getpid()), "w").close()
+        while len(glob.glob(sys.argv[2] + ".ready.*")) < 2:  # both start together
+            time.sleep(0.01)
         print(slow_square(12))
         """
     )
     log = tmp_path / "log"
     env = os.environ | {"XDG_CACHE_HOME": str(tmp_path / "cache")}
-    procs = [subprocess.Popen([sys.executable, "-c", child, str(log)], env=env,
-                              stdout=subprocess.PIPE, text=True) for _ in range(2)]  # fmt: skip
+    argv = [sys.executable, "-c", child, str(log), str(tmp_path / "go")]
+    procs = [subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]  # fmt: skip
     outs = [p.communicate(timeout=60)[0] for p in procs]
     assert [p.returncode for p in procs] == [0, 0] and outs == ["144\n", "144\n"]
     assert log.read_text() == "derived\n"

@@ -61,7 +61,15 @@ def _written_by_the_code(name: str) -> bool:
 
 
 def _tracked_names() -> set[str]:
-    return {p.name for p in ROOT.rglob("*") if ".git" not in p.parts}
+    """The names of the checkout's files and folders (git's, where it is a git checkout)."""
+    import subprocess
+
+    try:
+        files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                               check=True).stdout.split()  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return {p.name for p in ROOT.rglob("*") if ".git" not in p.parts}
+    return {part for f in files for part in Path(f).parts}
 
 
 def _resolves(doc: Path, tok: str, names: set[str]) -> bool:
@@ -80,8 +88,13 @@ def _resolves(doc: Path, tok: str, names: set[str]) -> bool:
             if not _written_by_the_code(bare.split("/")[-1]):
                 return False
             continue
-        if node and not re.search(rf"^def {re.escape(node)}\b", found[0].read_text(), re.M):
-            return False
+        if node:  # a test's node id: the file defines the test (parameters aside)
+            test = node.split("[")[0].split("::")[-1]
+            file = found[0]
+            if not isinstance(file, Path) or not file.is_file():
+                return False
+            if not re.search(rf"^def {re.escape(test)}\b", file.read_text(), re.M):
+                return False
     return True
 
 
@@ -116,6 +129,8 @@ def test_a_stale_path_is_found(tmp_path):
     assert _resolves(doc, "templates/interface.c.j2", names)
     assert _resolves(doc, "interface.c.j2", names)
     assert not _resolves(doc, "tests/test_model.py::test_no_such_test", names)
+    assert _resolves(doc, "tests/test_model.py::test_lambdified_model_matches_direct_evaluation"
+                          "[full_g]", names)  # fmt: skip
 
 
 # --- commands ---------------------------------------------------------------------------------

@@ -715,17 +715,16 @@ def test_piecewise_batch_equals_single(setup45, piecewise_taylor):
 
 
 # ---- kernels compiled for one order --------------------------------------------------------------
-def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor):
+# the property holds at every order; order 15 (tol 1e-8, a 6x longer compile) is the depth
+@pytest.mark.parametrize("tol, q", [(1e-2, 6), pytest.param(1e-8, 15, marks=pytest.mark.slow)])
+def test_fixed_order_kernel_matches_any_order_kernel(setup45, full_taylor, tol, q):
     """-DLIEAVG_FIXED_ORDER (recurrences unrolled) against the any-order kernel: the same steps,
     events and stops, end states equal to rounding; a call at another order is refused."""
     p, c, pars = setup45
     y0s = [xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha)) for j in (0, 150, 300, 450)]
     y0s.append(xp.full_initial_state(p, 0.0, Phi0=1.2))  # leaves G: guard stop
-    # the unrolled kernel repeats the any-order one's arithmetic at every order; order 6 (tol
-    # 1e-2) compiles in a sixth of the time of order 15 (tol 1e-8)
-    kw = dict(rtol=1e-2, atol=1e-2, threads=1)
-    q = full_taylor.order_for(1e-2, 1e-2)
-    assert q == 6
+    kw = dict(rtol=tol, atol=tol, threads=1)
+    assert full_taylor.order_for(tol, tol) == q
     gen = full_taylor.run_batch(y0s, pars, 300.0, specialize=False, **kw)
     fix = full_taylor.run_batch(y0s, pars, 300.0, specialize=True, **kw)
     assert q in full_taylor._fixed_fns

@@ -1,6 +1,6 @@
 """Markdown table of the agreement checks recorded by `bounds.agree` (see docs/testing.md).
 
-    LIEAVG_TOLERANCE_AUDIT=audit.json python3 -m pytest -q
+    LIEAVG_TOLERANCE_AUDIT=audit.json python3 -m pytest -q -m "slow or not slow"
     python3 tests/tolerance_report.py audit.json > table.md
 
 Exit status 1 where a check breaks the audit's rules (bounds.py): a tolerance more than
