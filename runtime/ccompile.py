@@ -8,7 +8,6 @@ half-written file.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import hashlib
 import os
@@ -97,25 +96,15 @@ def compile_shared(
     stamp = target_dir / f"lib{key[:32]}.sha256"  # the library's hash, written after it
     if lib.exists() and _intact(lib, stamp):
         return lib  # else damaged or not vouched for: built again below, renamed over it
-    with _turn(target_dir / f".{lib.stem}.lock"):
+    from lieavg.symbolic.files import exclusive
+
+    # one build of a library at a time: an ensemble's threads or xdist workers that miss the
+    # same library wait for the first build (without POSIX locks each builds; renames stay atomic)
+    with exclusive(target_dir / f".{lib.stem}.lock"):
         if lib.exists() and _intact(lib, stamp):
             return lib  # built by another thread or process while this one waited
         _build(sources, compiler, flags, libs, target_dir, lib, stamp)
     return lib
-
-
-@contextlib.contextmanager
-def _turn(lock: Path):
-    """One build of a library at a time, across threads and processes (an ensemble's threads
-    or xdist workers that miss the same library wait for the first build)."""
-    try:
-        import fcntl
-    except ImportError:  # no POSIX locks: each builds, and the renames stay atomic
-        yield
-        return
-    with open(lock, "a") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        yield
 
 
 def _build(sources, compiler, flags, libs, target_dir: Path, lib: Path, stamp: Path) -> None:

@@ -21,11 +21,6 @@ import json
 import os
 from pathlib import Path
 
-try:
-    import fcntl
-except ImportError:  # no POSIX locks: processes that miss together each derive
-    fcntl = None  # type: ignore[assignment]
-
 
 def cache_root() -> Path:
     """``$XDG_CACHE_HOME/lieavg`` (or ``~/.cache/lieavg``): every cache of lieavg lives here."""
@@ -135,18 +130,19 @@ _HELD: set[Path] = set()  # the keys whose lock this process holds (a derivation
 
 @contextlib.contextmanager
 def _turn(path: Path):
-    """Hold the lock of path's key; re-entered within this process without waiting."""
-    if fcntl is None or path in _HELD:
+    """Hold the lock of path's key (`files.exclusive`); re-entered within this process
+    without waiting. Without a usable lock folder the block runs unguarded."""
+    from .files import exclusive
+
+    if path in _HELD:
         yield
         return
-    try:
-        folder = trusted_dir(cache_root() / "derived-locks")
-        fh = open(folder / f"{path.stem}.lock", "a")  # noqa: SIM115 (closed below)
-    except (OSError, UntrustedCacheError):
-        yield
-        return
-    with fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
+    with contextlib.ExitStack() as held:
+        try:
+            lock = trusted_dir(cache_root() / "derived-locks") / f"{path.stem}.lock"
+            held.enter_context(exclusive(lock))
+        except (OSError, UntrustedCacheError):
+            pass  # a read-only or untrusted cache: derive unguarded
         _HELD.add(path)
         try:
             yield

@@ -1,4 +1,4 @@
-"""Writing files so that no reader ever sees part of one."""
+"""Writing files so that no reader ever sees part of one, and taking turns at a file's work."""
 
 from __future__ import annotations
 
@@ -36,3 +36,18 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         data = data.encode()
     with atomic_target(path) as tmp, open(tmp, "wb") as fh:
         fh.write(data)
+
+
+@contextlib.contextmanager
+def exclusive(lock: Path) -> Iterator[None]:
+    """Hold an exclusive POSIX lock on the file ``lock`` (made if missing) for the block:
+    threads and processes that take the same lock wait their turn, and the kernel releases it
+    when a process dies. Without POSIX locks (no fcntl) the block runs unguarded."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(lock, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield

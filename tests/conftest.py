@@ -1,5 +1,7 @@
 import json
 import os
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -29,19 +31,26 @@ def _named(item, args: tuple[str, ...]) -> bool:
 
 
 @pytest.fixture
-def cli_in_process(capfd, monkeypatch):
-    """Run `lieavg ARGV` in this process from folder cwd: (exit code, stdout, stderr), read at
-    the file descriptors (what C code or a child writes too), with any warning written into
+def cli(capfd, monkeypatch):
+    """Run `lieavg ARGV` from folder cwd: (exit code, stdout, stderr). With new_process, as the
+    user runs it (`python -m`); otherwise through `main` in this process, its output read at
+    the file descriptors (what C code or a child writes too) and any warning written into
     stderr as a new process would print it (pytest would keep it)."""
 
-    def run(argv, cwd):
+    def run(argv, cwd, *, new_process=False):
+        argv = [str(a) for a in argv]
+        if new_process:
+            cmd = [sys.executable, "-m", "lieavg.runtime.cli", *argv]
+            proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=120,
+                                  check=False)  # fmt: skip
+            return proc.returncode, proc.stdout, proc.stderr
         from lieavg.runtime.cli import main
 
         monkeypatch.chdir(cwd)
         capfd.readouterr()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            code = main([str(a) for a in argv])
+            code = main(argv)
         out, err = capfd.readouterr()
         return code, out, err + "".join(f"{w.category.__name__}: {w.message}\n" for w in caught)
 

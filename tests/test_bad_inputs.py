@@ -4,8 +4,6 @@ non-empty folder (as a user's working folder does)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -101,25 +99,16 @@ def _snapshot(root: Path) -> dict:
 IN_A_PROCESS = {id(argv) for argv in {a[0]: a for a, _ in reversed(CASES)}.values()}
 
 
-def _cli(argv: list[str], cwd: Path, cli_in_process) -> tuple[int, str]:
-    if id(argv) in IN_A_PROCESS:
-        proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", *argv], cwd=cwd,
-                              capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
-        return proc.returncode, proc.stderr
-    code, _, err = cli_in_process(argv, cwd)
-    return code, err
-
-
 @pytest.mark.parametrize(
     ("argv", "option"), CASES, ids=lambda v: " ".join(v) if isinstance(v, list) else v
 )
-def test_refused_cleanly(tmp_path, argv, option, cli_in_process):
+def test_refused_cleanly(tmp_path, argv, option, cli):
     (tmp_path / "a_file.txt").write_text("a user's file\n")
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "notes.txt").write_text("not lieavg's\n")
     (tmp_path / "theirs.fmu").write_bytes(b"PK another tool's FMU")
     before = _snapshot(tmp_path)
-    code, stderr = _cli(argv, tmp_path, cli_in_process)
+    code, _, stderr = cli(argv, tmp_path, new_process=id(argv) in IN_A_PROCESS)
     lines = stderr.strip().splitlines()
     assert code == 2, (code, stderr[-2000:])
     assert len(lines) == 1 and "Traceback" not in stderr, stderr

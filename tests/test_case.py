@@ -125,7 +125,7 @@ BAD_CASES = [
 
 
 @pytest.mark.parametrize(("text", "field", "rule"), BAD_CASES)
-def test_bad_case_exit_2_one_line_nothing_written(tmp_path, text, field, rule, cli_in_process):
+def test_bad_case_exit_2_one_line_nothing_written(tmp_path, text, field, rule, cli):
     path = tmp_path / "case.toml"
     path.write_text(text)
     out = tmp_path / "run"
@@ -144,11 +144,7 @@ def test_bad_case_exit_2_one_line_nothing_written(tmp_path, text, field, rule, c
         ]
     for argv in commands:
         # every command in a process of its own on the first case; the others in this one
-        if text is BAD_CASES[0][0]:
-            proc = _cli(*argv, cwd=tmp_path)
-            code, stdout, stderr = proc.returncode, proc.stdout, proc.stderr
-        else:
-            code, stdout, stderr = cli_in_process(argv, tmp_path)
+        code, stdout, stderr = cli(argv, tmp_path, new_process=text is BAD_CASES[0][0])
         assert code == 2, (argv, stderr)
         (line,) = stderr.strip().splitlines()
         assert field in line and rule in line and "Traceback" not in stderr, line

@@ -57,8 +57,9 @@ def _model(name: str):
 def built(tmp_path_factory):
     """(model, fmi) -> (path of the .fmu, folder it is unpacked and built in), made on demand,
     once per test run: the xdist workers share one folder and take turns under a lock."""
-    import fcntl
     import os
+
+    from lieavg.symbolic.files import exclusive
 
     base = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
@@ -70,8 +71,7 @@ def built(tmp_path_factory):
         root = base / "fmus" / f"{name}_{fmi}"
         root.mkdir(parents=True, exist_ok=True)
         path, unzipped = root / f"{name}.fmu", root / "unzipped"
-        with open(root / ".lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
+        with exclusive(root / ".lock"):
             if not (root / "built").exists():
                 model = _model(name)
                 start = fmu.setup(model, case, phi0, order=8 if "averaged" in name else None)
