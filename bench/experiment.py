@@ -2,7 +2,7 @@
 accuracy matched over the run's own span.
 
     python bench/experiment.py [--years 1] [--ics 16] [--alphas 45] [--reproduce-ics N]
-                               [--quick] [--out bench/results]
+                               [--quick] [--taylor-tols 1e-6,1e-12] [--out bench/results]
 
 For each aperture: ``--ics`` initial conditions evenly over Eq. 36's j, the full system (full_g,
 gravity gradient on) over ``--years``, the largest position error over the initial conditions

@@ -4,6 +4,7 @@ command and options the parser has (the concrete ones parse whole)."""
 
 from __future__ import annotations
 
+import functools
 import re
 import shlex
 from pathlib import Path
@@ -54,10 +55,14 @@ def _alternatives(tok: str) -> list[str]:
     return [x for alt in m.group(1).split(",") for x in _alternatives(tok.replace(m[0], alt, 1))]
 
 
+@functools.cache
+def _code_text() -> str:
+    return "\n".join(p.read_text() for p in CODE)
+
+
 def _written_by_the_code(name: str) -> bool:
     """name is a file the code writes: it appears there as a string literal."""
-    quoted = re.compile(rf"""["']{re.escape(name)}["']""")
-    return any(quoted.search(p.read_text()) for p in CODE)
+    return re.search(rf"""["']{re.escape(name)}["']""", _code_text()) is not None
 
 
 def _tracked_names() -> set[str]:

@@ -29,7 +29,7 @@ def setup():
     c = constants(p)
     pars = xp.model_parameters(p, c)
     y0s = np.array([xp.full_initial_state(p, j) for j in (0.3, -0.5)])
-    span = 0.0013 * xp.year_fast(c)  # four orbits: four records of each crossing
+    span = 0.0013 * xp.year_fast(c)  # 4.5 orbits: five records of Sigma from each start
     return base, m, pars, y0s, span
 
 
