@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from lieavg.symbolic import __version__ as __version__  # one version string, no SymPy import
 
-__all__ = ["Case", "CaseError", "Orbit", "Result", "area_factors", "compare", "simulate"]
+__all__ = ["Case", "CaseError", "Orbit", "Result", "System", "SystemDefinitionError",
+           "SystemResult", "area_factors", "compare", "simulate", "systems"]
 
 _FROM = {
     "Case": "lieavg.runtime.case",
@@ -26,10 +27,19 @@ _FROM = {
     "area_factors": "lieavg.runtime.api",
     "compare": "lieavg.runtime.api",
     "simulate": "lieavg.runtime.api",
+    "System": "lieavg.runtime.system_run",
+    "SystemResult": "lieavg.runtime.system_run",
+    "SystemDefinitionError": "lieavg.symbolic.system",
 }
 
 
 def __getattr__(name: str):
+    if name == "systems":
+        import importlib
+
+        value = importlib.import_module("lieavg.systems")
+        globals()[name] = value
+        return value
     if name in _FROM:
         import importlib
 

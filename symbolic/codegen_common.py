@@ -316,6 +316,10 @@ def prepare(
             cache_index[key] = sym
         return -cache_index[key] if neg else cache_index[key]
 
+    # a state atom that holds a parameter (1 / (1 + kappa q^2)) reads it from the cache
+    pset = set(params)
+    new_defs = [(sym, e.xreplace({p: coeff_symbol(p) for p in e.free_symbols & pset}))
+                if e.free_symbols & pset else (sym, e) for sym, e in new_defs]
     outputs = []
     for e in rewritten:
         e = sp.expand(e)

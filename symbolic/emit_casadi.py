@@ -188,7 +188,9 @@ def observable_exprs(model: OdeModel) -> dict[str, sp.Expr]:
     order (`OdeModel.mean_action_order`)."""
     from .symbols import vx, vy, x, y
 
-    obs = dict(kepler_elements(x, y, vx, vy))
+    # the orbit's elements where the model has the orbit's states (the sail's models)
+    orbit = {x, y, vx, vy} <= set(model.states)
+    obs = dict(kepler_elements(x, y, vx, vy)) if orbit else {}
     obs.update(model.observables)
     if model.mean_action_order and "J" not in obs:
         obs["J"] = mean_action_expr(model.mean_action_order)

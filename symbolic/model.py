@@ -184,8 +184,8 @@ class OdeModel:
         ``kind`` the sign change (0 any, 1 from > 0 to <= 0, 2 from < 0 to >= 0), ``where`` the
         condition's state index (-1: none) and ``sign`` its sign. Checks the declaration."""
         names, rows = self.state_names, []
-        if not self.crossings or len({c.name for c in self.crossings}) != len(self.crossings):
-            raise ValueError(f"{self.name}: crossings need one at least, with distinct names")
+        if len({c.name for c in self.crossings}) != len(self.crossings):
+            raise ValueError(f"{self.name}: crossings need distinct names")
         for c in self.crossings:
             if not c.name.isidentifier() or c.state not in names or c.direction not in (-1, 0, 1):
                 raise ValueError(f"{self.name}: bad crossing {c}")

@@ -97,6 +97,7 @@ STAGES = [
     {"averaged_model", "baseline_model", "registry"},  # the averaged models and their names
     {"codegen_common", "emit_c", "emit_integrator", "taylor_decompose", "emit_taylor",
      "emit_casadi", "emit_fmu"},  # emitters
+    {"system"},  # a user's own fast-slow system: its models, normalization and emitted code
 ]  # fmt: skip
 
 

@@ -127,7 +127,7 @@ def bundle_files(model, setup: dict) -> dict[str, bytes]:
         "param_comment": ", ".join(f"{n} = {v!r}" for n, v in setup["params"])
         + "; x0: "
         + ", ".join(f"{n} = {v!r}" for n, v in setup["x0"])
-        + f" (alpha {setup['alpha_deg']} deg)",
+        + (f" (alpha {setup['alpha_deg']} deg)" if "alpha_deg" in setup else ""),
     }
     ctx_values = dict(ctx)
     ctx_values["params"] = [(n, repr(float(v))) for n, v in setup["params"]]

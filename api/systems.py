@@ -1,0 +1,36 @@
+"""Worked fast-slow systems, each a `lieavg.System` (docs/systems.md).
+
+- `pendulum`: the plain pendulum, H = p^2 / (2 m l^2) + m g l (1 - cos q); its frequency is
+  known in closed form, omega = pi omega0 / (2 K(sin^2(q_max / 2))).
+- `variable_inertia`: a rotor whose inertia grows with its angle, H = p^2 / (2 I0 (1 + kappa
+  q^2)) + kspring q^2 / 2 (the kinetic energy depends on q), driving a slow heat-like variable
+  E' = eps p^2 / I0 (a dissipated power proportional to the fast kinetic energy).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from lieavg.runtime.system_run import System
+
+
+def pendulum(m: float = 1.0, g: float = 9.81, l: float = 1.0) -> System:  # noqa: E741
+    """The plain pendulum (no slow states); parameters m, g, l kept symbolic."""
+    q, p = sp.symbols("q p", real=True)
+    ms, gs, ls = sp.symbols("m g l", positive=True)
+    H = p**2 / (2 * ms * ls**2) + ms * gs * ls * (1 - sp.cos(q))
+    return System(fast=(q, p), hamiltonian=H, parameters={ms: m, gs: g, ls: l},
+                  name="pendulum")  # fmt: skip
+
+
+def variable_inertia(I0: float = 1.0, kappa: float = 0.5, kspring: float = 1.0,
+                     eps: float = 1e-3) -> System:  # fmt: skip
+    """The rotor with inertia I0 (1 + kappa q^2) in a spring kspring, and the slow
+    E' = eps p^2 / I0."""
+    q, p, E = sp.symbols("q p E", real=True)
+    I0s, ks, kappas = sp.symbols("I0 kspring kappa", positive=True)
+    epss = sp.Symbol("eps", positive=True)
+    H = p**2 / (2 * I0s * (1 + kappas * q**2)) + ks * q**2 / 2
+    return System(fast=(q, p), hamiltonian=H, slow=(E,), slow_rhs=(epss * p**2 / I0s,),
+                  parameters={I0s: I0, kappas: kappa, ks: kspring, epss: eps},
+                  name="variable_inertia")  # fmt: skip

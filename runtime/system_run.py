@@ -1,0 +1,265 @@
+"""Running and exporting a `lieavg.System`: its full and averaged models through the generated
+C integrators (DOP853 or Taylor; the CasADi fallback only without a compiler), the C bundle,
+the CasADi Functions."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lieavg.runtime import ccompile
+from lieavg.symbolic import system as _symbolic
+from lieavg.symbolic.system import SystemDefinitionError
+
+MODELS = ("full", "averaged")
+INTEGRATORS = ("dop853", "taylor")
+EXPORT_FORMATS = ("c", "casadi", "fmu")
+
+
+class System(_symbolic.System):
+    __doc__ = _symbolic.System.__doc__
+
+    def simulate(self, model: str = "full", *, order: int | None = None, initial: dict,
+                 t_end: float, parameters: dict | None = None, tol: float = 1e-10,
+                 integrator: str = "dop853", t_eval=None) -> SystemResult:
+        """Integrate the full or averaged model through the generated C (`simulate`)."""
+        return simulate(self, model, order=order, initial=initial, t_end=t_end,
+                        parameters=parameters, tol=tol, integrator=integrator, t_eval=t_eval)
+
+    def export(self, format: str = "c", out: str | Path = "export", *, model: str = "full",
+               order: int | None = None, parameters: dict | None = None,
+               initial: dict | None = None, t_end: float | None = None,
+               force: bool = False) -> list[str]:
+        """Write the C bundle or the CasADi Functions of a model (`export`)."""
+        return export(self, format, out, model=model, order=order, parameters=parameters,
+                      initial=initial, t_end=t_end, force=force)
+
+
+@dataclass
+class SystemResult:
+    """One run of a System's model: the final state by name, the recorded crossings and the
+    states at the requested times, in the system's own time."""
+
+    system: str
+    model: str
+    averaging_order: int | None
+    state_names: tuple[str, ...]
+    initial_state: dict[str, float]
+    final_state: dict[str, float]
+    t_end: float
+    stop_reason: str
+    steps: int
+    rejected: int
+    integrator: str
+    t_eval: np.ndarray
+    states: np.ndarray  # (len(t_eval), n_states)
+    records: dict[str, np.ndarray] = field(default_factory=dict)  # crossing -> (t, states...)
+
+    def to_dict(self) -> dict:
+        """JSON-able: every field, arrays as lists."""
+        return {
+            "system": self.system, "model": self.model, "averaging_order": self.averaging_order,
+            "state_names": list(self.state_names), "initial_state": self.initial_state,
+            "final_state": self.final_state, "t_end": self.t_end,
+            "stop_reason": self.stop_reason, "steps": self.steps, "rejected": self.rejected,
+            "integrator": self.integrator, "t_eval": self.t_eval.tolist(),
+            "states": self.states.tolist(),
+            "records": {k: v.tolist() for k, v in self.records.items()},
+            "record_columns": ["t", *self.state_names],
+        }  # fmt: skip
+
+
+def _model(system: _symbolic.System, model: str, order: int | None, parameters: dict):
+    if model not in MODELS:
+        raise SystemDefinitionError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
+    if model == "full":
+        if order is not None:
+            raise SystemDefinitionError("order is the averaged model's averaging order; "
+                                        "the full model takes none")
+        return system.full_model(), None
+    if order is None:
+        raise SystemDefinitionError("the averaged model needs its averaging order (order=N)")
+    av = system.averaged(order, {k: v for k, v in parameters.items()
+                                 if k in {p.name for p in system.parameters}})
+    return av.model, av
+
+
+def _compiled(m, integrator: str):
+    """The compiled integrator of an OdeModel (cached on disk by its equations)."""
+    cache = _compiled.__dict__.setdefault("memo", {})
+    key = (m.fingerprint(), integrator)
+    if key in cache:
+        return cache[key]
+    ccompile.refuse_an_untrusted_cache()
+    from lieavg.runtime.integrate import Integrator
+    from lieavg.runtime.source_cache import cached_source
+
+    if integrator == "taylor":
+        if not (m.crossings or m.guard or m.period):
+            raise SystemDefinitionError(
+                "the Taylor integrator needs at least one declared event (a crossing, guard or "
+                "period); use integrator='dop853' for this model")
+        from lieavg.runtime.taylor import DEFAULT_LANES, TaylorIntegrator
+        from lieavg.symbolic import emit_taylor
+
+        def emit(**kw):
+            return lambda mm: emit_taylor.taylor_source(mm, **kw)
+
+        single = cached_source(m, "taylor-double-1", emit(lanes=1))
+        batch = cached_source(m, f"taylor-double-{DEFAULT_LANES}-nocoeffs",
+                              emit(lanes=DEFAULT_LANES, with_coeffs=False))
+        out = TaylorIntegrator(single, batch, model=m, lanes=DEFAULT_LANES)
+    else:
+        try:
+            out = Integrator(cached_source(m))
+        except ccompile.CompilerError as exc:
+            if "no C compiler" not in str(exc):
+                raise
+            from lieavg.runtime.fallback import FallbackIntegrator
+
+            out = FallbackIntegrator(m, reason=str(exc))
+    cache[key] = out
+    return out
+
+
+def _initial(system: _symbolic.System, m, av, initial: dict, values: dict) -> dict[str, float]:
+    """The model's initial state from ``initial`` by name; for the averaged model a full state
+    (q, p and the slow states) is mapped to (J, psi) by `to_mean`, and psi defaults to 0."""
+    names = m.state_names
+    given = {str(getattr(k, "name", k)): float(v) for k, v in initial.items()}
+    fast = (system.q.name, system.p.name)
+    if av is not None and "J" not in given and set(fast) & set(given):
+        missing = [n for n in (*fast, *(z.name for z in system.slow)) if n not in given]
+        if missing:
+            raise SystemDefinitionError(f"initial lacks {', '.join(missing)}")
+        slow = {z.name: given.pop(z.name) for z in system.slow}
+        J, psi = av.to_mean(given.pop(fast[0]), given.pop(fast[1]), **values, **slow)
+        unknown = set(given)
+        given = {**slow, "J": J, "psi": psi}
+    else:
+        if av is not None:
+            given.setdefault("psi", 0.0)
+        unknown = set(given) - set(names)
+    if unknown:
+        raise SystemDefinitionError(f"initial names {', '.join(sorted(unknown))}, which is not "
+                                    f"a state of {m.name} ({', '.join(names)})")
+    missing = [n for n in names if n not in given]
+    if missing:
+        raise SystemDefinitionError(f"initial lacks {', '.join(missing)}")
+    for n, v in given.items():
+        if not math.isfinite(v):
+            raise SystemDefinitionError(f"initial {n} = {v} is not finite")
+    return {n: given[n] for n in names}
+
+
+def simulate(
+    system: _symbolic.System,
+    model: str = "full",
+    *,
+    order: int | None = None,
+    initial: dict,
+    t_end: float,
+    parameters: dict | None = None,
+    tol: float = 1e-10,
+    integrator: str = "dop853",
+    t_eval=None,
+) -> SystemResult:
+    """Integrate the full or the averaged (averaging order ``order``) model of ``system`` from
+    ``initial`` ({state name: value}; for the averaged model either its own state, slow states
+    with J and psi, or the full state, mapped by `to_mean`) over [0, t_end], with rtol = atol =
+    tol. ``parameters`` overrides the defaults; ``t_eval``: times to report the state at."""
+    if integrator not in INTEGRATORS:
+        raise SystemDefinitionError(
+            f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}")
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+        raise SystemDefinitionError(f"t_end must be a finite time > 0, not {t_end!r}")
+    if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
+        raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
+    values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
+    m, av = _model(system, model, order, values)
+    y0 = _initial(system, m, av, initial, values)
+    ts = np.asarray([] if t_eval is None else t_eval, dtype=float)
+    if ts.size and (np.any(np.diff(ts) < 0) or ts[0] < 0 or ts[-1] > t_end):
+        raise SystemDefinitionError("t_eval must be increasing times within [0, t_end]")
+    integ = _compiled(m, integrator)
+    pars = {n: values[n] for n in m.param_names}
+    traj = integ.run(list(y0.values()), pars, float(t_end), rtol=tol, atol=tol, t_out=ts)
+    ns = len(m.state_names)
+    records = {}
+    if m.crossings:
+        records[m.crossings[0].name] = traj.records[:, : 1 + ns]
+        for name, rows in traj.event_records.items():
+            records[name] = rows[:, : 1 + ns]
+    return SystemResult(
+        system=system.name, model=model, averaging_order=order, state_names=m.state_names,
+        initial_state=y0,
+        final_state={n: float(v) for n, v in zip(m.state_names, traj.y_end, strict=False)},
+        t_end=float(traj.t_end), stop_reason=traj.stop_reason, steps=traj.steps,
+        rejected=traj.rejected, integrator=integrator, t_eval=ts,
+        states=np.asarray(traj.samples)[:, :ns], records=records,
+    )  # fmt: skip
+
+
+def export(
+    system: _symbolic.System,
+    format: str = "c",
+    out: str | Path = "export",
+    *,
+    model: str = "full",
+    order: int | None = None,
+    parameters: dict | None = None,
+    initial: dict | None = None,
+    t_end: float | None = None,
+    force: bool = False,
+) -> list[str]:
+    """Write the C bundle (``format="c"``: model C, DOP853 and Taylor integrators, drivers,
+    CasADi Functions, Makefile) or the CasADi Functions (``"casadi"``) of a System's model
+    into ``out``; returns the file names. The events are the model's declaration."""
+    if format not in EXPORT_FORMATS:
+        raise SystemDefinitionError(
+            f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}")
+    if format == "fmu":
+        raise SystemDefinitionError(
+            "the FMU export of a System is not built yet: its FMU template still carries the "
+            "sail's variables; export format='c' or 'casadi'")
+    values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
+    m, av = _model(system, model, order, values)
+    out = Path(out)
+    if format == "casadi":
+        from lieavg.runtime.commands.generate import ensure_writable
+        from lieavg.symbolic.emit_casadi import casadi_functions, serialized
+        from lieavg.symbolic.files import write_atomic
+
+        ensure_writable(out, force, marker=f"{m.name}_rhs.casadi")
+        files = serialized(casadi_functions(m))
+        for name, data in files.items():
+            write_atomic(out / name, data)
+        return sorted(files)
+    from lieavg.runtime.commands.export import export_bundle
+
+    if initial is None:
+        q0, p0 = (float(v) for v in av._linear_values(av._point({}))[:2]) if av else (0.0, 0.0)
+        initial = {z.name: 0.0 for z in system.slow}
+        if av is None:
+            initial |= {system.q.name: q0, system.p.name: p0}
+    y0 = _initial(system, m, av, initial, values)
+    period = 2 * math.pi / max(_omega0(system, values), 1e-300)
+    setup = {
+        "params": [(n, values[n]) for n in m.param_names],
+        "x0": list(y0.items()),
+        "t_end": float(t_end) if t_end is not None else 100 * period,
+        "n_steps": 200000,
+        "n_print": 100,
+    }
+    return export_bundle(m, out, setup, force=force)
+
+
+def _omega0(system: _symbolic.System, values: dict) -> float:
+    import sympy as sp
+
+    pt = system.resolve(values, need_slow=False)
+    pt |= {z: 0.0 for z in system.slow if z not in pt}
+    return float(sp.sympify(system.omega0).evalf(20, subs=pt))

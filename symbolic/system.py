@@ -1,0 +1,710 @@
+"""A user's own fast-slow system: one fast degree of freedom averaged out of slow dynamics.
+
+`System` takes a fast Hamiltonian H(q, p; slow states, parameters), the slow states' rates and
+the parameters, all as SymPy expressions, and normalizes H about its elliptic equilibrium with
+the Lie series of :mod:`lieavg.symbolic.lie`, to any order, with exact coefficients.
+
+Conventions (the user's own variables and time throughout):
+
+- J = (1/2 pi) times the closed integral of p dq over the fast motion (the action), psi its
+  conjugate angle (dpsi/dt = omega(J) > 0), time the user's time t;
+- the slow states are frozen while the fast motion is normalized (the adiabatic, first-order
+  averaging of slow dynamics: J is an adiabatic invariant, constant in the averaged model);
+- floats in the expressions are read as the exact decimals they print as (0.3 is 3/10).
+
+Route to the series engine. About the equilibrium (q0, p0), the quadratic part of H is
+(a x^2 + 2 b x y + c y^2) / 2 with omega0^2 = a c - b^2 > 0, c > 0. The linear symplectic map
+x = lam Q, y = P / lam - beta lam Q (lam = sqrt(c / omega0), beta = b / c) makes it
+omega0 (Q^2 + P^2) / 2. The engine's series are in z = P + i Q = sqrt(I) e^(i psi) with the
+Hamiltonian H_e = 2 (H - H(q0, p0)) / omega0 = I + ...: (psi, I) is canonical for H_e in the
+time omega0 t, and J = I / 2. Every series coefficient stays rational: the Taylor coefficients
+of H_e that are not rational numbers (parameters, slow states, roots of them) are written as
+monomials in a few ring variables, each a power of one base (`_Bases`), so
+the normal form is exact and its coefficients come back as SymPy expressions.
+
+Parameters stay symbolic when H_e's coefficients need at most `MAX_SYMBOLIC_ATOMS` ring
+variables; otherwise their values (the defaults, or those given to `averaged`) are substituted
+as exact rationals first, and the averaged object says so (``symbolic_parameters``).
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from fractions import Fraction
+from functools import cached_property
+
+import flint
+import sympy as sp
+from gmpy2 import mpq
+
+from .lie import Normalization, normalize
+from .model import Bound, Crossing, OdeModel
+from .series import PoissonSeries, SeriesRing
+from .series_convert import _birkhoff_monomials, _lc_from_expr, _taylor_lc
+
+# the averaging orders a System takes (the series' cost grows fast beyond)
+MAX_AVERAGING_ORDER = 40
+# ring variables above which the parameters are given their values and the irrational numbers
+# become rationals before the normalization (the series' cost grows with the variables)
+MAX_SYMBOLIC_ATOMS = 4
+# names the models built from a System use for their own symbols
+RESERVED_NAMES = ("J", "psi", "t")
+TIME = sp.Symbol("t", real=True)
+J = sp.Symbol("J", real=True)
+PSI = sp.Symbol("psi", real=True)
+_Q, _P = sp.symbols("_lieavg_Q _lieavg_P", real=True)
+# significant digits of the rational that stands for an irrational number (cos(2/5), sqrt 13)
+# where the series cannot carry it as a ring variable
+RATIONAL_DIGITS = 60
+
+
+class SystemDefinitionError(ValueError):
+    """A System that cannot be averaged as declared (a one-line message naming the problem)."""
+
+
+def _exact(expr: object) -> sp.Expr:
+    """sympify with floats read as the exact decimals they print as."""
+    e = sp.sympify(expr)
+    if e.has(sp.Float):
+        e = e.xreplace({f: sp.Rational(str(f)) for f in e.atoms(sp.Float)})
+    return e
+
+
+def _expandable(expr: sp.Expr) -> sp.Expr:
+    """expr with tan, the hyperbolic functions and sec/csc written in sin, cos and exp (what
+    the Taylor expansion of `series_convert` takes)."""
+    e = expr.replace(lambda f: isinstance(f, sp.tan), lambda f: sp.sin(f.args[0]) / sp.cos(f.args[0]))
+    e = e.replace(lambda f: isinstance(f, sp.cot), lambda f: sp.cos(f.args[0]) / sp.sin(f.args[0]))
+    e = e.replace(lambda f: isinstance(f, sp.sec), lambda f: 1 / sp.cos(f.args[0]))
+    e = e.replace(lambda f: isinstance(f, sp.csc), lambda f: 1 / sp.sin(f.args[0]))
+    hyper = (sp.sinh, sp.cosh, sp.tanh)
+    return e.replace(lambda f: isinstance(f, hyper), lambda f: f.rewrite(sp.exp))
+
+
+# names the generated C gives its own variables: a state or parameter must not take them
+_C_WORDS = set("""auto break case char const continue default do double else enum extern float
+for goto if inline int long register restrict return short signed sizeof static struct switch
+typedef union unsigned void volatile while sin cos tan exp log sqrt pow fabs atan2 floor ceil
+fmin fmax NAN INFINITY""".split())
+_C_NAMES = {"parameters": (_C_WORDS | {"p", "k"}, re.compile(r"^u\d+$")),
+            "state": (_C_WORDS | {"t", "xs", "k", "dxdt", "jac_out"},
+                      re.compile(r"^(t\d+|k\d+|inv\d+|i?r\d*|A\d*|[sc]_.*)$"))}
+
+
+def _name(s: object, what: str) -> str:
+    if not isinstance(s, sp.Symbol):
+        raise SystemDefinitionError(f"{what} must be SymPy Symbols, not {s!r}")
+    if not s.name.isidentifier():
+        raise SystemDefinitionError(f"{what}: {s.name!r} is not an identifier (it names C code)")
+    words, pattern = _C_NAMES["parameters" if what == "parameters" else "state"]
+    if s.name in words or pattern.match(s.name):
+        raise SystemDefinitionError(
+            f"{what}: the name {s.name!r} is taken by the generated C code; rename the symbol")
+    return s.name
+
+
+class System:
+    """A fast degree of freedom (q, p) with Hamiltonian H, and slow states z with dz/dt.
+
+    Keywords:
+        fast: (q, p), the SymPy symbols of the fast degree of freedom.
+        hamiltonian: H(q, p; slow states, parameters), analytic at an elliptic equilibrium
+            (any H, not only p^2/2 + V(q)).
+        equilibrium: {q: q0, p: p0} (expressions in the slow states and parameters); omitted:
+            the origin, which must then be an equilibrium.
+        slow, slow_rhs: the slow states and their rates dz/dt in z, q, p and the parameters.
+        parameters: {symbol: default value}.
+        crossings, guard, period: the events the integrators record, as `model.OdeModel`
+            declares them (`model.Crossing`, `model.Bound`; names of the full model's states).
+        name: an identifier for the generated code (default "system").
+
+    J, psi and time are the user's: see the module's docstring.
+    """
+
+    def __init__(
+        self,
+        *,
+        fast: Sequence[sp.Symbol],
+        hamiltonian: object,
+        equilibrium: Mapping[sp.Symbol, object] | None = None,
+        slow: Sequence[sp.Symbol] = (),
+        slow_rhs: Sequence[object] = (),
+        parameters: Mapping[sp.Symbol, float] | None = None,
+        crossings: Sequence[Crossing] = (),
+        guard: Bound | None = None,
+        period: str = "",
+        name: str = "system",
+    ) -> None:
+        fast = tuple(fast)
+        if len(fast) != 2:
+            raise SystemDefinitionError(f"fast must be the pair (q, p), not {fast!r}")
+        self.q, self.p = fast
+        self.slow = tuple(slow)
+        self.parameters = {k: float(v) for k, v in dict(parameters or {}).items()}
+        names = [_name(s, "fast") for s in fast] + [_name(s, "slow") for s in self.slow]
+        names += [_name(s, "parameters") for s in self.parameters]
+        both = set(fast) & set(self.slow)
+        if both:
+            raise SystemDefinitionError(
+                f"{', '.join(sorted(s.name for s in both))} is both fast and slow")
+        if len(set(names)) != len(names):
+            twice = sorted({n for n in names if names.count(n) > 1})
+            raise SystemDefinitionError(f"the name {', '.join(twice)} is used twice")
+        reserved = sorted(set(names) & set(RESERVED_NAMES))
+        if reserved:
+            raise SystemDefinitionError(
+                f"{', '.join(reserved)} is reserved (the averaged model's J, psi and the time t)")
+        if not isinstance(name, str) or not name.isidentifier():
+            raise SystemDefinitionError(f"name must be an identifier, not {name!r}")
+        for k, v in self.parameters.items():
+            if not math.isfinite(v):
+                raise SystemDefinitionError(f"parameter {k.name} has no finite default ({v})")
+        self.name = name
+        self.hamiltonian = _exact(hamiltonian)
+        rhs = tuple(slow_rhs)
+        if len(rhs) != len(self.slow):
+            raise SystemDefinitionError(
+                f"slow_rhs has {len(rhs)} rates for {len(self.slow)} slow states")
+        self.slow_rhs = tuple(_exact(e) for e in rhs)
+        known = set(fast) | set(self.slow) | set(self.parameters)
+        self._check_symbols("hamiltonian", self.hamiltonian, known)
+        for z, e in zip(self.slow, self.slow_rhs, strict=True):
+            self._check_symbols(f"slow_rhs of {z.name}", e, known)
+        eq = dict(equilibrium or {})
+        if set(eq) - set(fast) or (eq and set(eq) != set(fast)):
+            raise SystemDefinitionError("equilibrium must give both q and p: {q: q0, p: p0}")
+        self.q0 = _exact(eq.get(self.q, 0))
+        self.p0 = _exact(eq.get(self.p, 0))
+        for e in (self.q0, self.p0):
+            self._check_symbols("equilibrium", e, set(self.slow) | set(self.parameters))
+        self.crossings, self.guard, self.period = tuple(crossings), guard, period
+        self._check_equilibrium()
+        self.full_model().crossing_table()  # the events' declaration, checked now
+        self.full_model().guard_table()
+        self.full_model().period_index()
+
+    # --- validation ------------------------------------------------------------------------
+    def _check_symbols(self, what: str, expr: sp.Expr, known: set) -> None:
+        unknown = expr.free_symbols - known
+        if unknown:
+            raise SystemDefinitionError(
+                f"{what} uses {', '.join(sorted(s.name for s in unknown))}, which is not a "
+                "fast or slow state or a parameter")
+
+    def _at_equilibrium(self, expr: sp.Expr) -> sp.Expr:
+        return expr.xreplace({self.q: self.q0, self.p: self.p0})
+
+    def _sample_points(self) -> list[dict]:
+        """Parameter defaults with a few slow states: where a claim that the algebra cannot
+        settle is checked in numbers."""
+        pts = []
+        for k, base in enumerate((0.3137, 0.7211, 1.1931)):
+            pt = dict(self.parameters)
+            pt.update({z: base + 0.1 * j + 0.01 * k for j, z in enumerate(self.slow)})
+            pts.append(pt)
+        return pts
+
+    def _numbers(self, expr: sp.Expr) -> list[complex]:
+        out = []
+        for pt in self._sample_points():
+            v = complex(sp.sympify(expr).evalf(30, subs=pt))
+            out.append(v)
+        return out
+
+    def _check_equilibrium(self) -> None:
+        H = _expandable(self.hamiltonian)
+        try:
+            _taylor_lc(H.xreplace({self.q: self.q0 + _Q, self.p: self.p0 + _P}), 2, _Q, _P)
+        except ValueError as exc:
+            raise SystemDefinitionError(
+                f"the Hamiltonian is not analytic at the equilibrium (or uses a function "
+                f"lieavg cannot expand: sums, products, powers, sin, cos, exp): {exc}") from None
+        for var in (self.q, self.p):
+            g = sp.simplify(self._at_equilibrium(sp.diff(self.hamiltonian, var)))
+            if g != 0 and any(abs(v) > 1e-12 for v in self._numbers(g)):
+                raise SystemDefinitionError(
+                    f"({self.q0}, {self.p0}) is not an equilibrium: dH/d{var.name} = {g} there")
+        w2 = self.omega0_squared
+        if w2.is_nonpositive or any(v.real <= 0 for v in self._numbers(w2)):
+            raise SystemDefinitionError(
+                f"the equilibrium is not elliptic: omega0^2 = H_qq H_pp - H_qp^2 = {w2} <= 0 "
+                "(hyperbolic or degenerate)")
+        c = self._hessian[2]
+        if c.is_negative or any(v.real < 0 for v in self._numbers(c)):
+            raise SystemDefinitionError(
+                "the quadratic part of H is negative definite: use -H and reverse the time")
+
+    @cached_property
+    def _hessian(self) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+        H, q, p = self.hamiltonian, self.q, self.p
+        return tuple(sp.simplify(self._at_equilibrium(sp.diff(H, *v)))
+                     for v in ((q, q), (q, p), (p, p)))  # type: ignore[return-value]
+
+    @property
+    def omega0_squared(self) -> sp.Expr:
+        a, b, c = self._hessian
+        return sp.simplify(a * c - b**2)
+
+    @cached_property
+    def omega0(self) -> sp.Expr:
+        """The linear frequency at the equilibrium, sqrt(H_qq H_pp - H_qp^2)."""
+        return sp.sqrt(self.omega0_squared)
+
+    @cached_property
+    def _linear(self) -> tuple[sp.Expr, sp.Expr]:
+        """(lam, beta) of the linear symplectic map (module docstring)."""
+        _, b, c = self._hessian
+        return sp.sqrt(c / self.omega0), b / c
+
+    # --- the models --------------------------------------------------------------------------
+    @property
+    def states(self) -> tuple[sp.Symbol, ...]:
+        """The full model's states: (q, p, *slow)."""
+        return (self.q, self.p, *self.slow)
+
+    @property
+    def param_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(self.parameters)
+
+    def full_model(self) -> OdeModel:
+        """The full system as an `OdeModel`: q' = dH/dp, p' = -dH/dq, z' = slow_rhs."""
+        H = self.hamiltonian
+        return OdeModel(
+            name=f"{self.name}_full",
+            description=f"{self.name}: the full fast-slow system",
+            time=TIME,
+            states=self.states,
+            params=self.param_symbols,
+            rhs=(sp.diff(H, self.p), -sp.diff(H, self.q), *self.slow_rhs),
+            observables={"H": H},
+            crossings=self.crossings,
+            guard=self.guard,
+            period=self.period,
+            header_note=f"time: the system's own time t; states {', '.join(map(str, self.states))}",
+        )
+
+    def averaged(self, order: int, parameters: Mapping[object, float] | None = None) -> Averaged:
+        """The normalization to averaging order N (1 <= N <= MAX_AVERAGING_ORDER). Parameters
+        stay symbolic where the engine can keep them (module docstring); otherwise the values
+        in ``parameters`` (by symbol or name; the defaults for the others) are substituted."""
+        if isinstance(order, bool) or not isinstance(order, int) or not (
+                1 <= order <= MAX_AVERAGING_ORDER):
+            raise SystemDefinitionError(
+                f"order must be an integer in 1..{MAX_AVERAGING_ORDER}, not {order!r}")
+        values = self.resolve(parameters or {}, need_slow=False)
+        return _averaged(self, order, tuple(sorted((k.name, v) for k, v in values.items())))
+
+    def resolve(self, values: Mapping[object, float], need_slow: bool = True) -> dict:
+        """{symbol: value} of the parameters (defaults filled in) and slow states, from names or
+        symbols; an unknown name is an error."""
+        by_name = {s.name: s for s in (*self.param_symbols, *self.slow)}
+        out: dict[sp.Symbol, float] = dict(self.parameters)
+        for k, v in values.items():
+            key = k.name if isinstance(k, sp.Symbol) else str(k)
+            if key not in by_name:
+                raise SystemDefinitionError(
+                    f"{key!r} is not a parameter or slow state of {self.name} (those are "
+                    f"{', '.join(by_name) or 'none'})")
+            out[by_name[key]] = float(v)
+        if need_slow:
+            missing = [z.name for z in self.slow if z not in out]
+            if missing:
+                raise SystemDefinitionError(f"give the slow states {', '.join(missing)}")
+        return out
+
+    def casadi(self) -> dict:
+        """{"rhs", "jac", "obs"}: casadi.Function(t, x, p) of the full system."""
+        return _casadi(self.full_model())
+
+    def __repr__(self) -> str:
+        return (f"System(name={self.name!r}, fast=({self.q}, {self.p}), slow={self.slow}, "
+                f"parameters={[s.name for s in self.parameters]})")
+
+
+def _averaged(system: System, order: int, values: tuple) -> Averaged:
+    """The Averaged view for these values; the normalization behind it is built once per
+    system and order (once per values where they had to be substituted)."""
+    cores = system.__dict__.setdefault("_cores", {})
+    core = cores.get((order, None)) or cores.get((order, values))
+    if core is None:
+        core = _Core(system, order, dict(values))
+        cores[(order, None) if not core.substituted else (order, values)] = core
+    return Averaged(system, order, dict(values), core)
+
+
+# ---------------------------------------------------------------------------------------------
+# Non-rational coefficients as ring variables
+
+
+def _atoms(poly: dict) -> list[sp.Expr]:
+    """The non-rational coefficient atoms of the terms of degree > 2 of a Taylor polynomial."""
+    return [a for (i, j), lc in poly.items() if i + j > 2 for a in lc if a != 1]
+
+
+def _rational(x: sp.Expr) -> sp.Rational:
+    """The rational that stands for an irrational number, to RATIONAL_DIGITS digits."""
+    v = sp.N(x, RATIONAL_DIGITS)
+    if not v.is_real:
+        raise SystemDefinitionError(f"the coefficient {x} is not real")
+    return sp.Rational(v)
+
+
+def _factors(atom: sp.Expr) -> list[tuple[sp.Expr, sp.Rational]]:
+    """atom as a product of powers base^e with rational e (a power with another exponent is
+    one base)."""
+    out = []
+    for b, e in atom.as_powers_dict().items():
+        e = sp.sympify(e)
+        if e.is_Rational:
+            out.append((b, sp.Rational(e)))
+        else:
+            out.append((b**e, sp.Integer(1)))
+    return out
+
+
+class _Bases:
+    """The ring variables of the non-rational coefficient atoms: one per base and sign, the
+    power base^(+-g) with g the largest rational of which every exponent of that base is a
+    multiple, so that every atom of the Hamiltonian is a monomial in them."""
+
+    def __init__(self, atoms: Iterable[sp.Expr]) -> None:
+        exps: dict[sp.Expr, list[sp.Rational]] = {}
+        for a in atoms:
+            for b, e in _factors(a):
+                exps.setdefault(b, []).append(e)
+        self.index: dict[tuple[sp.Expr, int], tuple[int, sp.Rational]] = {}
+        self.exprs: list[sp.Expr] = []  # the SymPy value of each ring variable
+        for b in sorted(exps, key=sp.default_sort_key):
+            es = exps[b]
+            g = sp.Rational(math.gcd(*[abs(e.p) for e in es]), math.lcm(*[e.q for e in es]))
+            for sign in (1, -1):
+                if any(e * sign > 0 for e in es):
+                    self.index[(b, sign)] = (len(self.exprs), g)
+                    self.exprs.append(b ** (sign * g))
+
+    def split(self, atom: sp.Expr) -> tuple[tuple[int, ...], sp.Expr]:
+        """(exponents of the ring variables, the SymPy factor left over) of one atom."""
+        e = [0] * len(self.exprs)
+        rest = sp.Integer(1)
+        for b, x in _factors(atom):
+            slot = self.index.get((b, 1 if x > 0 else -1))
+            k = None if slot is None else abs(x) / slot[1]
+            if slot is not None and k.is_Integer:
+                e[slot[0]] += int(k)
+            else:
+                rest *= b**x
+        return tuple(e), rest
+
+
+# ---------------------------------------------------------------------------------------------
+# The averaged system
+
+
+class _Core:
+    """The normalization of a System to order N and what it is built on (the linear map,
+    the ring variables): built once, shared by the `Averaged` views."""
+
+    def __init__(self, system: System, order: int, values: Mapping[str, float]) -> None:
+        self.system = system
+        self.order = order
+        self._values = dict(values)
+        self.substituted: dict[sp.Symbol, sp.Rational] = {}
+        self.memo: dict = {}
+        self._build()
+
+    # --- construction ------------------------------------------------------------------------
+    def _map(self) -> dict[sp.Symbol, sp.Expr]:
+        lam, beta = self.lam, self.beta
+        return {self.system.q: self.q0 + lam * _Q,
+                self.system.p: self.p0 + _P / lam - beta * lam * _Q}
+
+    def _subs(self, expr: sp.Expr) -> sp.Expr:
+        return expr.xreplace(self.substituted) if self.substituted else expr
+
+    def _taylor(self, expr: sp.Expr, degree: int) -> dict:
+        e = _expandable(self._subs(expr)).xreplace(self._map())
+        poly = _taylor_lc(e, degree, _Q, _P)
+        if not self.rationalized:
+            return poly
+        out = {}
+        for k, lc in poly.items():  # numbers without symbols become rationals
+            new: dict = {}
+            for atom, r in lc.items():
+                if atom != 1 and not atom.free_symbols:
+                    x = _rational(atom)
+                    r = r * mpq(int(x.p), int(x.q))
+                    atom = sp.Integer(1)
+                new[atom] = new.get(atom, 0) + r
+            out[k] = {a: c for a, c in new.items() if c != 0}
+        return out
+
+    def _build(self) -> None:
+        s, N = self.system, self.order
+        self.rationalized = False
+        for attempt in ("symbolic", "values"):
+            if attempt == "values":  # too many ring variables: numbers instead
+                self.rationalized = True
+                by_name = {p.name: p for p in s.parameters}
+                self.substituted = {by_name[k]: sp.Rational(repr(v))
+                                    for k, v in self._values.items() if k in by_name}
+            lam, beta = s._linear
+            consts = [sp.simplify(self._subs(e)) for e in (s.omega0, lam, beta)]
+            if self.rationalized:  # the map's constants as rationals too, where they are numbers
+                consts = [_rational(e) if not e.free_symbols else e for e in consts]
+            self.omega0, self.lam, self.beta = consts
+            self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
+            self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
+            He = 2 * s.hamiltonian / self.omega0
+            # the ring variables counted on a short expansion first: the long one is cheap in
+            # numbers and can be slow in symbols
+            probe = self._taylor(He, min(4, 2 * N + 2))
+            if attempt == "symbolic" and len(_Bases(_atoms(probe)).exprs) > MAX_SYMBOLIC_ATOMS:
+                continue
+            poly = self._taylor(He, 2 * N + 2)
+            self._check_quadratic(poly)
+            bases = _Bases(_atoms(poly))
+            if len(bases.exprs) <= MAX_SYMBOLIC_ATOMS:
+                break
+        self.lattice = bases
+        self.var_exprs = list(bases.exprs)  # each ring variable's value
+        self.ring = SeriesRing(tuple(f"a{k}" for k in range(len(bases.exprs))))
+        parts = self._series({k: v for k, v in poly.items() if sum(k) > 2})
+        H = self.ring.action()
+        for c, series in parts:
+            if c != 1:
+                raise AssertionError("internal: a Hamiltonian atom outside the ring")
+            H = H + series
+        self.normalization: Normalization = normalize(H, N)
+
+    def _check_quadratic(self, poly: dict) -> None:
+        """The map makes H_e = Q^2 + P^2 + (degree >= 3): checked, then taken as exact."""
+        want = {(2, 0): 1, (1, 1): 0, (0, 2): 1, (1, 0): 0, (0, 1): 0}
+        from .series_convert import _lc_to_expr
+
+        for k, target in want.items():
+            got = _lc_to_expr(poly.get(k, {}))
+            d = sp.simplify(got - target)
+            if d != 0 and any(abs(v) > 1e-20 for v in self._system_numbers(d)):
+                raise AssertionError(f"internal: the normalizing map leaves {d} at Q^i P^j {k}")
+
+    def _system_numbers(self, expr: sp.Expr) -> list[complex]:
+        return self.system._numbers(expr)
+
+    def _series(self, poly: dict) -> list[tuple[sp.Expr, PoissonSeries]]:
+        """sum over (i, j) of coefficient Q^i P^j, Q = (z - zb) / (2 i), P = (z + zb) / 2, as
+        [(SymPy coefficient, rational series in the ring)]: atoms in the ring's variables go
+        into the series, the rest stays in the coefficient."""
+        R, n = self.ring, len(self.lattice.exprs)
+        groups: dict[sp.Expr, dict[tuple[int, ...], object]] = {}
+        for (i, j), lc in poly.items():
+            for atom, r in lc.items():
+                e, rest = ((0,) * n, sp.Integer(1)) if atom == 1 else self.lattice.split(atom)
+                g = groups.setdefault(rest, {})
+                g[(i, j, *e)] = g.get((i, j, *e), 0) + r
+        if not groups:
+            return []
+        amax = max(k[0] for g in groups.values() for k in g)
+        bmax = max(k[1] for g in groups.values() for k in g)
+        up, vp = _birkhoff_monomials(R, amax, bmax)
+        out = []
+        for rest in sorted(groups, key=sp.default_sort_key):
+            re, im = R.ctx.from_dict({}), R.ctx.from_dict({})
+            for (i, j, *e), c in groups[rest].items():
+                if c == 0:
+                    continue
+                mono = R.ctx.from_dict({(0, 0, *e): flint.fmpq(int(c.numerator), int(c.denominator))})
+                term = mono * up[i] * vp[j]
+                k = i % 4  # Q^i = (-i)^i u^i
+                if k == 0:
+                    re += term
+                elif k == 1:
+                    im -= term
+                elif k == 2:
+                    re -= term
+                else:
+                    im += term
+            d: dict = {}
+            for ex, v in re.to_dict().items():
+                d[tuple(int(x) for x in ex)] = (v, 0)
+            for ex, v in im.to_dict().items():
+                ex = tuple(int(x) for x in ex)
+                d[ex] = (d[ex][0], v) if ex in d else (0, v)
+            series = R.from_dict(d)
+            if not series.is_zero():
+                out.append((rest, series))
+        return out
+
+class Averaged:
+    """The normalization of a System to averaging order N: the normal form, frequency and
+    averages at the mean action J, the maps between (q, p) and (J, psi), and the averaged
+    model (states: the slow states, J and psi)."""
+
+    def __init__(self, system: System, order: int, values: Mapping[str, float],
+                 core: _Core) -> None:
+        self.system, self.order, self.core = system, order, core
+        self._values = dict(values)
+        self.substituted = core.substituted
+        self.lattice, self.ring, self.normalization = core.lattice, core.ring, core.normalization
+        self.var_exprs, self.rationalized = core.var_exprs, core.rationalized
+        self.omega0, self.lam, self.beta = core.omega0, core.lam, core.beta
+        self.q0, self.p0, self.H0 = core.q0, core.p0, core.H0
+        self._memo = core.memo
+
+    def _series(self, poly: dict) -> list[tuple[sp.Expr, PoissonSeries]]:
+        return self.core._series(poly)
+
+    def _taylor(self, expr: sp.Expr, degree: int) -> dict:
+        return self.core._taylor(expr, degree)
+
+    # --- SymPy results ---------------------------------------------------------------------------
+    @property
+    def symbolic_parameters(self) -> tuple[sp.Symbol, ...]:
+        """The parameters kept as symbols (the others were given their values)."""
+        return tuple(p for p in self.system.parameters if p not in self.substituted)
+
+    def _in_J(self, series: PoissonSeries, scale: sp.Expr = sp.Integer(1),
+              derivative: bool = False) -> sp.Expr:
+        """A psi-free series in I as a SymPy expression in J (I = 2 J), times ``scale``."""
+        terms = []
+        for (pw, pexp), c in series.normalized().action_coefficients().items():
+            k = sp.Rational(pw.numerator, pw.denominator)
+            coeff = sp.Rational(c.numerator, c.denominator) * sp.Mul(
+                *[a**e for a, e in zip(self.var_exprs, pexp, strict=True)])
+            if derivative:
+                if k == 0:
+                    continue
+                terms.append(coeff * k * 2**k / 2 * J ** (k - 1))
+            else:
+                terms.append(coeff * 2**k * J**k)
+        return sp.expand(scale * sp.Add(*terms))
+
+    def normal_form(self) -> sp.Expr:
+        """K(J): the Hamiltonian in the mean action, to order N (H(q0, p0) included)."""
+        return self.H0 + self._in_J(self.normalization.normal_form, self.omega0 / 2)
+
+    @cached_property
+    def frequency_expr(self) -> sp.Expr:
+        """omega(J) = dK/dJ, the mean angle's rate in the user's time."""
+        return self._in_J(self.normalization.normal_form, self.omega0, derivative=True)
+
+    def averaged_expr(self, expr: object) -> sp.Expr:
+        """<f>(J): the fast-motion average at mean action J of f(q, p, slow, parameters)."""
+        f = _exact(expr)
+        key = ("avg", f)
+        if key not in self._memo:
+            s = self.system
+            s._check_symbols("the expression", f, set(s.states) | set(s.parameters))
+            total = sp.S.Zero
+            for rest, series in self._series(self._taylor(f, 2 * self.order)):
+                mean = self.normalization.to_mean(series, self.order).average()
+                total += rest * self._in_J(mean)
+            self._memo[key] = sp.expand(total)
+        return self._memo[key]
+
+    # --- numbers -----------------------------------------------------------------------------
+    def _point(self, values: Mapping[object, float]) -> dict:
+        v = self.system.resolve({**self._values, **values}, need_slow=False)
+        for k, x in self.substituted.items():
+            if v.get(k) != float(x):
+                raise SystemDefinitionError(
+                    f"{k.name} was given its value {float(x)} before the normalization; build "
+                    f"system.averaged(order, parameters={{{k.name!r}: ...}}) for another")
+        return v
+
+    def _number(self, expr: sp.Expr, J_value: float | None, values: Mapping) -> float:
+        key = ("fn", expr)
+        if key not in self._memo:
+            args = (J, *self.system.slow, *self.system.parameters)
+            # numbers as 20-digit floats: exact rationals print with thousands of digits
+            self._memo[key] = sp.lambdify(args, sp.N(expr, 20), modules="math")
+        pt = self._point(values)
+        missing = [z.name for z in self.system.slow if z in expr.free_symbols and z not in pt]
+        if missing:
+            raise SystemDefinitionError(f"give the slow states {', '.join(missing)}")
+        args = [pt.get(z, math.nan) for z in self.system.slow]
+        args += [pt[p] for p in self.system.parameters]
+        return float(self._memo[key](float(J_value or 0.0), *args))
+
+    def frequency(self, J_value: float, **values: float) -> float:
+        """omega at mean action J (values: slow states, and parameters other than defaults)."""
+        return self._number(self.frequency_expr, J_value, values)
+
+    def average(self, expr: object, J_value: float, **values: float) -> float:
+        """<expr> at mean action J (the fast-motion average)."""
+        return self._number(self.averaged_expr(expr), J_value, values)
+
+    def _ring_values(self, pt: dict) -> dict[str, float]:
+        return {f"a{k}": complex(sp.sympify(a).evalf(30, subs=pt)).real
+                for k, a in enumerate(self.var_exprs)}
+
+    def _linear_values(self, pt: dict) -> tuple[float, float, float, float]:
+        return tuple(float(sp.sympify(e).evalf(30, subs=pt))
+                     for e in (self.q0, self.p0, self.lam, self.beta))  # type: ignore[return-value]
+
+    @cached_property
+    def _maps(self) -> tuple[PoissonSeries, PoissonSeries]:
+        key = ("maps",)
+        if key not in self._memo:
+            nf, z = self.normalization, self.ring.z()
+            top = nf.order + Fraction(1, 2)
+            self._memo[key] = nf.to_mean(z, top), nf.to_osculating(z, top)  # z_old(y), z_new(x)
+        return self._memo[key]
+
+    def to_mean(self, q: float, p: float, **values: float) -> tuple[float, float]:
+        """(J, psi): the mean action and angle of the fast state (q, p)."""
+        pt = self._point(values)
+        q0, p0, lam, beta = self._linear_values(pt)
+        x, y = q - q0, p - p0
+        z_old = complex(lam * (y + beta * x), x / lam)
+        z_new = self._maps[1].evaluate_z(z_old, self._ring_values(pt))
+        return abs(z_new) ** 2 / 2, cmath.phase(z_new)
+
+    def to_osculating(self, J_value: float, psi: float, **values: float) -> tuple[float, float]:
+        """(q, p) of the mean action and angle (J, psi)."""
+        if J_value < 0:
+            raise SystemDefinitionError(f"the mean action must be >= 0, not {J_value}")
+        pt = self._point(values)
+        q0, p0, lam, beta = self._linear_values(pt)
+        z_new = math.sqrt(2 * J_value) * cmath.exp(1j * psi)
+        z_old = self._maps[0].evaluate_z(z_new, self._ring_values(pt))
+        Q, P = z_old.imag, z_old.real
+        return q0 + lam * Q, p0 + P / lam - beta * lam * Q
+
+    # --- the averaged model ------------------------------------------------------------------------
+    @cached_property
+    def model(self) -> OdeModel:
+        """dz/dt = <slow_rhs>(J, z), dJ/dt = 0, dpsi/dt = omega(J, z)."""
+        s = self.system
+        rhs = [self.averaged_expr(e) for e in s.slow_rhs]
+        return OdeModel(
+            name=f"{s.name}_averaged_n{self.order}",
+            description=f"{s.name}: averaged to order {self.order} (states: slow, J, psi)",
+            time=TIME,
+            states=(*s.slow, J, PSI),
+            params=self.symbolic_parameters,
+            rhs=(*rhs, sp.S.Zero, self.frequency_expr),
+            crossings=tuple(c for c in s.crossings if c.state in {z.name for z in s.slow}
+                            and (not c.where or c.where in {z.name for z in s.slow})),
+            header_note=f"time: the system's own time t; J the mean action, psi its angle; "
+                        f"averaging order {self.order}",
+        )
+
+    def casadi(self) -> dict:
+        """{"rhs", "jac", "obs"}: casadi.Function(t, x, p) of the averaged model."""
+        return _casadi(self.model)
+
+    def __repr__(self) -> str:
+        return (f"<Averaged {self.system.name} order {self.order}, ring variables "
+                f"{len(self.lattice.exprs)}, symbolic parameters "
+                f"{[p.name for p in self.symbolic_parameters]}>")
+
+
+def _casadi(m: OdeModel) -> dict:
+    from .emit_casadi import casadi_functions
+
+    fns = casadi_functions(m)
+    return {k[len(m.name) + 1:]: v for k, v in fns.items()}
+
