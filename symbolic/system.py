@@ -33,13 +33,16 @@ import cmath
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from fractions import Fraction
 from functools import cached_property
 
 import flint
+import numpy as np
 import sympy as sp
 from gmpy2 import mpq
 
+from .cache_codec import cacheable
 from .lie import Normalization, normalize
 from .model import Bound, Crossing, OdeModel
 from .series import PoissonSeries, SeriesRing
@@ -52,6 +55,8 @@ MAX_AVERAGING_ORDER = 40
 MAX_SYMBOLIC_ATOMS = 4
 # names the models built from a System use for their own symbols
 RESERVED_NAMES = ("J", "psi", "t")
+# angles of the trapezoidal rule of `Averaged.average`
+AVERAGE_NODES = 512
 TIME = sp.Symbol("t", real=True)
 J = sp.Symbol("J", real=True)
 PSI = sp.Symbol("psi", real=True)
@@ -319,6 +324,15 @@ class System:
         """{"rhs", "jac", "obs"}: casadi.Function(t, x, p) of the full system."""
         return _casadi(self.full_model())
 
+    def identity(self) -> str:
+        """sha256 of the declaration (symbols with their assumptions, H, equilibrium, slow
+        rates, parameter names): the disk cache's key of what is derived from it."""
+        from .hashing import sha256_text
+
+        decl = (self.q, self.p, self.hamiltonian, self.q0, self.p0, self.slow, self.slow_rhs,
+                tuple(sorted(self.parameters, key=lambda s: s.name)))
+        return sha256_text(sp.srepr(decl))
+
     def __repr__(self) -> str:
         return (f"System(name={self.name!r}, fast=({self.q}, {self.p}), slow={self.slow}, "
                 f"parameters={[s.name for s in self.parameters]})")
@@ -385,6 +399,18 @@ class _Bases:
                     self.index[(b, sign)] = (len(self.exprs), g)
                     self.exprs.append(b ** (sign * g))
 
+    def index_list(self) -> list:
+        """[(base, sign, slot, g)]: what `from_index` rebuilds the variables from."""
+        return [[b, sign, slot, g] for (b, sign), (slot, g) in self.index.items()]
+
+    @classmethod
+    def from_index(cls, rows: list) -> _Bases:
+        out = cls(())
+        for b, sign, slot, g in sorted(rows, key=lambda r: int(r[2])):
+            out.index[(b, int(sign))] = (int(slot), sp.Rational(g))
+            out.exprs.append(b ** (int(sign) * sp.Rational(g)))
+        return out
+
     def split(self, atom: sp.Expr) -> tuple[tuple[int, ...], sp.Expr]:
         """(exponents of the ring variables, the SymPy factor left over) of one atom."""
         e = [0] * len(self.exprs)
@@ -401,6 +427,17 @@ class _Bases:
 
 # ---------------------------------------------------------------------------------------------
 # The averaged system
+
+
+@cacheable
+@dataclass
+class CoreData:
+    """What the disk cache keeps of a normalization: the series, the ring variables (as
+    `_Bases.index_list` rows) and whether the numbers were made rationals."""
+
+    normalization: Normalization
+    index: list
+    rationalized: bool
 
 
 class _Core:
@@ -441,35 +478,53 @@ class _Core:
             out[k] = {a: c for a, c in new.items() if c != 0}
         return out
 
+    def _setup(self, rationalized: bool) -> None:
+        """The linear map's constants; with ``rationalized`` the parameters' values are
+        substituted and the numbers among the constants become rationals."""
+        s = self.system
+        self.rationalized = rationalized
+        by_name = {p.name: p for p in s.parameters}
+        self.substituted = {by_name[k]: sp.Rational(repr(v)) for k, v in self._values.items()
+                            if k in by_name} if rationalized else {}  # fmt: skip
+        lam, beta = s._linear
+        consts = [sp.simplify(self._subs(e)) for e in (s.omega0, lam, beta)]
+        if rationalized:
+            consts = [_rational(e) if not e.free_symbols else e for e in consts]
+        self.omega0, self.lam, self.beta = consts
+        self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
+        self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
+
     def _build(self) -> None:
+        from .derived_cache import cached_result
+
         s, N = self.system, self.order
-        self.rationalized = False
-        for attempt in ("symbolic", "values"):
-            if attempt == "values":  # too many ring variables: numbers instead
-                self.rationalized = True
-                by_name = {p.name: p for p in s.parameters}
-                self.substituted = {by_name[k]: sp.Rational(repr(v))
-                                    for k, v in self._values.items() if k in by_name}
-            lam, beta = s._linear
-            consts = [sp.simplify(self._subs(e)) for e in (s.omega0, lam, beta)]
-            if self.rationalized:  # the map's constants as rationals too, where they are numbers
-                consts = [_rational(e) if not e.free_symbols else e for e in consts]
-            self.omega0, self.lam, self.beta = consts
-            self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
-            self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
+        self._setup(False)
+        # the ring variables counted on a short expansion first: the long one is cheap in
+        # numbers and can be slow in symbols
+        probe = self._taylor(2 * s.hamiltonian / self.omega0, min(4, 2 * N + 2))
+        if len(_Bases(_atoms(probe)).exprs) > MAX_SYMBOLIC_ATOMS:
+            self._setup(True)
+        key = (s.identity(), N, tuple(sorted((k.name, str(v)) for k, v in self.substituted.items())))
+        self.cache_key = key
+        data = cached_result("system.core", key, self._compute)
+        self._setup(data.rationalized)
+        self.lattice = _Bases.from_index(data.index)
+        self.var_exprs = list(self.lattice.exprs)  # each ring variable's value
+        self.normalization: Normalization = data.normalization
+        self.ring = self.normalization.ring
+
+    def _compute(self) -> CoreData:
+        s, N = self.system, self.order
+        He = 2 * s.hamiltonian / self.omega0
+        poly = self._taylor(He, 2 * N + 2)
+        bases = _Bases(_atoms(poly))
+        if len(bases.exprs) > MAX_SYMBOLIC_ATOMS and not self.rationalized:
+            self._setup(True)
             He = 2 * s.hamiltonian / self.omega0
-            # the ring variables counted on a short expansion first: the long one is cheap in
-            # numbers and can be slow in symbols
-            probe = self._taylor(He, min(4, 2 * N + 2))
-            if attempt == "symbolic" and len(_Bases(_atoms(probe)).exprs) > MAX_SYMBOLIC_ATOMS:
-                continue
             poly = self._taylor(He, 2 * N + 2)
-            self._check_quadratic(poly)
             bases = _Bases(_atoms(poly))
-            if len(bases.exprs) <= MAX_SYMBOLIC_ATOMS:
-                break
+        self._check_quadratic(poly)
         self.lattice = bases
-        self.var_exprs = list(bases.exprs)  # each ring variable's value
         self.ring = SeriesRing(tuple(f"a{k}" for k in range(len(bases.exprs))))
         parts = self._series({k: v for k, v in poly.items() if sum(k) > 2})
         H = self.ring.action()
@@ -477,7 +532,7 @@ class _Core:
             if c != 1:
                 raise AssertionError("internal: a Hamiltonian atom outside the ring")
             H = H + series
-        self.normalization: Normalization = normalize(H, N)
+        return CoreData(normalize(H, N), bases.index_list(), self.rationalized)
 
     def _check_quadratic(self, poly: dict) -> None:
         """The map makes H_e = Q^2 + P^2 + (degree >= 3): checked, then taken as exact."""
@@ -633,8 +688,51 @@ class Averaged:
         return self._number(self.frequency_expr, J_value, values)
 
     def average(self, expr: object, J_value: float, **values: float) -> float:
-        """<expr> at mean action J (the fast-motion average)."""
-        return self._number(self.averaged_expr(expr), J_value, values)
+        """<expr> at mean action J: the fast-motion average, (1/2 pi) times the integral over
+        psi of expr at the osculating state of (J, psi), by the trapezoidal rule on
+        `AVERAGE_NODES` angles (exact to rounding for the trigonometric polynomial the map is,
+        up to harmonics below the node count). `averaged_expr` gives the same average as a
+        series in J."""
+        f = _exact(expr)
+        s = self.system
+        s._check_symbols("the expression", f, set(s.states) | set(s.parameters))
+        key = ("numeric", f)
+        if key not in self._memo:
+            args = (s.q, s.p, *s.slow, *s.parameters)
+            self._memo[key] = sp.lambdify(args, f, modules="numpy")
+        pt = self._point(values)
+        missing = [z.name for z in s.slow if z in f.free_symbols and z not in pt]
+        if missing:
+            raise SystemDefinitionError(f"give the slow states {', '.join(missing)}")
+        psi = 2 * np.pi * np.arange(AVERAGE_NODES) / AVERAGE_NODES
+        q, p = self.osculating_on_torus(J_value, psi, pt)
+        rest = [pt.get(z, math.nan) for z in s.slow] + [pt[k] for k in s.parameters]
+        vals = np.broadcast_to(np.asarray(self._memo[key](q, p, *rest), dtype=float), psi.shape)
+        return float(np.mean(vals))
+
+    def osculating_on_torus(self, J_value: float, psi, pt: dict | None = None):
+        """(q, p) arrays of the mean action J at the angles psi (an array)."""
+        pt = self._point({}) if pt is None else pt
+        if J_value < 0:
+            raise SystemDefinitionError(f"the mean action must be >= 0, not {J_value}")
+        q0, p0, lam, beta = self._linear_values(pt)
+        key = ("zmap-terms", tuple(sorted(pt.items(), key=lambda kv: kv[0].name)))
+        if key not in self._memo:
+            rv = self._ring_values(pt)
+            terms = []
+            for e, r, i in self._map_series(0).terms():
+                c = complex(float(r), float(i))
+                for name, x in zip(self.ring.params, e[2:], strict=True):
+                    c *= rv[name] ** x
+                terms.append((e[0], e[1], c))
+            a, b, c = (np.array(v) for v in zip(*terms, strict=True))
+            self._memo[key] = (a, b, c)
+        a, b, c = self._memo[key]
+        I_value = 2 * J_value
+        amp = c * I_value ** ((a + b) / 2)
+        z_old = amp @ np.exp(1j * np.outer(a - b, np.asarray(psi, dtype=float)))
+        Q, P = z_old.imag, z_old.real
+        return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 
     def _ring_values(self, pt: dict) -> dict[str, float]:
         return {f"a{k}": complex(sp.sympify(a).evalf(30, subs=pt)).real
@@ -644,13 +742,19 @@ class Averaged:
         return tuple(float(sp.sympify(e).evalf(30, subs=pt))
                      for e in (self.q0, self.p0, self.lam, self.beta))  # type: ignore[return-value]
 
-    @cached_property
-    def _maps(self) -> tuple[PoissonSeries, PoissonSeries]:
-        key = ("maps",)
+    def _map_series(self, which: int) -> PoissonSeries:
+        """0: z_old as a series in the mean variables; 1: z_new in the old ones."""
+        from .derived_cache import cached_result
+
+        key = ("map", which)
         if key not in self._memo:
             nf, z = self.normalization, self.ring.z()
             top = nf.order + Fraction(1, 2)
-            self._memo[key] = nf.to_mean(z, top), nf.to_osculating(z, top)  # z_old(y), z_new(x)
+
+            def compute() -> PoissonSeries:
+                return nf.to_mean(z, top) if which == 0 else nf.to_osculating(z, top)
+
+            self._memo[key] = cached_result("system.map", (*self.core.cache_key, which), compute)
         return self._memo[key]
 
     def to_mean(self, q: float, p: float, **values: float) -> tuple[float, float]:
@@ -659,7 +763,7 @@ class Averaged:
         q0, p0, lam, beta = self._linear_values(pt)
         x, y = q - q0, p - p0
         z_old = complex(lam * (y + beta * x), x / lam)
-        z_new = self._maps[1].evaluate_z(z_old, self._ring_values(pt))
+        z_new = self._map_series(1).evaluate_z(z_old, self._ring_values(pt))
         return abs(z_new) ** 2 / 2, cmath.phase(z_new)
 
     def to_osculating(self, J_value: float, psi: float, **values: float) -> tuple[float, float]:
@@ -669,7 +773,7 @@ class Averaged:
         pt = self._point(values)
         q0, p0, lam, beta = self._linear_values(pt)
         z_new = math.sqrt(2 * J_value) * cmath.exp(1j * psi)
-        z_old = self._maps[0].evaluate_z(z_new, self._ring_values(pt))
+        z_old = self._map_series(0).evaluate_z(z_new, self._ring_values(pt))
         Q, P = z_old.imag, z_old.real
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 

@@ -1,5 +1,5 @@
 """Exact references for a one-degree-of-freedom Hamiltonian: one closed orbit integrated to
-rounding (scipy's DOP853 at rtol = atol = 1e-13), its action (1/2 pi) oint p dq, its
+rounding (scipy's DOP853 at rtol 3e-14, atol 1e-15), its action (1/2 pi) oint p dq, its
 frequency 2 pi / T and the time average of any function over it."""
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def orbit_through(H, q, p, start: tuple[float, float], section_p: float, observa
 
     back.direction = 1 if dp0 > 0 else -1
     y0 = [start[0], start[1], 0.0] + [0.0] * len(fs)
-    sol = solve_ivp(f, (0, 1e4), y0, method="DOP853", rtol=1e-13, atol=1e-13, events=back)
+    sol = solve_ivp(f, (0, 1e4), y0, method="DOP853", rtol=3e-14, atol=1e-15, events=back)
     times = [t for t in sol.t_events[0] if t > 1e-9]
     T = times[0]
     yT = sol.y_events[0][list(sol.t_events[0]).index(T)]
