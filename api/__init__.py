@@ -16,8 +16,19 @@ from __future__ import annotations
 
 from lieavg.symbolic import __version__ as __version__  # one version string, no SymPy import
 
-__all__ = ["Case", "CaseError", "Orbit", "Result", "System", "SystemDefinitionError",
-           "SystemResult", "area_factors", "compare", "simulate", "systems"]
+__all__ = [
+    "Case",
+    "CaseError",
+    "Orbit",
+    "Result",
+    "System",
+    "SystemDefinitionError",
+    "SystemResult",
+    "area_factors",
+    "compare",
+    "simulate",
+    "systems",
+]
 
 _FROM = {
     "Case": "lieavg.runtime.case",

@@ -22,20 +22,55 @@ EXPORT_FORMATS = ("c", "casadi", "fmu")
 class System(_symbolic.System):
     __doc__ = _symbolic.System.__doc__
 
-    def simulate(self, model: str = "full", *, order: int | None = None, initial: dict,
-                 t_end: float, parameters: dict | None = None, tol: float = 1e-10,
-                 integrator: str = "dop853", t_eval=None) -> SystemResult:
+    def simulate(
+        self,
+        model: str = "full",
+        *,
+        order: int | None = None,
+        initial: dict,
+        t_end: float,
+        parameters: dict | None = None,
+        tol: float = 1e-10,
+        integrator: str = "dop853",
+        t_eval=None,
+    ) -> SystemResult:
         """Integrate the full or averaged model through the generated C (`simulate`)."""
-        return simulate(self, model, order=order, initial=initial, t_end=t_end,
-                        parameters=parameters, tol=tol, integrator=integrator, t_eval=t_eval)
+        return simulate(
+            self,
+            model,
+            order=order,
+            initial=initial,
+            t_end=t_end,
+            parameters=parameters,
+            tol=tol,
+            integrator=integrator,
+            t_eval=t_eval,
+        )
 
-    def export(self, format: str = "c", out: str | Path = "export", *, model: str = "full",
-               order: int | None = None, parameters: dict | None = None,
-               initial: dict | None = None, t_end: float | None = None,
-               force: bool = False) -> list[str]:
+    def export(
+        self,
+        format: str = "c",
+        out: str | Path = "export",
+        *,
+        model: str = "full",
+        order: int | None = None,
+        parameters: dict | None = None,
+        initial: dict | None = None,
+        t_end: float | None = None,
+        force: bool = False,
+    ) -> list[str]:
         """Write the C bundle or the CasADi Functions of a model (`export`)."""
-        return export(self, format, out, model=model, order=order, parameters=parameters,
-                      initial=initial, t_end=t_end, force=force)
+        return export(
+            self,
+            format,
+            out,
+            model=model,
+            order=order,
+            parameters=parameters,
+            initial=initial,
+            t_end=t_end,
+            force=force,
+        )
 
 
 @dataclass
@@ -77,13 +112,15 @@ def _model(system: _symbolic.System, model: str, order: int | None, parameters: 
         raise SystemDefinitionError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if model == "full":
         if order is not None:
-            raise SystemDefinitionError("order is the averaged model's averaging order; "
-                                        "the full model takes none")
+            raise SystemDefinitionError(
+                "order is the averaged model's averaging order; the full model takes none"
+            )
         return system.full_model(), None
     if order is None:
         raise SystemDefinitionError("the averaged model needs its averaging order (order=N)")
-    av = system.averaged(order, {k: v for k, v in parameters.items()
-                                 if k in {p.name for p in system.parameters}})
+    av = system.averaged(
+        order, {k: v for k, v in parameters.items() if k in {p.name for p in system.parameters}}
+    )
     return av.model, av
 
 
@@ -101,7 +138,8 @@ def _compiled(m, integrator: str):
         if not (m.crossings or m.guard or m.period):
             raise SystemDefinitionError(
                 "the Taylor integrator needs at least one declared event (a crossing, guard or "
-                "period); use integrator='dop853' for this model")
+                "period); use integrator='dop853' for this model"
+            )
         from lieavg.runtime.taylor import DEFAULT_LANES, TaylorIntegrator
         from lieavg.symbolic import emit_taylor
 
@@ -109,8 +147,11 @@ def _compiled(m, integrator: str):
             return lambda mm: emit_taylor.taylor_source(mm, **kw)
 
         single = cached_source(m, "taylor-double-1", emit(lanes=1))
-        batch = cached_source(m, f"taylor-double-{DEFAULT_LANES}-nocoeffs",
-                              emit(lanes=DEFAULT_LANES, with_coeffs=False))
+        batch = cached_source(
+            m,
+            f"taylor-double-{DEFAULT_LANES}-nocoeffs",
+            emit(lanes=DEFAULT_LANES, with_coeffs=False),
+        )
         out = TaylorIntegrator(single, batch, model=m, lanes=DEFAULT_LANES)
     else:
         try:
@@ -144,8 +185,10 @@ def _initial(system: _symbolic.System, m, av, initial: dict, values: dict) -> di
             given.setdefault("psi", 0.0)
         unknown = set(given) - set(names)
     if unknown:
-        raise SystemDefinitionError(f"initial names {', '.join(sorted(unknown))}, which is not "
-                                    f"a state of {m.name} ({', '.join(names)})")
+        raise SystemDefinitionError(
+            f"initial names {', '.join(sorted(unknown))}, which is not "
+            f"a state of {m.name} ({', '.join(names)})"
+        )
     missing = [n for n in names if n not in given]
     if missing:
         raise SystemDefinitionError(f"initial lacks {', '.join(missing)}")
@@ -173,7 +216,8 @@ def simulate(
     tol. ``parameters`` overrides the defaults; ``t_eval``: times to report the state at."""
     if integrator not in INTEGRATORS:
         raise SystemDefinitionError(
-            f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}")
+            f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}"
+        )
     if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
         raise SystemDefinitionError(f"t_end must be a finite time > 0, not {t_end!r}")
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
@@ -220,11 +264,13 @@ def export(
     into ``out``; returns the file names. The events are the model's declaration."""
     if format not in EXPORT_FORMATS:
         raise SystemDefinitionError(
-            f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}")
+            f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}"
+        )
     if format == "fmu":
         raise SystemDefinitionError(
             "the FMU export of a System is not built yet: its FMU template still carries the "
-            "sail's variables; export format='c' or 'casadi'")
+            "sail's variables; export format='c' or 'casadi'"
+        )
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
     m, av = _model(system, model, order, values)
     out = Path(out)

@@ -46,7 +46,7 @@ from .cache_codec import cacheable
 from .lie import Normalization, normalize
 from .model import Bound, Crossing, OdeModel
 from .series import PoissonSeries, SeriesRing
-from .series_convert import _birkhoff_monomials, _lc_from_expr, _taylor_lc
+from .series_convert import _birkhoff_monomials, _taylor_lc
 
 # the averaging orders a System takes (the series' cost grows fast beyond)
 MAX_AVERAGING_ORDER = 40
@@ -81,7 +81,9 @@ def _exact(expr: object) -> sp.Expr:
 def _expandable(expr: sp.Expr) -> sp.Expr:
     """expr with tan, the hyperbolic functions and sec/csc written in sin, cos and exp (what
     the Taylor expansion of `series_convert` takes)."""
-    e = expr.replace(lambda f: isinstance(f, sp.tan), lambda f: sp.sin(f.args[0]) / sp.cos(f.args[0]))
+    e = expr.replace(
+        lambda f: isinstance(f, sp.tan), lambda f: sp.sin(f.args[0]) / sp.cos(f.args[0])
+    )
     e = e.replace(lambda f: isinstance(f, sp.cot), lambda f: sp.cos(f.args[0]) / sp.sin(f.args[0]))
     e = e.replace(lambda f: isinstance(f, sp.sec), lambda f: 1 / sp.cos(f.args[0]))
     e = e.replace(lambda f: isinstance(f, sp.csc), lambda f: 1 / sp.sin(f.args[0]))
@@ -90,13 +92,66 @@ def _expandable(expr: sp.Expr) -> sp.Expr:
 
 
 # names the generated C gives its own variables: a state or parameter must not take them
-_C_WORDS = set("""auto break case char const continue default do double else enum extern float
-for goto if inline int long register restrict return short signed sizeof static struct switch
-typedef union unsigned void volatile while sin cos tan exp log sqrt pow fabs atan2 floor ceil
-fmin fmax NAN INFINITY""".split())
-_C_NAMES = {"parameters": (_C_WORDS | {"p", "k"}, re.compile(r"^u\d+$")),
-            "state": (_C_WORDS | {"t", "xs", "k", "dxdt", "jac_out"},
-                      re.compile(r"^(t\d+|k\d+|inv\d+|i?r\d*|A\d*|[sc]_.*)$"))}
+_C_WORDS = set(
+    [
+        "auto",
+        "break",
+        "case",
+        "char",
+        "const",
+        "continue",
+        "default",
+        "do",
+        "double",
+        "else",
+        "enum",
+        "extern",
+        "float",
+        "for",
+        "goto",
+        "if",
+        "inline",
+        "int",
+        "long",
+        "register",
+        "restrict",
+        "return",
+        "short",
+        "signed",
+        "sizeof",
+        "static",
+        "struct",
+        "switch",
+        "typedef",
+        "union",
+        "unsigned",
+        "void",
+        "volatile",
+        "while",
+        "sin",
+        "cos",
+        "tan",
+        "exp",
+        "log",
+        "sqrt",
+        "pow",
+        "fabs",
+        "atan2",
+        "floor",
+        "ceil",
+        "fmin",
+        "fmax",
+        "NAN",
+        "INFINITY",
+    ]
+)
+_C_NAMES = {
+    "parameters": (_C_WORDS | {"p", "k"}, re.compile(r"^u\d+$")),
+    "state": (
+        _C_WORDS | {"t", "xs", "k", "dxdt", "jac_out"},
+        re.compile(r"^(t\d+|k\d+|inv\d+|i?r\d*|A\d*|[sc]_.*)$"),
+    ),
+}
 
 
 def _name(s: object, what: str) -> str:
@@ -107,7 +162,8 @@ def _name(s: object, what: str) -> str:
     words, pattern = _C_NAMES["parameters" if what == "parameters" else "state"]
     if s.name in words or pattern.match(s.name):
         raise SystemDefinitionError(
-            f"{what}: the name {s.name!r} is taken by the generated C code; rename the symbol")
+            f"{what}: the name {s.name!r} is taken by the generated C code; rename the symbol"
+        )
     return s.name
 
 
@@ -154,14 +210,16 @@ class System:
         both = set(fast) & set(self.slow)
         if both:
             raise SystemDefinitionError(
-                f"{', '.join(sorted(s.name for s in both))} is both fast and slow")
+                f"{', '.join(sorted(s.name for s in both))} is both fast and slow"
+            )
         if len(set(names)) != len(names):
             twice = sorted({n for n in names if names.count(n) > 1})
             raise SystemDefinitionError(f"the name {', '.join(twice)} is used twice")
         reserved = sorted(set(names) & set(RESERVED_NAMES))
         if reserved:
             raise SystemDefinitionError(
-                f"{', '.join(reserved)} is reserved (the averaged model's J, psi and the time t)")
+                f"{', '.join(reserved)} is reserved (the averaged model's J, psi and the time t)"
+            )
         if not isinstance(name, str) or not name.isidentifier():
             raise SystemDefinitionError(f"name must be an identifier, not {name!r}")
         for k, v in self.parameters.items():
@@ -172,7 +230,8 @@ class System:
         rhs = tuple(slow_rhs)
         if len(rhs) != len(self.slow):
             raise SystemDefinitionError(
-                f"slow_rhs has {len(rhs)} rates for {len(self.slow)} slow states")
+                f"slow_rhs has {len(rhs)} rates for {len(self.slow)} slow states"
+            )
         self.slow_rhs = tuple(_exact(e) for e in rhs)
         known = set(fast) | set(self.slow) | set(self.parameters)
         self._check_symbols("hamiltonian", self.hamiltonian, known)
@@ -197,7 +256,8 @@ class System:
         if unknown:
             raise SystemDefinitionError(
                 f"{what} uses {', '.join(sorted(s.name for s in unknown))}, which is not a "
-                "fast or slow state or a parameter")
+                "fast or slow state or a parameter"
+            )
 
     def _at_equilibrium(self, expr: sp.Expr) -> sp.Expr:
         return expr.xreplace({self.q: self.q0, self.p: self.p0})
@@ -226,27 +286,32 @@ class System:
         except ValueError as exc:
             raise SystemDefinitionError(
                 f"the Hamiltonian is not analytic at the equilibrium (or uses a function "
-                f"lieavg cannot expand: sums, products, powers, sin, cos, exp): {exc}") from None
+                f"lieavg cannot expand: sums, products, powers, sin, cos, exp): {exc}"
+            ) from None
         for var in (self.q, self.p):
             g = sp.simplify(self._at_equilibrium(sp.diff(self.hamiltonian, var)))
             if g != 0 and any(abs(v) > 1e-12 for v in self._numbers(g)):
                 raise SystemDefinitionError(
-                    f"({self.q0}, {self.p0}) is not an equilibrium: dH/d{var.name} = {g} there")
+                    f"({self.q0}, {self.p0}) is not an equilibrium: dH/d{var.name} = {g} there"
+                )
         w2 = self.omega0_squared
         if w2.is_nonpositive or any(v.real <= 0 for v in self._numbers(w2)):
             raise SystemDefinitionError(
                 f"the equilibrium is not elliptic: omega0^2 = H_qq H_pp - H_qp^2 = {w2} <= 0 "
-                "(hyperbolic or degenerate)")
+                "(hyperbolic or degenerate)"
+            )
         c = self._hessian[2]
         if c.is_negative or any(v.real < 0 for v in self._numbers(c)):
             raise SystemDefinitionError(
-                "the quadratic part of H is negative definite: use -H and reverse the time")
+                "the quadratic part of H is negative definite: use -H and reverse the time"
+            )
 
     @cached_property
     def _hessian(self) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
         H, q, p = self.hamiltonian, self.q, self.p
-        return tuple(sp.simplify(self._at_equilibrium(sp.diff(H, *v)))
-                     for v in ((q, q), (q, p), (p, p)))  # type: ignore[return-value]
+        return tuple(
+            sp.simplify(self._at_equilibrium(sp.diff(H, *v))) for v in ((q, q), (q, p), (p, p))
+        )  # type: ignore[return-value]
 
     @property
     def omega0_squared(self) -> sp.Expr:
@@ -295,10 +360,14 @@ class System:
         """The normalization to averaging order N (1 <= N <= MAX_AVERAGING_ORDER). Parameters
         stay symbolic where the engine can keep them (module docstring); otherwise the values
         in ``parameters`` (by symbol or name; the defaults for the others) are substituted."""
-        if isinstance(order, bool) or not isinstance(order, int) or not (
-                1 <= order <= MAX_AVERAGING_ORDER):
+        if (
+            isinstance(order, bool)
+            or not isinstance(order, int)
+            or not (1 <= order <= MAX_AVERAGING_ORDER)
+        ):
             raise SystemDefinitionError(
-                f"order must be an integer in 1..{MAX_AVERAGING_ORDER}, not {order!r}")
+                f"order must be an integer in 1..{MAX_AVERAGING_ORDER}, not {order!r}"
+            )
         values = self.resolve(parameters or {}, need_slow=False)
         return _averaged(self, order, tuple(sorted((k.name, v) for k, v in values.items())))
 
@@ -312,7 +381,8 @@ class System:
             if key not in by_name:
                 raise SystemDefinitionError(
                     f"{key!r} is not a parameter or slow state of {self.name} (those are "
-                    f"{', '.join(by_name) or 'none'})")
+                    f"{', '.join(by_name) or 'none'})"
+                )
             out[by_name[key]] = float(v)
         if need_slow:
             missing = [z.name for z in self.slow if z not in out]
@@ -329,13 +399,23 @@ class System:
         rates, parameter names): the disk cache's key of what is derived from it."""
         from .hashing import sha256_text
 
-        decl = (self.q, self.p, self.hamiltonian, self.q0, self.p0, self.slow, self.slow_rhs,
-                tuple(sorted(self.parameters, key=lambda s: s.name)))
+        decl = (
+            self.q,
+            self.p,
+            self.hamiltonian,
+            self.q0,
+            self.p0,
+            self.slow,
+            self.slow_rhs,
+            tuple(sorted(self.parameters, key=lambda s: s.name)),
+        )
         return sha256_text(sp.srepr(decl))
 
     def __repr__(self) -> str:
-        return (f"System(name={self.name!r}, fast=({self.q}, {self.p}), slow={self.slow}, "
-                f"parameters={[s.name for s in self.parameters]})")
+        return (
+            f"System(name={self.name!r}, fast=({self.q}, {self.p}), slow={self.slow}, "
+            f"parameters={[s.name for s in self.parameters]})"
+        )
 
 
 def _averaged(system: System, order: int, values: tuple) -> Averaged:
@@ -455,8 +535,10 @@ class _Core:
     # --- construction ------------------------------------------------------------------------
     def _map(self) -> dict[sp.Symbol, sp.Expr]:
         lam, beta = self.lam, self.beta
-        return {self.system.q: self.q0 + lam * _Q,
-                self.system.p: self.p0 + _P / lam - beta * lam * _Q}
+        return {
+            self.system.q: self.q0 + lam * _Q,
+            self.system.p: self.p0 + _P / lam - beta * lam * _Q,
+        }
 
     def _subs(self, expr: sp.Expr) -> sp.Expr:
         return expr.xreplace(self.substituted) if self.substituted else expr
@@ -504,7 +586,11 @@ class _Core:
         probe = self._taylor(2 * s.hamiltonian / self.omega0, min(4, 2 * N + 2))
         if len(_Bases(_atoms(probe)).exprs) > MAX_SYMBOLIC_ATOMS:
             self._setup(True)
-        key = (s.identity(), N, tuple(sorted((k.name, str(v)) for k, v in self.substituted.items())))
+        key = (
+            s.identity(),
+            N,
+            tuple(sorted((k.name, str(v)) for k, v in self.substituted.items())),
+        )
         self.cache_key = key
         data = cached_result("system.core", key, self._compute)
         self._setup(data.rationalized)
@@ -570,7 +656,9 @@ class _Core:
             for (i, j, *e), c in groups[rest].items():
                 if c == 0:
                     continue
-                mono = R.ctx.from_dict({(0, 0, *e): flint.fmpq(int(c.numerator), int(c.denominator))})
+                mono = R.ctx.from_dict(
+                    {(0, 0, *e): flint.fmpq(int(c.numerator), int(c.denominator))}
+                )
                 term = mono * up[i] * vp[j]
                 k = i % 4  # Q^i = (-i)^i u^i
                 if k == 0:
@@ -592,13 +680,15 @@ class _Core:
                 out.append((rest, series))
         return out
 
+
 class Averaged:
     """The normalization of a System to averaging order N: the normal form, frequency and
     averages at the mean action J, the maps between (q, p) and (J, psi), and the averaged
     model (states: the slow states, J and psi)."""
 
-    def __init__(self, system: System, order: int, values: Mapping[str, float],
-                 core: _Core) -> None:
+    def __init__(
+        self, system: System, order: int, values: Mapping[str, float], core: _Core
+    ) -> None:
         self.system, self.order, self.core = system, order, core
         self._values = dict(values)
         self.substituted = core.substituted
@@ -620,14 +710,16 @@ class Averaged:
         """The parameters kept as symbols (the others were given their values)."""
         return tuple(p for p in self.system.parameters if p not in self.substituted)
 
-    def _in_J(self, series: PoissonSeries, scale: sp.Expr = sp.Integer(1),
-              derivative: bool = False) -> sp.Expr:
+    def _in_J(
+        self, series: PoissonSeries, scale: sp.Expr = sp.S.One, derivative: bool = False
+    ) -> sp.Expr:
         """A psi-free series in I as a SymPy expression in J (I = 2 J), times ``scale``."""
         terms = []
         for (pw, pexp), c in series.normalized().action_coefficients().items():
             k = sp.Rational(pw.numerator, pw.denominator)
             coeff = sp.Rational(c.numerator, c.denominator) * sp.Mul(
-                *[a**e for a, e in zip(self.var_exprs, pexp, strict=True)])
+                *[a**e for a, e in zip(self.var_exprs, pexp, strict=True)]
+            )
             if derivative:
                 if k == 0:
                     continue
@@ -666,7 +758,8 @@ class Averaged:
             if v.get(k) != float(x):
                 raise SystemDefinitionError(
                     f"{k.name} was given its value {float(x)} before the normalization; build "
-                    f"system.averaged(order, parameters={{{k.name!r}: ...}}) for another")
+                    f"system.averaged(order, parameters={{{k.name!r}: ...}}) for another"
+                )
         return v
 
     def _number(self, expr: sp.Expr, J_value: float | None, values: Mapping) -> float:
@@ -735,12 +828,15 @@ class Averaged:
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 
     def _ring_values(self, pt: dict) -> dict[str, float]:
-        return {f"a{k}": complex(sp.sympify(a).evalf(30, subs=pt)).real
-                for k, a in enumerate(self.var_exprs)}
+        return {
+            f"a{k}": complex(sp.sympify(a).evalf(30, subs=pt)).real
+            for k, a in enumerate(self.var_exprs)
+        }
 
     def _linear_values(self, pt: dict) -> tuple[float, float, float, float]:
-        return tuple(float(sp.sympify(e).evalf(30, subs=pt))
-                     for e in (self.q0, self.p0, self.lam, self.beta))  # type: ignore[return-value]
+        return tuple(
+            float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
+        )  # type: ignore[return-value]
 
     def _map_series(self, which: int) -> PoissonSeries:
         """0: z_old as a series in the mean variables; 1: z_new in the old ones."""
@@ -777,7 +873,7 @@ class Averaged:
         Q, P = z_old.imag, z_old.real
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 
-    # --- the averaged model ------------------------------------------------------------------------
+    # --- the averaged model ---------------------------------------------------------------
     @cached_property
     def model(self) -> OdeModel:
         """dz/dt = <slow_rhs>(J, z), dJ/dt = 0, dpsi/dt = omega(J, z)."""
@@ -790,10 +886,14 @@ class Averaged:
             states=(*s.slow, J, PSI),
             params=self.symbolic_parameters,
             rhs=(*rhs, sp.S.Zero, self.frequency_expr),
-            crossings=tuple(c for c in s.crossings if c.state in {z.name for z in s.slow}
-                            and (not c.where or c.where in {z.name for z in s.slow})),
+            crossings=tuple(
+                c
+                for c in s.crossings
+                if c.state in {z.name for z in s.slow}
+                and (not c.where or c.where in {z.name for z in s.slow})
+            ),
             header_note=f"time: the system's own time t; J the mean action, psi its angle; "
-                        f"averaging order {self.order}",
+            f"averaging order {self.order}",
         )
 
     def casadi(self) -> dict:
@@ -801,14 +901,15 @@ class Averaged:
         return _casadi(self.model)
 
     def __repr__(self) -> str:
-        return (f"<Averaged {self.system.name} order {self.order}, ring variables "
-                f"{len(self.lattice.exprs)}, symbolic parameters "
-                f"{[p.name for p in self.symbolic_parameters]}>")
+        return (
+            f"<Averaged {self.system.name} order {self.order}, ring variables "
+            f"{len(self.lattice.exprs)}, symbolic parameters "
+            f"{[p.name for p in self.symbolic_parameters]}>"
+        )
 
 
 def _casadi(m: OdeModel) -> dict:
     from .emit_casadi import casadi_functions
 
     fns = casadi_functions(m)
-    return {k[len(m.name) + 1:]: v for k, v in fns.items()}
-
+    return {k[len(m.name) + 1 :]: v for k, v in fns.items()}

@@ -11,8 +11,15 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 
-def orbit_through(H, q, p, start: tuple[float, float], section_p: float, observables=(),
-                  values: dict | None = None) -> dict:
+def orbit_through(
+    H,
+    q,
+    p,
+    start: tuple[float, float],
+    section_p: float,
+    observables=(),
+    values: dict | None = None,
+) -> dict:
     """The orbit of H through ``start`` (a point with p = section_p): J, omega and the
     averages of ``observables`` over one period (expressions in q, p)."""
     values = values or {}
@@ -25,19 +32,25 @@ def orbit_through(H, q, p, start: tuple[float, float], section_p: float, observa
 
     dp0 = f(0, [start[0], start[1]])[1]
 
-    def back(t, y):
-        return y[1] - section_p
+    direction = 1 if dp0 > 0 else -1
 
-    back.direction = 1 if dp0 > 0 else -1
+    def back(t, y):  # the start itself lies on the section: not counted as the return
+        return y[1] - section_p if t > 1e-6 else direction
+
+    back.direction = direction
+    back.terminal = True
     y0 = [start[0], start[1], 0.0] + [0.0] * len(fs)
     sol = solve_ivp(f, (0, 1e4), y0, method="DOP853", rtol=3e-14, atol=1e-15, events=back)
-    times = [t for t in sol.t_events[0] if t > 1e-9]
-    T = times[0]
-    yT = sol.y_events[0][list(sol.t_events[0]).index(T)]
+    T = sol.t_events[0][0]
+    yT = sol.y_events[0][0]
     if abs(yT[0] - start[0]) > 1e-8:
         raise AssertionError("the orbit did not close where expected")
-    return {"J": yT[2] / (2 * math.pi), "omega": 2 * math.pi / T,
-            "averages": [v / T for v in yT[3:]], "period": T}
+    return {
+        "J": yT[2] / (2 * math.pi),
+        "omega": 2 * math.pi / T,
+        "averages": [v / T for v in yT[3:]],
+        "period": T,
+    }
 
 
 __all__ = ["np", "orbit_through"]

@@ -144,14 +144,19 @@ E = sp.Symbol("E", real=True)
         ({"hamiltonian": -(p**2) / 2 - q**2 / 2}, "negative definite"),
         ({"hamiltonian": p**2 / 2 + sp.Abs(q) ** 3}, "not analytic"),
         ({"hamiltonian": p**2 / 2 + q**2 / 2 + sp.sqrt(q) ** 5}, "not analytic"),
-        ({"hamiltonian": p**2 / 2 + q**2 / 2, "slow": (E,), "slow_rhs": (sp.Symbol("w"),)},
-         "w, which is not"),
-        ({"hamiltonian": p**2 / 2 + q**2 / 2, "slow": (q,), "slow_rhs": (0,)},
-         "both fast and slow"),
-        ({"hamiltonian": p**2 / 2 + q**2 / 2, "parameters": {sp.Symbol("k"): 1.0}},
-         "taken by the generated C"),
-        ({"hamiltonian": p**2 / 2 + q**2 / 2, "parameters": {sp.Symbol("J"): 1.0}},
-         "reserved"),
+        (
+            {"hamiltonian": p**2 / 2 + q**2 / 2, "slow": (E,), "slow_rhs": (sp.Symbol("w"),)},
+            "w, which is not",
+        ),
+        (
+            {"hamiltonian": p**2 / 2 + q**2 / 2, "slow": (q,), "slow_rhs": (0,)},
+            "both fast and slow",
+        ),
+        (
+            {"hamiltonian": p**2 / 2 + q**2 / 2, "parameters": {sp.Symbol("k"): 1.0}},
+            "taken by the generated C",
+        ),
+        ({"hamiltonian": p**2 / 2 + q**2 / 2, "parameters": {sp.Symbol("J"): 1.0}}, "reserved"),
     ],
 )
 def test_bad_systems_are_refused_with_one_line(kw, message):
