@@ -14,6 +14,7 @@ from pathlib import Path
 from lieavg.runtime.case import Case
 from lieavg.runtime.errors import UsageError
 from lieavg.symbolic.files import write_atomic
+from lieavg.symbolic.names import has_attitude
 
 YEAR_FRACTION_DEFAULT = 0.01  # the DefaultExperiment's stop time, in years
 # rtol = atol inside doStep: DOP853's global error on the averaged systems is ~1e4 x tol (large
@@ -52,7 +53,7 @@ def setup(
         "constants": {"T_s": c.T_s, "time_unit_s": c.time_unit_s},
         "experiment": {"stop_time": YEAR_FRACTION_DEFAULT * YEAR_S},
     }
-    if model.has_attitude:
+    if has_attitude(model.state_names):
         x0 = xp.full_initial_state(p, phi0, case=case)
         out["tolerance"] = TOLERANCE["full"]
     else:  # the averaged state and mean action of that full state, as `simulate` takes them

@@ -17,6 +17,7 @@ import numpy as np
 
 from lieavg.runtime import ccompile, isa
 from lieavg.runtime.trajectory import Trajectory, from_interface, n_times, record_width
+from lieavg.symbolic.names import has_attitude
 from lieavg.symbolic.sources import COUNTS, options
 
 _dptr = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
@@ -54,9 +55,8 @@ SMALL_MODEL_LANES = 16
 def default_lanes(m) -> int:
     """The lane count of a model's batch kernel by default (see SMALL_MODEL_LANES); ``m`` a
     `registry.ModelKey` or a model object."""
-    attitude = m.has_attitude if hasattr(m, "has_attitude") else "Phi" in m.state_names
     wide = "avx512f" in isa.features()
-    return SMALL_MODEL_LANES if wide and not attitude else DEFAULT_LANES
+    return SMALL_MODEL_LANES if wide and not has_attitude(m.state_names) else DEFAULT_LANES
 
 
 # A batch whose estimated work is at least this many lane-steps (times (p/10)^2 at order p > 10)

@@ -194,3 +194,19 @@ def disk_cached(fn):
 
     wrapper.uncached = fn
     return wrapper
+
+
+def derived(name: str, args: tuple, check=None):
+    """The value of the `disk_cached` function ``name`` ("module.function" of the symbolic
+    package) at ``args``: from the disk cache, or on a miss from that function, found by its
+    name. A reader of a derived result (`series_numeric`, SymPy-free) thus names what derives
+    it instead of importing it: the data flow has no import loop back to the derivation."""
+
+    def compute():
+        import importlib
+
+        module, function = name.rsplit(".", 1)
+        fn = getattr(importlib.import_module(f"{__package__}.{module}"), function)
+        return fn.uncached(*args)
+
+    return cached_result(name, args, compute, check=check)

@@ -26,6 +26,7 @@ from .emit_c import CPrinter, render
 from .emit_integrator import integrator_source, with_quadratures
 from .hashing import sha256_text
 from .model import OdeModel
+from .names import has_attitude
 from .scaling import physical_symbols, symbolic_constants
 
 GLUE = "lieavg_fmu.c"
@@ -330,8 +331,8 @@ def glue_source(
         "ivy": states.index("vy"),
         "guard": model.guard is not None,
         "piecewise": bool(model.regions),
-        "iphi": states.index("phi") if model.has_attitude else -1,
-        "iPhi": states.index("Phi") if model.has_attitude else -1,
+        "iphi": states.index("phi") if has_attitude(states) else -1,
+        "iPhi": states.index("Phi") if has_attitude(states) else -1,
         "n_switch": len(model.switching),
         "gg_vr": vr["gravity_gradient"],
         "n_sigma_vr": vr["n_sigma"],

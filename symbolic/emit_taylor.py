@@ -20,6 +20,7 @@ from . import __version__, model
 from .codegen_common import event_context, interface_enums
 from .emit_c import CPrinter, environment
 from .hashing import sha256_text
+from .names import has_attitude
 from .sources import IntegratorSource
 from .taylor_decompose import (
     INF,
@@ -55,7 +56,7 @@ def order_gain(m: model.OdeModel) -> float:
     the attitude, every step samples three event functions and a Phi upcrossing falls in every
     few: the step costs about linearly in p, whose optimum is higher. On the averaged model q
     was the fastest at the error it needs (measured: docs/taylor.md, decisions)."""
-    return ORDER_GAIN if m.has_attitude else 0.0
+    return ORDER_GAIN if has_attitude(m.state_names) else 0.0
 
 
 def taylor_order(tol: float, gain: float) -> int:

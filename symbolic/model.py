@@ -167,11 +167,6 @@ class OdeModel:
         return expr
 
     @property
-    def has_attitude(self) -> bool:
-        """Whether the attitude (phi, Phi) is a state: the full models, not the averaged."""
-        return "phi" in self.state_names
-
-    @property
     def state_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.states)
 

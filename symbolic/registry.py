@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .names import AVERAGED_STATE_NAMES, FULL_STATE_NAMES
 from .series_numeric import check_eps_order
 
 FULL_KINDS = ("full_g", "full_piecewise")
@@ -47,8 +48,8 @@ class ModelKey:
         return self.kind in FULL_KINDS
 
     @property
-    def has_attitude(self) -> bool:
-        return self.full
+    def state_names(self) -> tuple[str, ...]:
+        return FULL_STATE_NAMES if self.full else AVERAGED_STATE_NAMES
 
 
 def model_key(

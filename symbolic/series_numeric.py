@@ -18,7 +18,7 @@ from functools import cache
 import numpy as np
 
 from .cache_codec import numeric_function
-from .derived_cache import cached_result
+from .derived_cache import derived
 
 SQRT2 = math.sqrt(2.0)
 FACTOR_ARGS = ("J", "alpha", "eta", "delta", "theta")
@@ -73,13 +73,7 @@ def maps(order: int, gg: bool, delta_weight: str, generator: str, eps_order: int
     """(z_old(y), z_new(x), I_new(x)) as exact series (`averaged._maps`, the same cache file);
     read once per process."""
     args = (order, gg, delta_weight, generator, *_slow_key(eps_order))
-
-    def derive():
-        from . import averaged
-
-        return averaged._maps.uncached(*args)
-
-    return cached_result("averaged._maps", args, derive)
+    return derived("averaged._maps", args)
 
 
 def _maps_for(order, delta_value, delta_weight, generator, rates: Rates = ()):
@@ -208,15 +202,10 @@ RATE_STATE_ARGS = ("x", "y", "vx", "vy", "lam", "eps", "c2", "c3", "nsun")
 
 @cache
 def _rate_functions(eps_order: int):
-    def derive():
-        from . import model
-
-        return model.slow_rate_trees.uncached(eps_order)
-
     def build(trees):
         return tuple(numeric_function(t, RATE_STATE_ARGS) for t in trees)
 
-    return build(cached_result("model.slow_rate_trees", (eps_order,), derive, check=build))
+    return build(derived("model.slow_rate_trees", (eps_order,), check=build))
 
 
 def slow_rates(
@@ -238,16 +227,11 @@ def slow_rates(
 def _factor_functions(order: int, gg: bool, delta_weight: str, eps_order: int = 0):
     args = (order, gg, delta_weight, *_slow_key(eps_order))
 
-    def derive():
-        from . import averaged
-
-        return averaged.factor_trees.uncached(*args)
-
     def build(trees):
         names = FACTOR_ARGS + rate_args(eps_order)
         return tuple(numeric_function(t, names) for t in trees)
 
-    return build(cached_result("averaged.factor_trees", args, derive, check=build))
+    return build(derived("averaged.factor_trees", args, check=build))
 
 
 def area_factors_numeric(
@@ -273,15 +257,10 @@ def area_factors_numeric(
 def mean_phibar_function(order: int):
     """J -> <Phibar>^(N)(J), the averaged Phibar of the frozen pendulum (no gravity gradient)."""
 
-    def derive():
-        from . import averaged
-
-        return averaged.mean_phibar_tree.uncached(order)
-
     def build(t):
         return numeric_function(t, ("J",))
 
-    return build(cached_result("averaged.mean_phibar_tree", (order,), derive, check=build))
+    return build(derived("averaged.mean_phibar_tree", (order,), check=build))
 
 
 def area_factor_paper(action: float, alpha_rad: float, eta_value: float) -> float:

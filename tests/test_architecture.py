@@ -21,11 +21,8 @@ def _modules() -> dict[str, Path]:
 
 
 # Imports inside a function that close a cycle, on purpose (each with its reason):
-LAZY_BACK_EDGES = {
-    # a cache miss derives through the series engine; the hit path (every command's start)
-    # stays free of SymPy, which `averaged` imports at its top
-    ("lieavg.symbolic.series_numeric", "lieavg.symbolic.averaged"),
-}
+LAZY_BACK_EDGES: set[tuple[str, str]] = set()  # none: a cache miss derives through the
+# function its key names (`derived_cache.derived`), not through an import back
 
 
 def _imports(name: str, path: Path, known: set[str], everywhere: bool = False) -> set[str]:
@@ -90,7 +87,7 @@ def test_no_import_cycle_through_functions_either():
 STAGES = [
     # exact data and its storage: symbols, parameters, Poisson series, caches, sources
     {"symbols", "parameters", "series", "trig", "files", "sources", "hashing", "cache_codec",
-     "derived_cache"},
+     "derived_cache", "names"},
     {"derivation", "scaling"},  # physics: torque and force from first principles, constants
     {"model"},  # the model objects: what runs
     {"series_convert", "lie", "adiabatic", "averaged", "series_numeric", "inversion"},
@@ -131,3 +128,15 @@ def test_a_commands_start_does_not_import_sympy():
             "lieavg.symbolic.registry; print('sympy' in sys.modules)")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False", out.stderr
+
+
+def test_has_attitude_is_defined_once():
+    """One definition (`names.has_attitude`), asked of state names by the Taylor emitter and
+    runtime and the FMU; the state names it knows are the symbols' own."""
+    from lieavg.symbolic.names import AVERAGED_STATE_NAMES, FULL_STATE_NAMES
+    from lieavg.symbolic.symbols import AVERAGED_STATES, FULL_STATES
+
+    assert tuple(s.name for s in FULL_STATES) == FULL_STATE_NAMES
+    assert tuple(s.name for s in AVERAGED_STATES) == AVERAGED_STATE_NAMES
+    defs = [p for p in _modules().values() if "def has_attitude" in p.read_text()]
+    assert [p.name for p in defs] == ["names.py"]
