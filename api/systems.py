@@ -34,3 +34,21 @@ def variable_inertia(I0: float = 1.0, kappa: float = 0.5, kspring: float = 1.0,
     return System(fast=(q, p), hamiltonian=H, slow=(E,), slow_rhs=(epss * p**2 / I0s,),
                   parameters={I0s: I0, kappas: kappa, ks: kspring, epss: eps},
                   name="variable_inertia")  # fmt: skip
+
+
+def sail_attitude(alpha_deg: float = 45.0, eta: float = 0.9) -> System:
+    """The sail's attitude in region G with the orbit frozen and no gravity gradient, as a
+    System: H = Phi^2 / 2 - cos(2 phi) / 2 in the fast time (`model.fast_hamiltonian_g` at
+    delta = 0), alpha and eta kept symbolic (they enter the SRP factors, not H). Its normal
+    form and averaged SRP factors are the ones `lieavg.symbolic.averaged` derives by the
+    sail's own route (tests/test_system.py checks them against each other)."""
+    import math
+
+    from lieavg.symbolic import model
+    from lieavg.symbolic.symbols import Phi, alpha, delta, phi
+    from lieavg.symbolic.symbols import eta as eta_symbol
+
+    H = model.fast_hamiltonian_g().subs(delta, 0)
+    return System(fast=(phi, Phi), hamiltonian=H,
+                  parameters={alpha: math.radians(alpha_deg), eta_symbol: eta},
+                  name="sail_attitude")  # fmt: skip

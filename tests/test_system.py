@@ -215,3 +215,20 @@ def test_a_declared_crossing_is_recorded_by_both_integrators():
         assert len(t_up) == 10
         # upward crossings of q = 0 one period apart: the period to the integrator's tolerance
         assert np.diff(t_up) == pytest.approx(T, rel=1e-9)
+
+
+@pytest.mark.parametrize("order", [4, 8])
+def test_the_general_path_gives_the_sails_normal_form_and_area_factor(order):
+    """Two routes to one result: the sail's attitude as a System (the general linear map, ring
+    variables, trapezoid-free series averages) against `symbolic.averaged`, the sail's own
+    route (checked against the paper and the elliptic integrals in test_averaged.py)."""
+    from lieavg.symbolic import averaged, model
+    from lieavg.symbolic.averaged import J as J_sail
+
+    A = lieavg.systems.sail_attitude().averaged(order)
+    J_sys = sp.Symbol("J", real=True)
+    K = A.normal_form().subs(J_sys, J_sail)
+    assert sp.expand(K - averaged.normal_form(order)) == 0
+    a_u, _ = model.srp_factors_g()
+    A_eff = -A.averaged_expr(a_u).subs(J_sys, J_sail)
+    assert sp.simplify(sp.expand(A_eff - averaged.averaged_factors(order)[0])) == 0
