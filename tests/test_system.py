@@ -223,8 +223,8 @@ def test_the_general_path_gives_the_sails_normal_form_and_area_factor(order):
     variables, trapezoid-free series averages) against `symbolic.averaged`, the sail's own
     route (checked against the paper and the elliptic integrals in test_averaged.py)."""
     from lieavg.symbolic import averaged, model
-    from lieavg.symbolic.averaged import J as J_sail
 
+    J_sail = averaged.J
     A = lieavg.systems.sail_attitude().averaged(order)
     J_sys = sp.Symbol("J", real=True)
     K = A.normal_form().subs(J_sys, J_sail)
