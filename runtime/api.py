@@ -90,13 +90,13 @@ def make_task(
         raise UsageError(f"model {model!r}: allowed {', '.join(MODEL_KINDS)}")
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
-    validate.order(order, minimum=1 if model == "averaged" else 0)
+    validate.order(order, "order", minimum=1 if model == "averaged" else 0)
     alpha = case.sail.alpha
     if (phi0 is None) == (j is None):
         raise UsageError("give exactly one of phi0 (initial attitude [rad]) or j (Eq. 36 index)")
     if j is not None:
         if not 0 <= j < N_PAPER_ICS:
-            raise UsageError(f"--j {j} is outside 0..{N_PAPER_ICS - 1}")
+            raise UsageError(f"j={j} is outside 0..{N_PAPER_ICS - 1}")
         phi0 = phi0_of_index(j, alpha)
     elif not (isinstance(phi0, int | float) and math.isfinite(phi0)):
         raise CaseError("phi0", phi0, "a finite number [rad]")
@@ -104,15 +104,17 @@ def make_task(
         case.check_attitude(phi0)
     elif not abs(phi0) <= math.pi:
         raise CaseError("phi0", phi0, "an angle in [-pi, pi] rad")
-    validate.years(years)
-    validate.tolerance(tol)
+    validate.years(years, "years")
+    validate.tolerance(tol, "tol")
     if gg and model != "averaged":
-        raise UsageError("--gg selects the averaged model's gravity-gradient terms: use it "
-                         "with --model averaged")  # fmt: skip
+        raise UsageError("gg=True selects the averaged model's gravity-gradient terms: use it "
+                         "with model='averaged'")  # fmt: skip
     if gg and not gravity_gradient:
-        raise UsageError("--gg and --no-gravity-gradient contradict each other")
-    validate.eps_order(eps_order, gg=gravity_gradient, fix="not with --no-gravity-gradient")
-    validate.eps_order(eps_order, gg=gg or model != "averaged")
+        raise UsageError("gg=True and gravity_gradient=False contradict each other")
+    validate.eps_order(
+        eps_order, "eps_order", gg=gravity_gradient, fix="not with gravity_gradient=False"
+    )
+    validate.eps_order(eps_order, "eps_order", gg=gg or model != "averaged", fix="add gg=True")
     kind = MODEL_KINDS[model]
     return Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
                 order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
@@ -157,11 +159,11 @@ def area_factors(
     from lieavg.symbolic import series_numeric as averaged
 
     case = _case(case)
-    order = validate.order(order)
+    order = validate.order(order, "order")
     if not (isinstance(theta, int | float) and math.isfinite(theta)):
-        raise UsageError(f"--theta {theta!r}: a finite angle [rad]")
+        raise UsageError(f"theta={theta!r}: a finite angle [rad]")
     if not 0 <= delta <= 1:
-        raise UsageError(f"--delta {delta}: allowed [0, 1] (delta = eps^2 c2 / r^3, a small "
+        raise UsageError(f"delta={delta}: allowed [0, 1] (delta = eps^2 c2 / r^3, a small "
                          "perturbation: negative delta is no gravity gradient)")  # fmt: skip
     w = parse_weight(delta_weight)
     rates = _slow_rates(eps_order, delta, delta_rates, theta_rates)
@@ -169,7 +171,7 @@ def area_factors(
     jmax = averaged.libration_action_limit(a)
     if not 0.0 <= J < jmax:
         raise UsageError(
-            f"--action {J} is outside the libration domain of G for alpha = "
+            f"J={J} is outside the libration domain of G for alpha = "
             f"{case.alpha_deg:g} deg: allowed 0 <= J < {jmax:.10g} (the pendulum orbit "
             "reaching |phi| = alpha)"
         )
@@ -187,16 +189,16 @@ def area_factors(
 
 def _slow_rates(eps_order, delta, delta_rates, theta_rates) -> tuple:
     """((d1, t1), ..., (dK, tK)) from the given lists (zeros where not given), checked."""
-    K = validate.eps_order(eps_order, gg=delta != 0, fix="give --delta > 0")
+    K = validate.eps_order(eps_order, "eps_order", gg=delta != 0, fix="give delta > 0")
     if not K:
         if delta_rates or theta_rates:
-            raise UsageError("--delta-rates and --theta-rates need --eps-order K > 0")
+            raise UsageError("delta_rates= and theta_rates= need eps_order= K > 0")
         return ()
     out = []
-    for name, given in (("--delta-rates", delta_rates), ("--theta-rates", theta_rates)):
+    for name, given in (("delta_rates", delta_rates), ("theta_rates", theta_rates)):
         vals = [0.0] * K if given is None else list(given)
         if len(vals) != K or not all(_finite(v) for v in vals):
-            raise UsageError(f"{name} {given!r}: {K} finite numbers (k = 1..{K})")
+            raise UsageError(f"{name}={given!r}: {K} finite numbers (k = 1..{K})")
         out.append([float(v) for v in vals])
     return tuple(zip(out[0], out[1], strict=True))
 
@@ -226,16 +228,16 @@ def compare(
     from lieavg.runtime.studies import Study, compare_orders, spread_indices
 
     case = _case(case)
-    orders = sorted({validate.order(o, "--orders") for o in orders})
+    orders = sorted({validate.order(o, "orders") for o in orders})
     if not orders or any(o < 1 or o > 40 for o in orders):
-        raise UsageError(f"--orders {orders} must be integers in 1..40")
+        raise UsageError(f"orders={orders} must be integers in 1..40")
     if not 1 <= ics <= 480:
-        raise UsageError(f"--ics {ics} must be in 1..480")
-    validate.years(years, maximum=10)
-    validate.tolerance(tol)
+        raise UsageError(f"ics={ics} must be in 1..480")
+    validate.years(years, "years", maximum=10)
+    validate.tolerance(tol, "tol")
     if gg and not gravity_gradient:
-        raise UsageError("--gg and --no-gravity-gradient contradict each other")
-    validate.eps_order(eps_order, gg=gg)
+        raise UsageError("gg=True and gravity_gradient=False contradict each other")
+    validate.eps_order(eps_order, "eps_order", gg=gg, fix="add gg=True")
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     validate.scheduler(scheduler)

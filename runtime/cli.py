@@ -29,6 +29,33 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+# The API's keywords and the command line's flags for them: the API's errors name keywords
+# (``theta=nan``), and the CLI writes them back as its flags (``--theta nan``), here only.
+CLI_FLAGS = {
+    "j": "--j", "phi0": "--phi0", "theta": "--theta", "delta": "--delta", "J": "--action",
+    "gg": "--gg", "eps_order": "--eps-order", "delta_rates": "--delta-rates",
+    "theta_rates": "--theta-rates", "orders": "--orders", "order": "--order", "ics": "--ics",
+    "years": "--years", "tol": "--tol", "model": "--model", "integrator": "--integrator",
+}  # fmt: skip
+_KEYWORD = re.compile(r"(?<![\w-])(" + "|".join(sorted(CLI_FLAGS, key=len, reverse=True))
+                      + r"|gravity_gradient)=('[^']*'|\S*)")  # fmt: skip
+
+
+def in_cli_terms(message: str) -> str:
+    """An error in the API's terms with each ``keyword=value`` as the command line's flag:
+    ``--flag value``, ``--gg`` for gg=True, ``--no-gravity-gradient`` for its False."""
+
+    def flag(m: re.Match) -> str:
+        kw, value = m.group(1), m.group(2).strip("'")
+        if kw == "gravity_gradient":
+            return "--no-gravity-gradient" if value == "False" else "--gravity-gradient"
+        if value == "True":
+            return CLI_FLAGS[kw]
+        return f"{CLI_FLAGS[kw]} {value}" if value else CLI_FLAGS[kw]
+
+    return _KEYWORD.sub(flag, message)
+
+
 def _command_modules() -> list:
     mods = [
         importlib.import_module(f"{_commands.__name__}.{info.name}")
@@ -56,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return int(args._run(args) or 0)
     except (UsageError, ParameterError) as exc:
-        print(f"lieavg: error: {exc}", file=sys.stderr)
+        print(f"lieavg: error: {in_cli_terms(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into a reader that stopped early (head, less)
         import os

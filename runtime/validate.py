@@ -19,6 +19,12 @@ TOL_RANGE = (1e-15, 1e-3)  # below: under the rounding of double; above: not an 
 MAX_YEARS = 100.0  # a crossing record per orbit: ~4e5 rows per trajectory at 100 years
 
 
+def _given(name: str, value) -> str:
+    """How a message names the value: ``--flag 5`` for an option, ``keyword=5`` for the API's
+    keyword (the CLI writes the keyword back as its flag, `cli.in_cli_terms`)."""
+    return f"{name} {value!r}" if name.startswith("-") else f"{name}={value!r}"
+
+
 def order(value, name: str = "--order", minimum: int = 0) -> int:
     import operator
 
@@ -27,7 +33,7 @@ def order(value, name: str = "--order", minimum: int = 0) -> int:
     except TypeError:
         n = None
     if isinstance(value, bool) or n is None or not minimum <= n <= MAX_ORDER:
-        raise UsageError(f"{name} {value!r}: allowed integers {minimum}..{MAX_ORDER}")
+        raise UsageError(f"{_given(name, value)}: allowed integers {minimum}..{MAX_ORDER}")
     return n
 
 
@@ -39,23 +45,25 @@ def eps_order(value, name: str = "--eps-order", *, gg: bool = True,
     from lieavg.symbolic.series_numeric import MAX_EPS_ORDER
 
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_EPS_ORDER:
-        raise UsageError(f"{name} {value!r}: allowed integers 0..{MAX_EPS_ORDER} (the order in "
-                         "eps of the slow-rate corrections)")  # fmt: skip
+        raise UsageError(
+            f"{_given(name, value)}: allowed integers 0..{MAX_EPS_ORDER} "
+            "(the order in eps of the slow-rate corrections)"
+        )
     if value and not gg:
-        raise UsageError(f"{name} {value} corrects the gravity-gradient terms: {fix}")
+        raise UsageError(f"{_given(name, value)} corrects the gravity-gradient terms: {fix}")
     return int(value)
 
 
 def tolerance(value, name: str = "--tol") -> float:
     lo, hi = TOL_RANGE
     if not _real(value) or not lo <= value <= hi:
-        raise UsageError(f"{name} {value!r}: allowed [{lo:g}, {hi:g}]")
+        raise UsageError(f"{_given(name, value)}: allowed [{lo:g}, {hi:g}]")
     return float(value)
 
 
 def years(value, name: str = "--years", maximum: float = MAX_YEARS) -> float:
     if not _real(value) or not 0 < value <= maximum:
-        raise UsageError(f"{name} {value!r}: allowed (0, {maximum:g}] years")
+        raise UsageError(f"{_given(name, value)}: allowed (0, {maximum:g}] years")
     return float(value)
 
 

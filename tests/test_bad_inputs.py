@@ -114,3 +114,21 @@ def test_refused_cleanly(tmp_path, argv, option, cli):
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     assert option in lines[0], lines[0]
     assert _snapshot(tmp_path) == before
+
+
+def test_api_errors_name_keywords_and_the_cli_names_flags():
+    """One validation layer: the API's errors are in its keywords, the CLI writes its flags."""
+    from lieavg.runtime import api
+    from lieavg.runtime.cli import in_cli_terms
+    from lieavg.runtime.errors import UsageError
+
+    for kw, flag in (({"theta": float("nan")}, "--theta nan"), ({"delta": 2.0}, "--delta 2.0"),
+                     ({"J": 9.0}, "--action 9.0")):  # fmt: skip
+        with pytest.raises(UsageError) as err:
+            api.area_factors(None, 4, **({"J": 0.01} | kw))
+        text = str(err.value)
+        assert "--" not in text and f"{next(iter(kw))}=" in text
+        assert in_cli_terms(text).startswith(flag)
+    with pytest.raises(UsageError, match="gg=True and gravity_gradient=False") as err:
+        api.make_task(None, "averaged", j=0, gg=True, gravity_gradient=False)
+    assert in_cli_terms(str(err.value)) == "--gg and --no-gravity-gradient contradict each other"
