@@ -245,12 +245,17 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
 
 
 def event_indicators(model: OdeModel) -> list[tuple[str, str]]:
-    """(variable name, description) of the Model Exchange event indicators, in order."""
-    out = [("z_sigma", "x: Sigma's line; a crossing with y < 0 counts in n_sigma")]
-    if model.guard is not None:
+    """(variable name, description) of the Model Exchange event indicators, in order: read
+    from the model's declaration (its counted crossing, its guard, its switching functions)."""
+    c = _counted_crossing(model)
+    cond = f" with {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
+    out = [(f"z_{c.name}", f"{c.state}: the line of {c.name}; a crossing{cond} counts in "
+                           f"n_{c.name}")]  # fmt: skip
+    g = model.guard
+    if g is not None:
         out += [
-            ("z_guard_plus", "alpha - phi: the G guard (the simulation ends at 0)"),
-            ("z_guard_minus", "alpha + phi: the G guard (the simulation ends at 0)"),
+            ("z_guard_plus", f"{g.limit} - {g.state}: the guard (the simulation ends at 0)"),
+            ("z_guard_minus", f"{g.limit} + {g.state}: the guard (the simulation ends at 0)"),
         ]
     if model.switching:
         out += [
@@ -258,6 +263,24 @@ def event_indicators(model: OdeModel) -> list[tuple[str, str]]:
             for k in range(len(model.switching))
         ]
     return out
+
+
+def _counted_crossing(model: OdeModel):
+    """The crossing the FMU counts (its n_sigma output): the model's first, and only, one."""
+    if len(model.crossings) != 1 or model.crossings[0].name != "sigma":
+        raise ValueError(f"{model.name}: the FMU counts one crossing, sigma; the model "
+                         f"declares {[c.name for c in model.crossings]}")  # fmt: skip
+    return model.crossings[0]
+
+
+def _crossing_context(model: OdeModel) -> dict:
+    """The counted crossing as the glue template reads it: its state's index, its indicator's
+    name and the C condition under which a sign change counts (direction and where)."""
+    (row,) = [r for r in model.crossing_table() if r["name"] == _counted_crossing(model).name]
+    conds = {0: [], 1: ["!xp"], 2: ["xp"]}[row["kind"]]
+    if row["where"] >= 0:
+        conds.append(f"y[{row['where']}] {'<' if row['sign'] < 0 else '>'} 0")
+    return {"i": row["i"], "indicator": f"z_{row['name']}", "counts": " && ".join(conds) or "1"}
 
 
 def constants_c(names: dict[str, str]) -> list[str]:
@@ -329,7 +352,8 @@ def glue_source(
         "iy": states.index("y"),
         "ivx": states.index("vx"),
         "ivy": states.index("vy"),
-        "guard": model.guard is not None,
+        "guard": model.guard_table(),
+        "crossing": _crossing_context(model),
         "piecewise": bool(model.regions),
         "iphi": states.index("phi") if has_attitude(states) else -1,
         "iPhi": states.index("Phi") if has_attitude(states) else -1,

@@ -457,3 +457,30 @@ def test_the_slow_rate_corrected_model_exports_and_matches_lieavg(tmp_path):
     _close_to_lieavg(_final(res), "averaged", "fmu cs averaged_n2_gg_k2", j=0, order=2,
                      gg=True, eps_order=2)  # fmt: skip
     assert res["n_sigma"][-1] == ref.crossings
+
+
+def test_the_fmu_events_are_read_from_the_declaration():
+    """The indicators, their C and the guard's limit follow the model's Crossing and Bound, not
+    names written into the glue: a model whose Sigma is declared on another state and whose
+    guard is on another one gets indicators of those."""
+    import dataclasses
+
+    from lieavg.symbolic import emit_fmu
+    from lieavg.symbolic.model import Bound, Crossing, full_g
+
+    m = full_g()
+    names = [n for n, _ in emit_fmu.event_indicators(m)]
+    assert names == ["z_sigma", "z_guard_plus", "z_guard_minus"]
+    ctx = emit_fmu._crossing_context(m)
+    assert ctx["i"] == m.state_names.index("x")
+    assert ctx["counts"] == f"y[{m.state_names.index('y')}] < 0"
+    moved = dataclasses.replace(m, crossings=(Crossing("sigma", "y", 1, "x", 1),),
+                                guard=Bound("Phi", "alpha"))  # fmt: skip
+    ctx = emit_fmu._crossing_context(moved)
+    assert ctx["i"] == m.state_names.index("y")
+    assert ctx["counts"] == f"xp && y[{m.state_names.index('x')}] > 0"
+    desc = dict(emit_fmu.event_indicators(moved))
+    assert desc["z_guard_plus"].startswith("alpha - Phi")
+    two = dataclasses.replace(m, crossings=(*m.crossings, Crossing("up", "Phi", 1)))
+    with pytest.raises(ValueError, match="the FMU counts one crossing"):
+        emit_fmu.event_indicators(two)
