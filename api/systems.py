@@ -52,3 +52,30 @@ def sail_attitude(alpha_deg: float = 45.0, eta: float = 0.9) -> System:
     return System(fast=(phi, Phi), hamiltonian=H,
                   parameters={alpha: math.radians(alpha_deg), eta_symbol: eta},
                   name="sail_attitude")  # fmt: skip
+
+
+def sail(case=None) -> System:
+    """The paper's sail as one System, without the gravity-gradient torque: the attitude
+    (phi, Phi) fast, the orbit (x, y, vx, vy) and the Sun's longitude lam slow, in the fast
+    time t (`model.full_g` with c2 = 0: the same equations, built through the general path).
+    ``case``: a `lieavg.Case` (default: the paper's sail and orbit); its constants are the
+    parameters' defaults, and alpha, eta stay symbolic in the averaged model.
+
+    The gravity gradient moves the attitude's equilibrium off phi = 0 by an amount with no
+    closed form (a root of V'(phi) = delta sin(2 theta - 2 phi)); the sail's own route expands
+    in delta instead (`symbolic.adiabatic`), which a System does not do yet."""
+    from lieavg.runtime.case import paper
+    from lieavg.runtime.experiment import model_parameters
+    from lieavg.symbolic import model
+    from lieavg.symbolic.symbols import Phi, delta, phi
+
+    case = case if case is not None else paper()
+    full = model.full_g()
+    values = model_parameters(case.sail, case.constants(), gravity_gradient=False)
+    H = model.fast_hamiltonian_g().subs(delta, 0)
+    rhs = full.rhs[2:]
+    used = set().union(*(e.free_symbols for e in rhs)) | H.free_symbols
+    parameters = {s: float(values[s.name]) for s in full.params if s in used}
+    return System(fast=(phi, Phi), hamiltonian=H, slow=full.states[2:], slow_rhs=rhs,
+                  parameters=parameters, crossings=full.crossings, guard=full.guard,
+                  period=full.period, name="sail")  # fmt: skip

@@ -232,3 +232,33 @@ def test_the_general_path_gives_the_sails_normal_form_and_area_factor(order):
     a_u, _ = model.srp_factors_g()
     A_eff = -A.averaged_expr(a_u).subs(J_sys, J_sail)
     assert sp.simplify(sp.expand(A_eff - averaged.averaged_factors(order)[0])) == 0
+
+
+def test_the_sail_as_a_system_reproduces_the_sails_full_and_averaged_runs():
+    """lieavg.systems.sail (no gravity gradient) through the general path against the sail's
+    own models: the full run is the same equations, so bit for bit the same; the averaged run
+    (fast time, DOP853 at 1e-14: global error ~1e4 tol on the averaged systems, docs/runtime.md)
+    against the sail's averaged model (slow time, Taylor at 1e-12: ~steps x tol) agrees to
+    the sum of the two, 1e-9."""
+    from lieavg.runtime import api
+    from lieavg.runtime import experiment as xp
+    from lieavg.runtime.case import paper
+
+    case = paper()
+    S = lieavg.systems.sail(case)
+    p, c = case.sail, case.constants()
+    phi0, years = 0.3 * p.alpha, 0.004
+    start = dict(zip(("phi", "Phi", "x", "y", "vx", "vy", "lam"),
+                     xp.full_initial_state(p, phi0, case=case), strict=True))  # fmt: skip
+    t_end = years * xp.year_fast(c)
+    mine = S.simulate("full", initial=start, t_end=t_end, tol=1e-12)
+    ref = api.simulate(case, "full", phi0=phi0, years=years, tol=1e-12, gravity_gradient=False,
+                       integrator="dop853")  # fmt: skip
+    assert mine.final_state == ref.final_state
+    assert len(mine.records["sigma"]) == ref.crossings
+    mean = S.simulate("averaged", order=8, initial=start, t_end=t_end, tol=1e-14)
+    ref = api.simulate(case, "averaged", phi0=phi0, years=years, tol=1e-12, order=8,
+                       gravity_gradient=False)  # fmt: skip
+    assert mean.final_state["J"] == pytest.approx(ref.J, rel=1e-14)
+    for k, v in ref.final_state.items():
+        assert mean.final_state[k] == pytest.approx(v, abs=1e-9)
