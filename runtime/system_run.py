@@ -286,11 +286,16 @@ def export(
         return sorted(files)
     from lieavg.runtime.commands.export import export_bundle
 
-    if initial is None:
-        q0, p0 = (float(v) for v in av._linear_values(av._point({}))[:2]) if av else (0.0, 0.0)
+    if initial is None:  # at rest at the equilibrium, the slow states at 0
+        import sympy as sp
+
+        pt = system.resolve(values, need_slow=False) | {z: 0.0 for z in system.slow}
         initial = {z.name: 0.0 for z in system.slow}
         if av is None:
-            initial |= {system.q.name: q0, system.p.name: p0}
+            initial |= {system.q.name: float(sp.sympify(system.q0).evalf(subs=pt)),
+                        system.p.name: float(sp.sympify(system.p0).evalf(subs=pt))}  # fmt: skip
+        else:
+            initial |= {"J": 0.0, "psi": 0.0}
     y0 = _initial(system, m, av, initial, values)
     period = 2 * math.pi / max(_omega0(system, values), 1e-300)
     setup = {

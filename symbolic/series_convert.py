@@ -321,36 +321,39 @@ def to_series(
     bmax = max([k[1] for g in groups.values() for k in g] + [0])
     up, vp = _birkhoff_monomials(ring, amax, bmax)
     for atom in sorted(groups, key=sp.default_sort_key):
-        re = ring.ctx.from_dict({})
-        im = ring.ctx.from_dict({})
-        for key, c in groups[atom].items():
-            if c == 0:
-                continue
-            a, b, pexp = key[0], key[1], key[2:]
-            mono = ring.ctx.from_dict(
-                {(0, 0) + tuple(pexp): flint.fmpq(int(c.numerator), int(c.denominator))}
-            )
-            term = mono * up[a] * vp[b]
-            # phi^a = (-i)^a u^a
-            r = a % 4
-            if r == 0:
-                re += term
-            elif r == 1:
-                im -= term
-            elif r == 2:
-                re -= term
-            else:
-                im += term
-        d = {}
-        for e, v in re.to_dict().items():
-            d[tuple(int(x) for x in e)] = (v, 0)
-        for e, v in im.to_dict().items():
-            e = tuple(int(x) for x in e)
-            d[e] = (d[e][0], v) if e in d else (0, v)
+        d = birkhoff_terms(ring, groups[atom], up, vp)
         s = ring.from_dict(d).truncate(mg)
         if not s.is_zero():
             parts.append((atom, s))
     return SeriesCombination(ring, tuple(parts))
+
+
+def birkhoff_terms(ring: SeriesRing, terms: Mapping, up: list, vp: list) -> dict:
+    """The monomials of sum c (-i)^a u^a v^b prod p_j^e_j over ``terms`` {(a, b, *e): c}
+    (u = (z - zb) / 2, v = (z + zb) / 2, their powers ``up``, ``vp``): phi^a with
+    phi = -i u, as {exponents: (real, imag)} for `SeriesRing.from_dict`."""
+    re, im = ring.ctx.from_dict({}), ring.ctx.from_dict({})
+    for (a, b, *pexp), c in terms.items():
+        if c == 0:
+            continue
+        mono = ring.ctx.from_dict({(0, 0, *pexp): flint.fmpq(int(c.numerator), int(c.denominator))})
+        term = mono * up[a] * vp[b]
+        r = a % 4  # (-i)^a
+        if r == 0:
+            re += term
+        elif r == 1:
+            im -= term
+        elif r == 2:
+            re -= term
+        else:
+            im += term
+    d: dict = {}
+    for e, v in re.to_dict().items():
+        d[tuple(int(x) for x in e)] = (v, 0)
+    for e, v in im.to_dict().items():
+        e = tuple(int(x) for x in e)
+        d[e] = (d[e][0], v) if e in d else (0, v)
+    return d
 
 
 def to_rational_series(

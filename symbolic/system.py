@@ -24,7 +24,9 @@ the normal form is exact and its coefficients come back as SymPy expressions.
 
 Parameters stay symbolic when H_e's coefficients need at most `MAX_SYMBOLIC_ATOMS` ring
 variables; otherwise their values (the defaults, or those given to `averaged`) are substituted
-as exact rationals first, and the averaged object says so (``symbolic_parameters``).
+as exact rationals first, the numbers left (cos(2/5), sqrt 13) become rationals of
+`RATIONAL_DIGITS` significant digits, and the averaged object says so
+(``symbolic_parameters``).
 """
 
 from __future__ import annotations
@@ -37,7 +39,6 @@ from dataclasses import dataclass
 from fractions import Fraction
 from functools import cached_property
 
-import flint
 import numpy as np
 import sympy as sp
 from gmpy2 import mpq
@@ -46,7 +47,7 @@ from .cache_codec import cacheable
 from .lie import Normalization, normalize
 from .model import Bound, Crossing, OdeModel
 from .series import PoissonSeries, SeriesRing
-from .series_convert import _birkhoff_monomials, _taylor_lc
+from .series_convert import _birkhoff_monomials, _taylor_lc, birkhoff_terms
 
 # the averaging orders a System takes (the series' cost grows fast beyond)
 MAX_AVERAGING_ORDER = 40
@@ -652,29 +653,7 @@ class _Core:
         up, vp = _birkhoff_monomials(R, amax, bmax)
         out = []
         for rest in sorted(groups, key=sp.default_sort_key):
-            re, im = R.ctx.from_dict({}), R.ctx.from_dict({})
-            for (i, j, *e), c in groups[rest].items():
-                if c == 0:
-                    continue
-                mono = R.ctx.from_dict(
-                    {(0, 0, *e): flint.fmpq(int(c.numerator), int(c.denominator))}
-                )
-                term = mono * up[i] * vp[j]
-                k = i % 4  # Q^i = (-i)^i u^i
-                if k == 0:
-                    re += term
-                elif k == 1:
-                    im -= term
-                elif k == 2:
-                    re -= term
-                else:
-                    im += term
-            d: dict = {}
-            for ex, v in re.to_dict().items():
-                d[tuple(int(x) for x in ex)] = (v, 0)
-            for ex, v in im.to_dict().items():
-                ex = tuple(int(x) for x in ex)
-                d[ex] = (d[ex][0], v) if ex in d else (0, v)
+            d = birkhoff_terms(R, groups[rest], up, vp)
             series = R.from_dict(d)
             if not series.is_zero():
                 out.append((rest, series))
@@ -783,9 +762,9 @@ class Averaged:
     def average(self, expr: object, J_value: float, **values: float) -> float:
         """<expr> at mean action J: the fast-motion average, (1/2 pi) times the integral over
         psi of expr at the osculating state of (J, psi), by the trapezoidal rule on
-        `AVERAGE_NODES` angles (exact to rounding for the trigonometric polynomial the map is,
-        up to harmonics below the node count). `averaged_expr` gives the same average as a
-        series in J."""
+        `AVERAGE_NODES` angles (for an integrand analytic and periodic in psi its error falls
+        geometrically with the node count). `averaged_expr` gives the same average as a series
+        in J."""
         f = _exact(expr)
         s = self.system
         s._check_symbols("the expression", f, set(s.states) | set(s.parameters))

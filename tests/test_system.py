@@ -130,6 +130,11 @@ def test_the_c_bundle_and_casadi_export(tmp_path):
     assert "lieavg_variable_inertia_full_dop853.c" in files
     files = S.export("casadi", tmp_path / "ca", model="averaged", order=4)
     assert "variable_inertia_averaged_n4_rhs.casadi" in files
+    files = S.export("c", tmp_path / "avg", model="averaged", order=4)
+    assert "lieavg_variable_inertia_averaged_n4_dop853.c" in files
+    S2, _ = off_origin()
+    S2.export("c", tmp_path / "off")  # starts at its equilibrium (2/5, -7/10)
+    assert "0.4, /* q */" in (tmp_path / "off" / "main.c").read_text()
 
 
 E = sp.Symbol("E", real=True)
