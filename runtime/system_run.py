@@ -19,60 +19,6 @@ INTEGRATORS = ("dop853", "taylor")
 EXPORT_FORMATS = ("c", "casadi", "fmu")
 
 
-class System(_symbolic.System):
-    __doc__ = _symbolic.System.__doc__
-
-    def simulate(
-        self,
-        model: str = "full",
-        *,
-        order: int | None = None,
-        initial: dict,
-        t_end: float,
-        parameters: dict | None = None,
-        tol: float = 1e-10,
-        integrator: str = "dop853",
-        t_eval=None,
-    ) -> SystemResult:
-        """Integrate the full or averaged model through the generated C (`simulate`)."""
-        return simulate(
-            self,
-            model,
-            order=order,
-            initial=initial,
-            t_end=t_end,
-            parameters=parameters,
-            tol=tol,
-            integrator=integrator,
-            t_eval=t_eval,
-        )
-
-    def export(
-        self,
-        format: str = "c",
-        out: str | Path = "export",
-        *,
-        model: str = "full",
-        order: int | None = None,
-        parameters: dict | None = None,
-        initial: dict | None = None,
-        t_end: float | None = None,
-        force: bool = False,
-    ) -> list[str]:
-        """Write the C bundle or the CasADi Functions of a model (`export`)."""
-        return export(
-            self,
-            format,
-            out,
-            model=model,
-            order=order,
-            parameters=parameters,
-            initial=initial,
-            t_end=t_end,
-            force=force,
-        )
-
-
 @dataclass
 class SystemResult:
     """One run of a System's model: the final state by name, the recorded crossings and the
@@ -314,3 +260,11 @@ def _omega0(system: _symbolic.System, values: dict) -> float:
     pt = system.resolve(values, need_slow=False)
     pt |= {z: 0.0 for z in system.slow if z not in pt}
     return float(sp.sympify(system.omega0).evalf(20, subs=pt))
+
+
+class System(_symbolic.System):
+    __doc__ = _symbolic.System.__doc__
+
+    # the functions above, as methods: one signature each, with its keywords for help()
+    simulate = simulate
+    export = export
