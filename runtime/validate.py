@@ -39,19 +39,26 @@ def order(value, name: str = "--order", minimum: int = 0) -> int:
 
 def eps_order(value, name: str = "--eps-order", *, gg: bool = True,
               fix: str = "add --gg") -> int:  # fmt: skip
-    """The eps order K of the slowly varying normal form (`symbolic.adiabatic`). It corrects
-    the gravity-gradient terms, so K > 0 is refused where they are off (``gg`` false), with the
-    ``fix`` that turns them on."""
-    from lieavg.symbolic.series_numeric import MAX_EPS_ORDER
+    """The eps order K of the slowly varying normal form (`symbolic.adiabatic`), checked by
+    `series_numeric.check_eps_order` (the one statement of its range and of its need for the
+    gravity-gradient terms) and reported in the user's terms: K > 0 where they are off (``gg``
+    false) gets the ``fix`` that turns them on."""
+    from lieavg.symbolic.series_numeric import MAX_EPS_ORDER, check_eps_order
 
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_EPS_ORDER:
+    try:
+        K = check_eps_order(value)
+    except ValueError:
         raise UsageError(
             f"{_given(name, value)}: allowed integers 0..{MAX_EPS_ORDER} "
             "(the order in eps of the slow-rate corrections)"
-        )
-    if value and not gg:
-        raise UsageError(f"{_given(name, value)} corrects the gravity-gradient terms: {fix}")
-    return int(value)
+        ) from None
+    try:
+        check_eps_order(K, gg)
+    except ValueError:
+        raise UsageError(
+            f"{_given(name, value)} corrects the gravity-gradient terms: {fix}"
+        ) from None
+    return K
 
 
 def tolerance(value, name: str = "--tol") -> float:
