@@ -70,12 +70,15 @@ def _model(system: _symbolic.System, model: str, order: int | None, parameters: 
     return av.model, av
 
 
+_COMPILED: dict = {}  # (model fingerprint, integrator) -> its integrator, in this process
+
+
 def _compiled(m, integrator: str):
-    """The compiled integrator of an OdeModel (cached on disk by its equations)."""
-    cache = _compiled.__dict__.setdefault("memo", {})
+    """The compiled integrator of an OdeModel (its source and library cached on disk by its
+    equations, and kept here for the process)."""
     key = (m.fingerprint(), integrator)
-    if key in cache:
-        return cache[key]
+    if key in _COMPILED:
+        return _COMPILED[key]
     ccompile.refuse_an_untrusted_cache()
     from lieavg.runtime.integrate import Integrator
     from lieavg.runtime.source_cache import cached_source
@@ -108,7 +111,7 @@ def _compiled(m, integrator: str):
             from lieavg.runtime.fallback import FallbackIntegrator
 
             out = FallbackIntegrator(m, reason=str(exc))
-    cache[key] = out
+    _COMPILED[key] = out
     return out
 
 
