@@ -16,8 +16,9 @@ import numpy as np
 from lieavg.runtime import validate
 from lieavg.runtime.case import Case, CaseError, paper
 from lieavg.runtime.errors import UsageError
+from lieavg.symbolic.registry import USER_NAMES
 
-MODEL_KINDS = {"full": "full_g", "piecewise": "full_piecewise", "averaged": "averaged"}
+MODEL_KINDS = USER_NAMES  # the users' model names and their kinds (`registry.USER_NAMES`)
 INTEGRATORS = ("auto", "dop853", "taylor")
 
 

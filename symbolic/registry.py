@@ -19,6 +19,21 @@ from .series_numeric import check_eps_order
 FULL_KINDS = ("full_g", "full_piecewise")
 AVERAGED_KINDS = ("averaged", "averaged_const")
 KINDS = FULL_KINDS + AVERAGED_KINDS
+# the names a user gives the models (the CLI's --model, the API's model=): each is one kind,
+# mapped here and nowhere else
+USER_NAMES = {"full": "full_g", "piecewise": "full_piecewise", "averaged": "averaged"}
+
+
+def kind_of(user_name: str) -> str:
+    """The kind of a user's model name (`USER_NAMES`)."""
+    if user_name not in USER_NAMES:
+        raise ValueError(f"model {user_name!r}: allowed {', '.join(USER_NAMES)}")
+    return USER_NAMES[user_name]
+
+
+def user_name_of(kind: str) -> str:
+    """The user's name of a kind (the inverse of `kind_of`)."""
+    return {k: n for n, k in USER_NAMES.items()}[kind]
 
 
 @dataclass(frozen=True)

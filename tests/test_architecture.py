@@ -140,3 +140,17 @@ def test_has_attitude_is_defined_once():
     assert tuple(s.name for s in AVERAGED_STATES) == AVERAGED_STATE_NAMES
     defs = [p for p in _modules().values() if "def has_attitude" in p.read_text()]
     assert [p.name for p in defs] == ["names.py"]
+
+
+def test_the_users_model_names_are_mapped_once():
+    """The users' model names (full, piecewise, averaged) become kinds in one table,
+    `registry.USER_NAMES`: no other module spells the mapping."""
+    from lieavg.runtime import api
+    from lieavg.symbolic.registry import USER_NAMES, kind_of, user_name_of
+
+    assert api.MODEL_KINDS is USER_NAMES
+    assert all(user_name_of(kind_of(n)) == n for n in USER_NAMES)
+    spelled = [p.name for p in _modules().values()
+               if '"piecewise": "full_piecewise"' in p.read_text()
+               or '"full_piecewise": "piecewise"' in p.read_text()]  # fmt: skip
+    assert spelled == ["registry.py"]

@@ -27,6 +27,7 @@ from lieavg.runtime.commands._common import (
     warn_slow_emission,
 )
 from lieavg.runtime.errors import UsageError
+from lieavg.symbolic.registry import FULL_KINDS, user_name_of
 
 NAME = "export"
 HELP = ("write a self-contained C bundle (sources, Makefile, CMake, example) of one model, or "
@@ -35,7 +36,7 @@ ORDER = 51
 
 MARKER = "lieavg-bundle.json"
 FORMATS = ("c", "fmu")
-FULL_MODELS = ("full_g", "full_piecewise")
+FULL_MODELS = FULL_KINDS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -249,8 +250,7 @@ def _run_fmu(args: argparse.Namespace, case) -> int:
                          "(its J parameter follows from it)")  # fmt: skip
     validate.out_file(args.out, suffix=".fmu",
                       ours=lambda path: args.force or fmu.is_lieavg_fmu(path))  # fmt: skip
-    kind = "averaged" if args.order is not None else \
-        {"full_g": "full", "full_piecewise": "piecewise"}[args.model]  # fmt: skip
+    kind = "averaged" if args.order is not None else user_name_of(args.model)
     j = 0 if args.j is None and args.phi0 is None else args.j
     task = make_task(case, kind, order=args.order or 1, phi0=args.phi0, j=j, years=0.01)
     warn_slow_emission(args.eps_order)

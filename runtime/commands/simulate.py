@@ -11,6 +11,7 @@ from lieavg.runtime.commands._common import (
     nonnegative_int,
     print_json,
 )
+from lieavg.symbolic.registry import USER_NAMES
 
 NAME = "simulate"
 HELP = "integrate one trajectory (full or averaged) and compare it with the series"
@@ -18,7 +19,7 @@ ORDER = 40
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", choices=["full", "piecewise", "averaged"], required=True)
+    p.add_argument("--model", choices=list(USER_NAMES), required=True)
     p.add_argument(
         "--order",
         type=nonnegative_int,
