@@ -88,13 +88,13 @@ class Integrator:
 
 @cache
 def integrator(
-    model_name: str, order: int | None = None, gg: bool = False, eps_order: int = 0
+    model_name: str, averaging_order: int | None = None, gg: bool = False, eps_order: int = 0
 ) -> Integrator:
     """The compiled integrator of a named model (built once per process, cached on disk);
-    ``order``: the averaging order of the averaged model, ``eps_order`` its slow-rate order."""
+    ``averaging_order``: the averaged model's, ``eps_order`` its slow-rate order."""
     from lieavg.symbolic.registry import model_key, model_object
 
-    key = model_key(model_name, order, gg, eps_order)
+    key = model_key(model_name, averaging_order, gg, eps_order)
     try:
         return Integrator(source_of(key))
     except ccompile.CompilerError as exc:

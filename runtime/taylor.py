@@ -218,11 +218,13 @@ class TaylorIntegrator:
         max_steps: int = 100_000_000,
         max_records: int | None = None,
         t_out=None,
-        order: int | None = None,
+        taylor_order: int | None = None,
     ) -> Trajectory:
         """Integrate one initial condition (as `Integrator.run`; h0 is unused: the Taylor
-        step comes from the coefficients). ``order`` overrides the order from the tolerance."""
+        step comes from the coefficients). ``taylor_order`` overrides the order the tolerance
+        gives (the Taylor series' order, not the model's averaging order)."""
         del h0
+        order = taylor_order
         if max_records is None:
             max_records = (64 + int(abs(t1 - t0))) * len(self.crossings)
         y0s = np.asarray(y0, dtype=float)[None, : self.ns]
@@ -242,7 +244,7 @@ class TaylorIntegrator:
         max_steps: int = 100_000_000,
         max_records: int | None = None,
         t_out=None,
-        order: int | None = None,
+        taylor_order: int | None = None,
         threads: int | None = None,
         specialize: bool | None = None,
     ) -> list[Trajectory]:
@@ -251,6 +253,7 @@ class TaylorIntegrator:
         per trajectory. ``specialize``: run on a kernel compiled for this Taylor order (True),
         on the any-order one (False), or decide from the estimated work (None, see
         `SPECIALIZE_MIN_LANE_STEPS`)."""
+        order = taylor_order
         y0s = np.ascontiguousarray(np.atleast_2d(np.asarray(y0s, dtype=float))[:, : self.ns])
         n = len(y0s)
         if max_records is None:
@@ -366,7 +369,7 @@ def _longest_first(est: np.ndarray, threads: int) -> list[np.ndarray]:
 @cache
 def taylor_integrator(
     model_name: str,
-    order: int | None = None,
+    averaging_order: int | None = None,
     gg: bool = False,
     eps_order: int = 0,
     *,
@@ -374,12 +377,13 @@ def taylor_integrator(
     lanes: int | None = None,
 ) -> TaylorIntegrator:
     """The compiled Taylor integrator of a named model (built once per process, cached on
-    disk). ``order`` is the averaging order of the averaged model, not the Taylor order;
-    ``lanes`` those of the batch kernel (default: `default_lanes`)."""
+    disk). ``averaging_order`` is the averaged model's (the Taylor order comes from the
+    tolerance, or a run's ``taylor_order``); ``lanes`` those of the batch kernel (default:
+    `default_lanes`)."""
     from lieavg.runtime.source_cache import source_of
     from lieavg.symbolic.registry import model_key
 
-    key = model_key(model_name, order, gg, eps_order)
+    key = model_key(model_name, averaging_order, gg, eps_order)
     lanes = default_lanes(key) if lanes is None else lanes
 
     def emit(**kw):

@@ -519,8 +519,8 @@ def test_order_follows_the_tolerance(setup45, full_taylor):
     for tol in (1e-6, 1e-9, 1e-12):
         q = full_taylor.order_for(tol, tol)
         dflt = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol)
-        same = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol, order=q)
-        other = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol, order=q + 1)
+        same = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol, taylor_order=q)
+        other = full_taylor.run(y0, pars, 60.0, rtol=tol, atol=tol, taylor_order=q + 1)
         assert dflt.extra["order"] == q
         assert dflt.steps == same.steps and np.array_equal(dflt.y_end, same.y_end)
         assert other.steps != dflt.steps
@@ -539,7 +539,7 @@ def test_accuracy_follows_the_tolerance_not_the_order(setup45, full_taylor):
         y0 = xp.full_initial_state(p, xp.phi0_of_index(j, p.alpha))
         ref = ld.run(y0, pars, T, rtol=1e-19, atol=1e-19)
         for k in (q, 14, 20):
-            r = full_taylor.run(y0, pars, T, rtol=tol, atol=tol, order=k)
+            r = full_taylor.run(y0, pars, T, rtol=tol, atol=tol, taylor_order=k)
             steps[j, k] = r.steps
             errs.setdefault(k, []).append(np.abs(r.y_end[2:4] - ref.y_end[2:4]).max())
         assert steps[j, q] > 2 * steps[j, 14] > 2 * 1.25 * steps[j, 20], steps
@@ -549,7 +549,7 @@ def test_accuracy_follows_the_tolerance_not_the_order(setup45, full_taylor):
     # the first step, against the runtime's restatement of the rule
     y0 = xp.full_initial_state(p, xp.phi0_of_index(100, p.alpha))
     for k in (q, 20):
-        first = full_taylor.run(y0, pars, 1e3, rtol=tol, atol=tol, order=k, max_steps=1)
+        first = full_taylor.run(y0, pars, 1e3, rtol=tol, atol=tol, taylor_order=k, max_steps=1)
         assert first.steps == 1
         # the same rule restated in Python on the one-lane kernel's coefficients
         agree_rel(first.t_end, full_taylor.step_estimate(y0, pars, k, tol, tol), 1e-6,
