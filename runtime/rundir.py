@@ -50,17 +50,12 @@ def code_identity() -> dict[str, str]:
     derives the models and emits their C). A resume under another one would mix results.
     Read once per process: the code a run uses is what it loaded, so files changed on disk
     during a long run (an upgrade) do not make its own run folder look foreign."""
-    import importlib.resources
-
+    from lieavg.runtime.source_cache import generation_inputs
     from lieavg.symbolic import __version__
-    from lieavg.symbolic.derived_cache import code_hash
+    from lieavg.symbolic.derived_cache import identity
 
-    h = hashlib.sha256(code_hash().encode())
-    root = importlib.resources.files("lieavg.templates")  # the C comes from these too
-    for p in sorted(root.iterdir(), key=lambda q: q.name):
-        if p.name.endswith(".j2"):
-            h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
-    return {"version": __version__, "code": h.hexdigest()[:16]}
+    code = identity("run", generation_inputs())  # the C comes from the templates too
+    return {"version": __version__, "code": code[:16]}
 
 
 class RunDir:

@@ -10,14 +10,17 @@ from lieavg.runtime import ccompile
 
 
 @cache
-def _generator_code() -> dict[str, str]:
-    """The symbolic package's modules: an emitter changed in place (a checkout, an upgrade
-    without a version bump) must not be served its predecessor's cached output."""
+def generation_inputs() -> tuple:
+    """What every generated source depends on besides its model and the symbolic package
+    (which `derived_cache.identity` covers): the templates, and the libraries the emission
+    reads (scipy's DOP853 tables, jinja2 that renders the templates)."""
     import importlib.resources
+    from importlib.metadata import version
 
-    root = importlib.resources.files("lieavg.symbolic")
-    return {p.name: p.read_text() for p in sorted(root.iterdir(), key=lambda q: q.name)
-            if p.name.endswith(".py")}  # fmt: skip
+    root = importlib.resources.files("lieavg.templates")
+    templates = tuple((p.name, p.read_text()) for p in sorted(root.iterdir(), key=lambda q: q.name)
+                      if p.name.endswith(".j2"))  # fmt: skip
+    return templates, tuple(version(name) for name in ("scipy", "jinja2"))
 
 
 def _source_path(key: str):
@@ -47,7 +50,7 @@ def _write_source(path, src) -> None:
     import dataclasses
     import json
 
-    from lieavg.runtime.rundir import write_atomic
+    from lieavg.symbolic.files import write_atomic
 
     write_atomic(path, json.dumps(dataclasses.asdict(src)).encode())
 
@@ -63,11 +66,9 @@ def cached_source(m, kind: str = "dop853", build=None):
     """
     from lieavg.symbolic import emit_integrator
     from lieavg.symbolic.codegen_common import GENERATOR_VERSION
-    from lieavg.symbolic.emit_c import template_sources
-    from lieavg.symbolic.hashing import sha256_text
+    from lieavg.symbolic.derived_cache import identity
 
-    key = sha256_text(kind, GENERATOR_VERSION, m.fingerprint(), template_sources(None),
-                      _generator_code())  # fmt: skip
+    key = identity("source", kind, GENERATOR_VERSION, m.fingerprint(), generation_inputs())
     path = _source_path(key)
     src = _read_source(path)
     if src is None:
@@ -80,19 +81,9 @@ def _identity_key(kind: str, key) -> str:
     """A source's cache key from the model's identity instead of its equations: the identity,
     the symbolic package's code (which derives the equations and emits the C) and the
     templates determine the source as fully as the equations do."""
-    import hashlib
-    import importlib.resources
-    from importlib.metadata import version
+    from lieavg.symbolic.derived_cache import identity
 
-    from lieavg.symbolic.derived_cache import code_hash
-
-    libs = [version(name) for name in ("scipy", "jinja2")]  # DOP853 tables, the templates' engine
-    h = hashlib.sha256(repr((kind, key, libs)).encode() + code_hash().encode())
-    root = importlib.resources.files("lieavg.templates")
-    for p in sorted(root.iterdir(), key=lambda q: q.name):
-        if p.name.endswith(".j2"):
-            h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
-    return "id-" + h.hexdigest()
+    return "id-" + identity("source-of-key", kind, key, generation_inputs())
 
 
 def source_of(key, kind: str = "dop853", build=None):

@@ -80,9 +80,17 @@ def enabled() -> bool:
     return os.environ.get("LIEAVG_DERIVED_CACHE", "1") != "0"
 
 
+def identity(*parts: object) -> str:
+    """The one cache identity of lieavg: sha256 of the parts' repr (what a result is derived
+    or generated from: a function's name and arguments, a model's fingerprint or key, the
+    templates) and of `code_hash` (the symbolic package that derives and emits it). The
+    derived results, the generated sources and the run folders key on it."""
+    return hashlib.sha256(repr((parts, code_hash())).encode()).hexdigest()
+
+
 def _path(name: str, args: tuple, kwargs: dict) -> Path:
-    key = hashlib.sha256(repr((name, args, sorted(kwargs.items()), code_hash())).encode())
-    return cache_root() / "derived" / f"{name}-{key.hexdigest()[:32]}.json"
+    key = identity(name, args, sorted(kwargs.items()))
+    return cache_root() / "derived" / f"{name}-{key[:32]}.json"
 
 
 def _trusted_folder(path: Path) -> bool:

@@ -154,3 +154,12 @@ def test_the_users_model_names_are_mapped_once():
                if '"piecewise": "full_piecewise"' in p.read_text()
                or '"full_piecewise": "piecewise"' in p.read_text()]  # fmt: skip
     assert spelled == ["registry.py"]
+
+
+def test_one_cache_identity():
+    """The derived results, the generated sources and the run folders key on one function,
+    `derived_cache.identity`; no other module builds a key from the code's hash itself."""
+    mods = {name.rsplit(".", 1)[1]: p.read_text() for name, p in _modules().items()}
+    for name in ("source_cache", "rundir"):
+        assert "identity(" in mods[name] and "code_hash" not in mods[name], name
+    assert "identity(name, args" in mods["derived_cache"]

@@ -163,9 +163,10 @@ def test_integrator_source_cache_reuses_and_keys_on_inputs(tmp_path, monkeypatch
     assert source_cache.cached_source(other).sources != first.sources
     assert len(list((tmp_path / "lieavg" / "sources").glob("*.json"))) == 2
     # an emitter changed in place is another key too (its output may differ)
-    code = dict(source_cache._generator_code())
-    code["emit_taylor.py"] += "\n# changed\n"
-    monkeypatch.setattr(source_cache, "_generator_code", lambda: code)
+    from lieavg.symbolic import derived_cache
+
+    changed = derived_cache.code_hash() + "-emit_taylor.py changed"
+    monkeypatch.setattr(derived_cache, "code_hash", lambda: changed)
     built = []
     source_cache.cached_source(m, build=lambda mm: built.append(1) or first)
     assert built == [1]
