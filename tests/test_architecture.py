@@ -159,7 +159,7 @@ def test_the_users_model_names_are_mapped_once():
 def test_one_cache_identity():
     """The derived results, the generated sources and the run folders key on one function,
     `derived_cache.identity`; no other module builds a key from the code's hash itself."""
-    mods = {name.rsplit(".", 1)[1]: p.read_text() for name, p in _modules().items()}
+    mods = {name.split(".")[-1]: p.read_text() for name, p in _modules().items()}
     for name in ("source_cache", "rundir"):
         assert "identity(" in mods[name] and "code_hash" not in mods[name], name
     assert "identity(name, args" in mods["derived_cache"]
