@@ -205,7 +205,12 @@ class System:
             raise SystemDefinitionError(f"fast must be the pair (q, p), not {fast!r}")
         self.q, self.p = fast
         self.slow = tuple(slow)
-        self.parameters = {k: float(v) for k, v in dict(parameters or {}).items()}
+        try:
+            self.parameters = {k: float(v) for k, v in dict(parameters or {}).items()}
+        except (TypeError, ValueError):
+            raise SystemDefinitionError(
+                f"parameters must be {{symbol: number}}, not {parameters!r}"
+            ) from None
         names = [_name(s, "fast") for s in fast] + [_name(s, "slow") for s in self.slow]
         names += [_name(s, "parameters") for s in self.parameters]
         both = set(fast) & set(self.slow)
@@ -247,17 +252,22 @@ class System:
             self._check_symbols("equilibrium", e, set(self.slow) | set(self.parameters))
         self.crossings, self.guard, self.period = tuple(crossings), guard, period
         self._check_equilibrium()
-        self.full_model().crossing_table()  # the events' declaration, checked now
-        self.full_model().guard_table()
-        self.full_model().period_index()
+        try:  # the events' declaration, checked now
+            m = self.full_model()
+            m.crossing_table(), m.guard_table(), m.period_index()
+        except ValueError as exc:
+            raise SystemDefinitionError(f"events: {exc}") from None
 
     # --- validation ------------------------------------------------------------------------
     def _check_symbols(self, what: str, expr: sp.Expr, known: set) -> None:
         unknown = expr.free_symbols - known
         if unknown:
+            twins = {s.name for s in unknown} & {k.name for k in known}
+            hint = (f" (a symbol named {', '.join(sorted(twins))} with other assumptions than "
+                    "the declared one)") if twins else ""  # fmt: skip
             raise SystemDefinitionError(
                 f"{what} uses {', '.join(sorted(s.name for s in unknown))}, which is not a "
-                "fast or slow state or a parameter"
+                f"fast or slow state or a parameter{hint}"
             )
 
     def _at_equilibrium(self, expr: sp.Expr) -> sp.Expr:

@@ -20,6 +20,7 @@ from orbit_quadrature import orbit_through
 from scipy.special import ellipk
 
 import lieavg
+from lieavg.symbolic.model import Crossing
 from lieavg.symbolic.system import SystemDefinitionError
 
 q, p = sp.symbols("q p", real=True)
@@ -162,6 +163,8 @@ E = sp.Symbol("E", real=True)
             "taken by the generated C",
         ),
         ({"hamiltonian": p**2 / 2 + q**2 / 2, "parameters": {sp.Symbol("J"): 1.0}}, "reserved"),
+        ({"hamiltonian": p**2 / 2 + sp.Symbol("q") ** 2 / 2}, "with other assumptions"),
+        ({"hamiltonian": p**2 / 2 + q**2 / 2, "crossings": (Crossing("up", "w", 1),)}, "events: "),
     ],
 )
 def test_bad_systems_are_refused_with_one_line(kw, message):
