@@ -22,10 +22,11 @@ of H_e that are not rational numbers (parameters, slow states, roots of them) ar
 monomials in a few ring variables, each a power of one base (`_Bases`), so
 the normal form is exact and its coefficients come back as SymPy expressions.
 
-Parameters stay symbolic when H_e's coefficients need at most `MAX_SYMBOLIC_ATOMS` ring
-variables; otherwise their values (the defaults, or those given to `averaged`) are substituted
-as exact rationals first, the numbers left (cos(2/5), sqrt 13) become rationals of
-`RATIONAL_DIGITS` significant digits, and the averaged object says so
+Everything stays exact when H_e's coefficients need at most `MAX_SYMBOLIC_ATOMS` ring
+variables, one of them at most a number (2^(1/4) for the sail). Otherwise the numbers
+(cos(2/5), sqrt 13) become rationals of `RATIONAL_DIGITS` significant digits, the parameters
+staying symbolic; and if that is still too many, the parameters get their values (the defaults,
+or those given to `averaged`) first, and the averaged object says so
 (``symbolic_parameters``).
 """
 
@@ -64,7 +65,7 @@ PSI = sp.Symbol("psi", real=True)
 _Q, _P = sp.symbols("_lieavg_Q _lieavg_P", real=True)
 # significant digits of the rational that stands for an irrational number (cos(2/5), sqrt 13)
 # where the series cannot carry it as a ring variable
-RATIONAL_DIGITS = 60
+RATIONAL_DIGITS = 30
 
 
 class SystemDefinitionError(ValueError):
@@ -451,6 +452,8 @@ def _atoms(poly: dict) -> list[sp.Expr]:
 
 def _rational(x: sp.Expr) -> sp.Rational:
     """The rational that stands for an irrational number, to RATIONAL_DIGITS digits."""
+    if x.is_Rational:
+        return x
     v = sp.N(x, RATIONAL_DIGITS)
     if not v.is_real:
         raise SystemDefinitionError(f"the coefficient {x} is not real")
@@ -524,11 +527,13 @@ class _Bases:
 @dataclass
 class CoreData:
     """What the disk cache keeps of a normalization: the series, the ring variables (as
-    `_Bases.index_list` rows) and whether the numbers were made rationals."""
+    `_Bases.index_list` rows), whether the numbers were made rationals and whether the
+    parameters were given their values."""
 
     normalization: Normalization
     index: list
     rationalized: bool
+    substitute: bool = False
 
 
 class _Core:
@@ -571,56 +576,68 @@ class _Core:
             out[k] = {a: c for a, c in new.items() if c != 0}
         return out
 
-    def _setup(self, rationalized: bool) -> None:
-        """The linear map's constants; with ``rationalized`` the parameters' values are
-        substituted and the numbers among the constants become rationals."""
+    # the three ways to build, cheapest last: exact; the numbers (no symbol) as rationals; the
+    # parameters' values substituted too
+    MODES = ((False, False), (True, False), (True, True))
+
+    def _setup(self, rationalized: bool, substitute: bool = False) -> None:
+        """The linear map's constants; with ``rationalized`` the numbers among the constants
+        and coefficients become rationals, with ``substitute`` the parameters get their
+        values first."""
         s = self.system
-        self.rationalized = rationalized
+        self.rationalized, self.substitute = rationalized, substitute
         by_name = {p.name: p for p in s.parameters}
         self.substituted = {by_name[k]: sp.Rational(repr(v)) for k, v in self._values.items()
-                            if k in by_name} if rationalized else {}  # fmt: skip
+                            if k in by_name} if substitute else {}  # fmt: skip
         lam, beta = s._linear
         consts = [sp.simplify(self._subs(e)) for e in (s.omega0, lam, beta)]
         if rationalized:
-            consts = [_rational(e) if not e.free_symbols else e for e in consts]
+            consts = [_rational(e) if not (e.free_symbols or e.is_Rational) else e for e in consts]
         self.omega0, self.lam, self.beta = consts
         self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
         self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
+
+    def _cheap_enough(self, degree: int) -> tuple[bool, dict]:
+        """Whether this mode's ring is small enough (at most MAX_SYMBOLIC_ATOMS variables, of
+        which at most one a number: two independent roots such as sqrt 10 and 71^(1/4), whose
+        relations the ring does not know, made order 20 take 125 s instead of seconds), and the
+        Taylor polynomial of H_e to ``degree``."""
+        poly = self._taylor(2 * self.system.hamiltonian / self.omega0, degree)
+        exprs = _Bases(_atoms(poly)).exprs
+        numbers = sum(1 for e in exprs if not sp.sympify(e).free_symbols)
+        return len(exprs) <= MAX_SYMBOLIC_ATOMS and numbers <= 1, poly
 
     def _build(self) -> None:
         from .derived_cache import cached_result
 
         s, N = self.system, self.order
-        self._setup(False)
-        # the ring variables counted on a short expansion first: the long one is cheap in
-        # numbers and can be slow in symbols
-        probe = self._taylor(2 * s.hamiltonian / self.omega0, min(4, 2 * N + 2))
-        if len(_Bases(_atoms(probe)).exprs) > MAX_SYMBOLIC_ATOMS:
-            self._setup(True)
-        key = (
-            s.identity(),
-            N,
-            tuple(sorted((k.name, str(v)) for k, v in self.substituted.items())),
-        )
+        # the mode chosen on a short expansion: the long one is cheap in numbers and can be
+        # slow in symbols
+        for mode in self.MODES:
+            self._setup(*mode)
+            if self._cheap_enough(min(4, 2 * N + 2))[0]:
+                break
+        subst = tuple(sorted((k.name, str(v)) for k, v in self.substituted.items()))
+        key = (s.identity(), N, subst, self.rationalized)
         self.cache_key = key
         data = cached_result("system.core", key, self._compute)
-        self._setup(data.rationalized)
+        self._setup(data.rationalized, data.substitute)
         self.lattice = _Bases.from_index(data.index)
         self.var_exprs = list(self.lattice.exprs)  # each ring variable's value
         self.normalization: Normalization = data.normalization
         self.ring = self.normalization.ring
 
     def _compute(self) -> CoreData:
-        s, N = self.system, self.order
-        He = 2 * s.hamiltonian / self.omega0
-        poly = self._taylor(He, 2 * N + 2)
-        bases = _Bases(_atoms(poly))
-        if len(bases.exprs) > MAX_SYMBOLIC_ATOMS and not self.rationalized:
-            self._setup(True)
-            He = 2 * s.hamiltonian / self.omega0
-            poly = self._taylor(He, 2 * N + 2)
-            bases = _Bases(_atoms(poly))
+        N = self.order
+        mode = (self.rationalized, self.substitute)
+        ok, poly = self._cheap_enough(2 * N + 2)
+        for later in self.MODES[self.MODES.index(mode) + 1 :]:
+            if ok:
+                break
+            self._setup(*later)  # the long expansion needs more than the short one showed
+            ok, poly = self._cheap_enough(2 * N + 2)
         self._check_quadratic(poly)
+        bases = _Bases(_atoms(poly))
         self.lattice = bases
         self.ring = SeriesRing(tuple(f"a{k}" for k in range(len(bases.exprs))))
         parts = self._series({k: v for k, v in poly.items() if sum(k) > 2})
@@ -629,7 +646,7 @@ class _Core:
             if c != 1:
                 raise AssertionError("internal: a Hamiltonian atom outside the ring")
             H = H + series
-        return CoreData(normalize(H, N), bases.index_list(), self.rationalized)
+        return CoreData(normalize(H, N), bases.index_list(), self.rationalized, self.substitute)
 
     def _check_quadratic(self, poly: dict) -> None:
         """The map makes H_e = Q^2 + P^2 + (degree >= 3): checked, then taken as exact."""
