@@ -270,3 +270,20 @@ def test_the_sail_as_a_system_reproduces_the_sails_full_and_averaged_runs():
     assert mean.final_state["J"] == pytest.approx(ref.J, rel=1e-14)
     for k, v in ref.final_state.items():
         assert mean.final_state[k] == pytest.approx(v, abs=1e-9)
+
+
+def test_two_independent_roots_take_the_rational_route():
+    """omega0 = sqrt(71)/10 and lam = sqrt(10) 71^(3/4)/71: two numbers the ring cannot relate,
+    so they become 30-digit rationals (a 1e-30 change of each coefficient); the frequency and
+    an average still match the orbit quadratures to 1e-10 at order 12."""
+    x, y = q - 1, p - sp.Rational(1, 2)
+    H = y**2 * (1 + 0.2 * sp.sin(x)) / 2 + 0.8 * x**2 / 2 + 0.1 * x**3 + 0.3 * y * x
+    S = lieavg.System(fast=(q, p), hamiltonian=H, equilibrium={q: 1, p: sp.Rational(1, 2)},
+                      name="two_roots")  # fmt: skip
+    A = S.averaged(12)
+    assert A.rationalized and not A.substituted
+    f = p**2 * sp.cos(q)
+    for s in (0.05, 0.2):
+        ref = orbit_through(H, q, p, (1 + s, 0.5), 0.5, [f])
+        assert A.frequency(ref["J"]) == pytest.approx(ref["omega"], rel=1e-10)
+        assert A.average(f, ref["J"]) == pytest.approx(ref["averages"][0], rel=1e-10)
