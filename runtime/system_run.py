@@ -89,19 +89,9 @@ def _compiled(m, integrator: str):
                 "the Taylor integrator needs at least one declared event (a crossing, guard or "
                 "period); use integrator='dop853' for this model"
             )
-        from lieavg.runtime.taylor import DEFAULT_LANES, TaylorIntegrator
-        from lieavg.symbolic import emit_taylor
+        from lieavg.runtime.taylor import model_taylor_integrator
 
-        def emit(**kw):
-            return lambda mm: emit_taylor.taylor_source(mm, **kw)
-
-        single = cached_source(m, "taylor-double-1", emit(lanes=1))
-        batch = cached_source(
-            m,
-            f"taylor-double-{DEFAULT_LANES}-nocoeffs",
-            emit(lanes=DEFAULT_LANES, with_coeffs=False),
-        )
-        out = TaylorIntegrator(single, batch, model=m, lanes=DEFAULT_LANES)
+        out = model_taylor_integrator(m)
     else:
         try:
             out = Integrator(cached_source(m))

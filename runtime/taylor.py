@@ -385,13 +385,26 @@ def taylor_integrator(
 
     key = model_key(model_name, averaging_order, gg, eps_order)
     lanes = default_lanes(key) if lanes is None else lanes
+    # the SymPy emission takes seconds (tens for the gravity-gradient averaged models): cached
+    return _integrator_from(lambda kind, build: source_of(key, kind, build), key, real, lanes)
+
+
+def model_taylor_integrator(m, *, real: str = "double", lanes: int = DEFAULT_LANES):
+    """The compiled Taylor integrator of a model object (a `lieavg.System`'s), its sources
+    cached by the model's equations."""
+    from lieavg.runtime.source_cache import cached_source
+
+    return _integrator_from(lambda kind, build: cached_source(m, kind, build), m, real, lanes)
+
+
+def _integrator_from(source, model, real: str, lanes: int) -> TaylorIntegrator:
+    """The single-lane and batch sources through ``source(kind, build)``, compiled."""
 
     def emit(**kw):
         from lieavg.symbolic import emit_taylor
 
         return lambda mm: emit_taylor.taylor_source(mm, real=real, **kw)
 
-    # the SymPy emission takes seconds (tens for the gravity-gradient averaged models): cached
-    single = source_of(key, f"taylor-{real}-1", emit(lanes=1))
-    batch = source_of(key, f"taylor-{real}-{lanes}-nocoeffs", emit(lanes=lanes, with_coeffs=False))
-    return TaylorIntegrator(single, batch, model=key, real=real, lanes=lanes)
+    single = source(f"taylor-{real}-1", emit(lanes=1))
+    batch = source(f"taylor-{real}-{lanes}-nocoeffs", emit(lanes=lanes, with_coeffs=False))
+    return TaylorIntegrator(single, batch, model=model, real=real, lanes=lanes)

@@ -318,12 +318,8 @@ def prepare(
 
     # a state atom that holds a parameter (1 / (1 + kappa q^2)) reads it from the cache
     pset = set(params)
-    new_defs = [
-        (sym, e.xreplace({p: coeff_symbol(p) for p in e.free_symbols & pset}))
-        if e.free_symbols & pset
-        else (sym, e)
-        for sym, e in new_defs
-    ]
+    new_defs = [(sym, e.xreplace({p: coeff_symbol(p) for p in e.free_symbols & pset}))
+                for sym, e in new_defs]  # fmt: skip
     outputs = []
     for e in rewritten:
         e = sp.expand(e)
