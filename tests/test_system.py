@@ -69,16 +69,19 @@ def test_order_20_frequency_and_averages_match_quadratures_over_the_orbit():
 
 
 def test_the_series_average_is_the_quadrature_average():
-    """averaged_expr (what the averaged model's rhs is built from) against average."""
+    """averaged_expr (what the averaged model's rhs is made of) against average: both are the
+    order-N theory, the quadrature also keeping the terms of f o map above grade N, so they
+    differ by at most the next order's term (order N+1 minus order N) plus rounding."""
     S, _ = off_origin()
-    A = S.averaged(10)
     J = sp.Symbol("J", real=True)
     f = p**2 * sp.sin(q) + q
-    series = A.averaged_expr(f)
+    at = {kappa: sp.Rational(1, 3)}
+    series, finer = (S.averaged(n).averaged_expr(f) for n in (10, 11))
     for Jv in (0.002, 0.01):
-        v = float(series.subs({J: Jv, kappa: sp.Rational(1, 3)}))
-        # both are the order-10 theory; they differ by the order-10 truncation of f's series
-        assert v == pytest.approx(A.average(f, Jv), rel=1e-9)
+        v = float(series.subs({J: Jv, **at}))
+        next_term = abs(float(finer.subs({J: Jv, **at})) - v)
+        quad = S.averaged(10).average(f, Jv)
+        assert abs(v - quad) <= next_term + 1e-13 * abs(v)
 
 
 def test_full_against_averaged_through_the_generated_c_within_the_first_order_bound():
