@@ -197,21 +197,27 @@ def export(
     initial: dict | None = None,
     t_end: float | None = None,
     force: bool = False,
+    fmi: int = 3,
+    binary: bool = False,
+    tol: float | None = None,
 ) -> list[str]:
     """Write the C bundle (``format="c"``: model C, DOP853 and Taylor integrators, drivers,
     CasADi Functions, Makefile) or the CasADi Functions (``"casadi"``) of a System's model
-    into ``out``; returns the file names. The events are the model's declaration."""
+    into the folder ``out``, or its FMU (``"fmu"``: FMI ``fmi`` 3 or 2, Model Exchange and
+    Co-Simulation, ``binary`` adds one for this platform) to the file ``out`` (PATH.fmu);
+    returns the file names. The events are the model's declaration; ``initial`` and
+    ``parameters`` are the start values, ``tol`` the FMU's Co-Simulation tolerance."""
     if format not in EXPORT_FORMATS:
         raise SystemDefinitionError(
             f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}"
         )
-    if format == "fmu":
-        raise SystemDefinitionError(
-            "the FMU export of a System is not built yet: its FMU template still carries the "
-            "sail's variables; export format='c' or 'casadi'"
-        )
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
     m, av = _model(system, model, order, values)
+    if format == "fmu":
+        y0 = _initial(system, m, av, _rest_state(system, av, values) if initial is None
+                      else initial, values)  # fmt: skip
+        return _export_fmu(system, m, y0, values, Path(out), t_end=t_end, fmi=fmi,
+                           binary=binary, tol=tol, force=force)  # fmt: skip
     out = Path(out)
     if format == "casadi":
         from lieavg.runtime.commands.generate import ensure_writable
@@ -225,26 +231,74 @@ def export(
         return sorted(files)
     from lieavg.runtime.commands.export import export_bundle
 
-    if initial is None:  # at rest at the equilibrium, the slow states at 0
-        import sympy as sp
-
-        pt = system.resolve(values, need_slow=False) | {z: 0.0 for z in system.slow}
-        initial = {z.name: 0.0 for z in system.slow}
-        if av is None:
-            initial |= {system.q.name: float(sp.sympify(system.q0).evalf(subs=pt)),
-                        system.p.name: float(sp.sympify(system.p0).evalf(subs=pt))}  # fmt: skip
-        else:
-            initial |= {"J": 0.0, "psi": 0.0}
-    y0 = _initial(system, m, av, initial, values)
-    period = 2 * math.pi / max(_omega0(system, values), 1e-300)
+    y0 = _initial(system, m, av, _rest_state(system, av, values) if initial is None
+                  else initial, values)  # fmt: skip
     setup = {
         "params": [(n, values[n]) for n in m.param_names],
         "x0": list(y0.items()),
-        "t_end": float(t_end) if t_end is not None else 100 * period,
+        "t_end": _default_t_end(system, values, t_end),
         "n_steps": 200000,
         "n_print": 100,
     }
     return export_bundle(m, out, setup, force=force)
+
+
+def _rest_state(system: _symbolic.System, av, values: dict) -> dict:
+    """At rest at the equilibrium (J = 0 for the averaged model), the slow states at 0."""
+    import sympy as sp
+
+    pt = system.resolve(values, need_slow=False) | {z: 0.0 for z in system.slow}
+    initial = {z.name: 0.0 for z in system.slow}
+    if av is not None:
+        return initial | {"J": 0.0, "psi": 0.0}
+    return initial | {system.q.name: float(sp.sympify(system.q0).evalf(subs=pt)),
+                      system.p.name: float(sp.sympify(system.p0).evalf(subs=pt))}  # fmt: skip
+
+
+def _default_t_end(system: _symbolic.System, values: dict, t_end: float | None) -> float:
+    """t_end, or 100 linear periods of the fast motion."""
+    if t_end is not None:
+        if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+            raise SystemDefinitionError(f"t_end must be a finite time > 0, not {t_end!r}")
+        return float(t_end)
+    return 100 * 2 * math.pi / max(_omega0(system, values), 1e-300)
+
+
+def _export_fmu(system, m, y0: dict, values: dict, out: Path, *, t_end, fmi: int,
+                binary: bool, tol: float | None, force: bool) -> list[str]:  # fmt: skip
+    """The FMU of a System's model (`symbolic.emit_fmu`, profile "system") written to ``out``."""
+    from lieavg.runtime import fmu, validate
+    from lieavg.runtime.errors import UsageError
+
+    if fmi not in (2, 3):
+        raise SystemDefinitionError(f"fmi must be 3 or 2, not {fmi!r}")
+    kind = "averaged" if "J" in m.state_names else "full"
+    tol = fmu.TOLERANCE[kind] if tol is None else tol
+    if not (isinstance(tol, (int, float)) and 1e-15 <= tol <= 1e-3):
+        raise SystemDefinitionError(f"tol must be in [1e-15, 1e-3], not {tol!r}")
+    try:
+        validate.out_file(out, "out", suffix=".fmu",
+                          ours=lambda path: force or fmu.is_lieavg_fmu(path))  # fmt: skip
+    except UsageError as exc:
+        raise SystemDefinitionError(str(exc)) from None
+    start = {
+        "profile": "system",
+        "x0": y0,
+        "parameters": {n: values[n] for n in m.param_names},
+        "tolerance": float(tol),
+        "experiment": {
+            "stop_time": _default_t_end(system, values, t_end),
+            "tolerance": fmu.ME_TOLERANCE,
+        },  # fmt: skip
+        "doc": {
+            system.q.name: f"fast coordinate {system.q.name}",
+            system.p.name: f"fast momentum {system.p.name}",
+            "J": "mean action of the fast motion (constant in the averaged model)",
+            "psi": "mean angle of the fast motion",
+        }
+        | {z.name: f"slow state {z.name}" for z in system.slow},  # fmt: skip
+    }
+    return fmu.export_fmu(m, out, start, fmi=fmi, binary=binary)
 
 
 def _omega0(system: _symbolic.System, values: dict) -> float:

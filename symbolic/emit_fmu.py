@@ -12,6 +12,11 @@ guard and the piecewise switching functions as event indicators.
 
 Everything that names a variable (the C glue and both model descriptions) is rendered from
 one table, `variables`.
+
+The same glue serves a user's `lieavg.System` (setup key ``profile`` = "system"): its states,
+its parameters (tunable, with their defaults), its observables as outputs, one event indicator
+and one Int32 counter ``n_<name>`` per declared crossing, its guard; time is the system's own
+time, taken as seconds.
 """
 
 from __future__ import annotations
@@ -143,10 +148,23 @@ def _per_second(unit: str) -> str:
     return "1/s" if unit == "1" else f"{unit}/s"
 
 
+SAIL, SYSTEM = "sail", "system"
+
+
+def profile(setup: dict) -> str:
+    """Whose variables the FMU carries: the sail's (physical parameters, calculated constants,
+    orbit outputs) or a System's (its own parameters and observables)."""
+    kind = setup.get("profile", SAIL)
+    if kind not in (SAIL, SYSTEM):
+        raise ValueError(f"FMU profile {kind!r}: offered {SAIL}, {SYSTEM}")
+    return kind
+
+
 def variables(model: OdeModel, setup: dict) -> list[Variable]:
     """Every variable of the FMU of ``model`` with the start values of ``setup`` (keys
-    ``physical`` {FMU name: value}, ``x0`` {state: value}, ``J``, ``tolerance``, ``gg``;
-    optionally ``doc`` {FMU name: description}, the case file's)."""
+    ``x0`` {state: value}, ``tolerance``; the sail's ``physical`` {FMU name: value}, ``J``,
+    ``gg``; a System's ``parameters`` {name: value}; optionally ``doc`` {FMU name:
+    description}, the case file's)."""
     out: list[Variable] = []
 
     def add(*args, **kw) -> Variable:
@@ -154,9 +172,11 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
         out.append(v)
         return v
 
+    sail = profile(setup) == SAIL
+    doc = setup.get("doc", {})
     add("time", "Float64", "independent", "continuous", None, None, "s", "time")
     for name in model.state_names:
-        unit, desc = STATE_UNITS[name]
+        unit, desc = STATE_UNITS[name] if sail else (None, doc.get(name, f"state {name}"))
         st = add(
             name, "Float64", "output", "continuous", "exact", float(setup["x0"][name]), unit, desc
         )
@@ -167,11 +187,19 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
             "continuous",
             "calculated",
             None,
-            _per_second(unit),
+            _per_second(unit) if unit else None,
             f"time derivative of {name}",
             derivative=st.vr,
         )
-    doc = setup.get("doc", {})
+    if not sail:
+        _system_variables(model, setup, add)
+        twice = sorted({v.name for v in out if [w.name for w in out].count(v.name) > 1})
+        if twice:
+            raise ValueError(
+                f"{model.name}: the FMU variable name {', '.join(twice)} is "
+                "used twice (an observable named as a state or parameter?)"
+            )
+        return out
     for name, _, unit, desc in PHYSICAL:
         desc = doc.get(name, desc)
         add(
@@ -221,16 +249,7 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
         add(name, "Float64", "output", "continuous", "calculated", None, unit, desc)
     for name, desc in event_indicators(model):
         add(name, "Float64", "local", "continuous", "calculated", None, "1", desc)
-    add(
-        "n_sigma",
-        "Int32",
-        "output",
-        "discrete",
-        "calculated",
-        None,
-        None,
-        "number of crossings of Sigma = {x = 0, y < 0} since the start",
-    )
+    _add_counters(model, add)
     add(
         "gravity_gradient",
         "Boolean",
@@ -244,13 +263,38 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
     return out
 
 
+def _system_variables(model: OdeModel, setup: dict, add) -> None:
+    """A System's variables after its states: its parameters, the tolerance, its observables
+    (outputs), the event indicators and one counter per crossing."""
+    doc = setup.get("doc", {})
+    for name in model.param_names:
+        add(name, "Float64", "parameter", "tunable", "exact", float(setup["parameters"][name]),
+            None, doc.get(name, f"parameter {name}"))  # fmt: skip
+    add("tolerance", "Float64", "parameter", "tunable", "exact", float(setup["tolerance"]),
+        "1", "Co-Simulation: rtol = atol of the DOP853 steps inside doStep")  # fmt: skip
+    for name, expr in model.observables.items():
+        add(name, "Float64", "output", "continuous", "calculated", None, None,
+            doc.get(name, f"{name} = {expr}"))  # fmt: skip
+    for name, desc in event_indicators(model):
+        add(name, "Float64", "local", "continuous", "calculated", None, "1", desc)
+    _add_counters(model, add)
+
+
+def _add_counters(model: OdeModel, add) -> None:
+    for c in model.crossings:
+        cond = f", {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
+        add(f"n_{c.name}", "Int32", "output", "discrete", "calculated", None, None,
+            f"number of crossings of {c.name} ({c.state} = 0{cond}) since the start")  # fmt: skip
+
+
 def event_indicators(model: OdeModel) -> list[tuple[str, str]]:
     """(variable name, description) of the Model Exchange event indicators, in order: read
-    from the model's declaration (its counted crossing, its guard, its switching functions)."""
-    c = _counted_crossing(model)
-    cond = f" with {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
-    out = [(f"z_{c.name}", f"{c.state}: the line of {c.name}; a crossing{cond} counts in "
-                           f"n_{c.name}")]  # fmt: skip
+    from the model's declaration (its crossings, its guard, its switching functions)."""
+    out = []
+    for c in model.crossings:
+        cond = f" with {c.where} {'<' if c.where_sign < 0 else '>'} 0" if c.where else ""
+        out.append((f"z_{c.name}", f"{c.state}: the line of {c.name}; a crossing{cond} "
+                                   f"counts in n_{c.name}"))  # fmt: skip
     g = model.guard
     if g is not None:
         out += [
@@ -265,22 +309,35 @@ def event_indicators(model: OdeModel) -> list[tuple[str, str]]:
     return out
 
 
-def _counted_crossing(model: OdeModel):
-    """The crossing the FMU counts (its n_sigma output): the model's first, and only, one."""
-    if len(model.crossings) != 1 or model.crossings[0].name != "sigma":
-        raise ValueError(f"{model.name}: the FMU counts one crossing, sigma; the model "
-                         f"declares {[c.name for c in model.crossings]}")  # fmt: skip
-    return model.crossings[0]
+def _crossing_contexts(model: OdeModel) -> list[dict]:
+    """The crossings as the glue template reads them, in declaration order: each one's state
+    index, indicator and counter names, and the C condition (in ``xp``, the new side, and the
+    state ``y``) under which a sign change counts (direction and where)."""
+    out = []
+    for row in model.crossing_table():
+        conds = {0: [], 1: ["!xp"], 2: ["xp"]}[row["kind"]]
+        if row["where"] >= 0:
+            conds.append(f"y[{row['where']}] {'<' if row['sign'] < 0 else '>'} 0")
+        name = row["name"]
+        out.append({"i": row["i"], "name": name, "indicator": f"z_{name}",
+                    "counter": f"n_{name}", "counts": " && ".join(conds) or "1"})  # fmt: skip
+    return out
 
 
-def _crossing_context(model: OdeModel) -> dict:
-    """The counted crossing as the glue template reads it: its state's index, its indicator's
-    name and the C condition under which a sign change counts (direction and where)."""
-    (row,) = [r for r in model.crossing_table() if r["name"] == _counted_crossing(model).name]
-    conds = {0: [], 1: ["!xp"], 2: ["xp"]}[row["kind"]]
-    if row["where"] >= 0:
-        conds.append(f"y[{row['where']}] {'<' if row['sign'] < 0 else '>'} 0")
-    return {"i": row["i"], "indicator": f"z_{row['name']}", "counts": " && ".join(conds) or "1"}
+def observables_c(model: OdeModel, vr: dict[str, int]) -> list[str]:
+    """C statements: each observable of ``model`` from the state ``y``, the parameters
+    ``c->p`` and the time ``t`` (model time), CSE'd, assigned to its output variable."""
+    if not model.observables:
+        return []
+    names = {s: f"y[{i}]" for i, s in enumerate(model.states)}
+    names |= {s: f"c->p[{i}]" for i, s in enumerate(model.params)}
+    names[model.time] = "t"
+    pr = CPrinter(names)
+    defs, reduced = cse_program([], list(model.observables.values()), "o")
+    lines = [f"const double {s.name} = {pr.doprint(e)};" for s, e in defs]
+    lines += [f"c->v[{vr[n]}] = {pr.doprint(e)};"
+              for n, e in zip(model.observables, reduced, strict=True)]  # fmt: skip
+    return lines
 
 
 def constants_c(names: dict[str, str]) -> list[str]:
@@ -319,9 +376,10 @@ def glue_source(
     floats = [v for v in table if v.type == "Float64"]
     assert [v.vr for v in floats] == list(range(len(floats)))  # Float64 vrs come first
     quad, _ = with_quadratures(model)
-    names = {sym: f"c->v[{vr[fmu]}]" for fmu, sym, _, _ in PHYSICAL}
     indicators = event_indicators(model)
     states = list(model.state_names)
+    crossings = _crossing_contexts(model)
+    sail = "gravity_gradient" in vr
     ctx = {
         "version": __version__,
         "fmi": fmi,
@@ -341,30 +399,42 @@ def glue_source(
         "settable": [
             int(v.causality == "parameter" or v.name in model.state_names) for v in floats
         ],
-        "gg_start": "1" if next(v for v in table if v.name == "gravity_gradient").start else "0",
         "params": [(i, vr[n]) for i, n in enumerate(model.param_names)],
-        "constants": constants_c(names),
-        "calculated": [n for n, _, _ in CALCULATED],
-        "outputs": [n for n, _, _ in OUTPUTS],
         "indicators": [n for n, _ in indicators],
-        "slow": model.time.name == "tau",
-        "ix": states.index("x"),
-        "iy": states.index("y"),
-        "ivx": states.index("vx"),
-        "ivy": states.index("vy"),
         "guard": model.guard_table(),
-        "crossing": _crossing_context(model),
+        "crossings": crossings,
+        "counter_vrs": [vr[c["counter"]] for c in crossings],
         "piecewise": bool(model.regions),
-        "iphi": states.index("phi") if has_attitude(states) else -1,
-        "iPhi": states.index("Phi") if has_attitude(states) else -1,
         "n_switch": len(model.switching),
-        "gg_vr": vr["gravity_gradient"],
-        "n_sigma_vr": vr["n_sigma"],
+        "sail": sail,
     }
+    if sail:
+        names = {sym: f"c->v[{vr[fmu]}]" for fmu, sym, _, _ in PHYSICAL}
+        ctx |= {
+            "gg_start": "1"
+            if next(v for v in table if v.name == "gravity_gradient").start
+            else "0",
+            "constants": constants_c(names),
+            "calculated": [n for n, _, _ in CALCULATED],
+            "outputs": [n for n, _, _ in OUTPUTS],
+            "slow": model.time.name == "tau",
+            "ix": states.index("x"),
+            "iy": states.index("y"),
+            "ivx": states.index("vx"),
+            "ivy": states.index("vy"),
+            "iphi": states.index("phi") if has_attitude(states) else -1,
+            "iPhi": states.index("Phi") if has_attitude(states) else -1,
+            "gg_vr": vr["gravity_gradient"],
+        }
+    else:
+        ctx |= {"calculated": [], "outputs": [], "observables": observables_c(model, vr),
+                "iphi": -1}  # fmt: skip
     return render("fmu.c.j2", **ctx)
 
 
 def _unit_definitions(root: ET.Element, units: Units, used: set[str]) -> None:
+    if not used:
+        return
     defs = ET.SubElement(root, "UnitDefinitions")
     for name in sorted(used):
         dims, factor = units.factors[name]
@@ -506,8 +576,11 @@ def fmu_files(model: OdeModel, setup: dict, fmi: int = 3) -> dict[str, bytes]:
     unit = integrator_source(model)
     token = instantiation_token(model, table, fmi, unit.input_hash)
     ((unit_name, unit_text),) = unit.sources.items()
-    c = setup["constants"]
-    units = Units.of(setup["physical"]["L"], c["T_s"], c["time_unit_s"])
+    if profile(setup) == SAIL:
+        c = setup["constants"]
+        units = Units.of(setup["physical"]["L"], c["T_s"], c["time_unit_s"])
+    else:  # no adimensional units: the system's own
+        units = Units.of(1.0, 1.0, 1.0)
     files = {
         "modelDescription.xml": model_description(
             model, table, fmi, identifier, token, units, setup["experiment"]

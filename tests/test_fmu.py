@@ -471,16 +471,18 @@ def test_the_fmu_events_are_read_from_the_declaration():
     m = full_g()
     names = [n for n, _ in emit_fmu.event_indicators(m)]
     assert names == ["z_sigma", "z_guard_plus", "z_guard_minus"]
-    ctx = emit_fmu._crossing_context(m)
+    (ctx,) = emit_fmu._crossing_contexts(m)
     assert ctx["i"] == m.state_names.index("x")
     assert ctx["counts"] == f"y[{m.state_names.index('y')}] < 0"
     moved = dataclasses.replace(m, crossings=(Crossing("sigma", "y", 1, "x", 1),),
                                 guard=Bound("Phi", "alpha"))  # fmt: skip
-    ctx = emit_fmu._crossing_context(moved)
+    (ctx,) = emit_fmu._crossing_contexts(moved)
     assert ctx["i"] == m.state_names.index("y")
     assert ctx["counts"] == f"xp && y[{m.state_names.index('x')}] > 0"
     desc = dict(emit_fmu.event_indicators(moved))
     assert desc["z_guard_plus"].startswith("alpha - Phi")
+    # a second crossing gets its own indicator and counter, after the first
     two = dataclasses.replace(m, crossings=(*m.crossings, Crossing("up", "Phi", 1)))
-    with pytest.raises(ValueError, match="the FMU counts one crossing"):
-        emit_fmu.event_indicators(two)
+    assert [n for n, _ in emit_fmu.event_indicators(two)][:2] == ["z_sigma", "z_up"]
+    assert [c["counter"] for c in emit_fmu._crossing_contexts(two)] == ["n_sigma", "n_up"]
+    assert emit_fmu._crossing_contexts(two)[1]["counts"] == "xp"  # upward: counted on arrival

@@ -187,7 +187,7 @@ def test_an_order_out_of_range_is_refused(order):
 def test_a_refused_export_writes_nothing(tmp_path):
     S = lieavg.systems.pendulum()
     out = tmp_path / "never"
-    with pytest.raises(SystemDefinitionError, match="not built yet"):
+    with pytest.raises(SystemDefinitionError, match=r"must end in \.fmu"):
         S.export("fmu", out)
     with pytest.raises(SystemDefinitionError, match="averaging order"):
         S.export("c", out, model="averaged")
