@@ -253,7 +253,7 @@ def _atomize(expr: sp.Expr, atoms: _Atoms) -> sp.Expr:
         base, ex = expr.args
         if ex.is_Rational and not ex.is_Integer and _is_state_dep(base, states):
             return atoms.root(_atomize(base, atoms), ex)
-        if ex.is_Integer and ex < 0 and isinstance(base, sp.Add) and _is_state_dep(base, states):
+        if ex.is_Integer and ex < 0 and _is_state_dep(base, states):  # 1/(1 + q^2), 1/z
             b = _atomize(base, atoms)
             if ("r", b) in atoms.memo:  # a known positive radius: reuse its inverse
                 return atoms.root(b, ex)

@@ -8,8 +8,10 @@ Conventions (the user's own variables and time throughout):
 
 - J = (1/2 pi) times the closed integral of p dq over the fast motion (the action), psi its
   conjugate angle (dpsi/dt = omega(J) > 0), time the user's time t;
-- the slow states are frozen while the fast motion is normalized (the adiabatic, first-order
-  averaging of slow dynamics: J is an adiabatic invariant, constant in the averaged model);
+- the slow states are frozen while the fast motion is normalized (first-order averaging in
+  the slow rates): dz/dt is the fast average of the slow rates, and dJ/dt the fast average of
+  (dJ/dz at fixed q, p) dz/dt, zero where the slow states that H depends on move on their
+  own (J is then an adiabatic invariant);
 - floats in the expressions are read as the exact decimals they print as (0.3 is 3/10).
 
 Route to the series engine. About the equilibrium (q0, p0), the quadratic part of H is
@@ -879,10 +881,64 @@ class Averaged:
         Q, P = z_old.imag, z_old.real
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 
+    # --- the action's drift ------------------------------------------------------------------
+    def _moving(self) -> list[int]:
+        """The indices of the slow states that the fast motion's map depends on (through its
+        ring variables or the linear map) and that move."""
+        deps = set().union(*(sp.sympify(e).free_symbols for e in
+                             (*self.var_exprs, self.q0, self.p0, self.lam, self.beta)))  # fmt: skip
+        s = self.system
+        return [j for j, z in enumerate(s.slow) if z in deps and s.slow_rhs[j] != 0]
+
+    def _action_gradient(self, z: sp.Symbol) -> list[tuple[sp.Expr, PoissonSeries]]:
+        """dI_new/dz at fixed (q, p), I_new the mean action (times 2) in the old variables, as
+        [(SymPy coefficient, series)]: through the ring variables (a_k(z)) and through the
+        linear map (q0, p0, lam, beta of z), with Q = (x - x0)/lam, P = lam (y - y0 + beta x)."""
+        R, N = self.ring, self.order
+        z_new = self._map_series(1)
+        I_new = z_new.mul(z_new.conjugate(), N + Fraction(3, 2))
+        dz, dzb = _d_z(I_new, 0), _d_z(I_new, 1)
+        dP, dQ = dz + dzb, (dz - dzb).times_i()  # z = P + i Q
+        Qs = (R.z() - R.zb()).times_i().scale(Fraction(-1, 2))
+        Ps = (R.z() + R.zb()).scale(Fraction(1, 2))
+        parts = [(sp.diff(a, z), I_new.d_param(f"a{k}")) for k, a in enumerate(self.var_exprs)]
+        lam, beta = self.lam, self.beta
+        dq0, dp0, dlam, dbeta = (sp.diff(e, z) for e in (self.q0, self.p0, lam, beta))
+        parts += [
+            (-dq0 / lam, dQ),
+            (-dlam / lam, Qs.mul(dQ)),
+            (dlam / lam, Ps.mul(dP)),
+            (-lam * (dp0 + beta * dq0), dP),
+            (lam**2 * dbeta, Qs.mul(dP)),
+        ]
+        return [(sp.simplify(c), ser) for c, ser in parts if sp.simplify(c) != 0]
+
+    @cached_property
+    def action_rate_expr(self) -> sp.Expr:
+        """<dJ/dt>(J, z): the fast-motion average of dJ/dt = sum_j (dJ/dz_j at fixed q, p)
+        dz_j/dt, first order in the slow rates. Zero where no moving slow state enters the
+        fast motion, and where the rates do not depend on q, p (J is then an adiabatic
+        invariant: the average of dJ/dz_j vanishes); otherwise the correlation of the two
+        makes J drift at the rate of the slow states. Complete through grade N + 1 (J^(N+1)),
+        as the normal form: what the generators of the order-N normalization determine."""
+        s, nf = self.system, self.normalization
+        top = self.order + 1
+        total = sp.S.Zero
+        for j in self._moving():
+            z, f = s.slow[j], s.slow_rhs[j]
+            grad = [(c, nf.to_mean(ser, top)) for c, ser in self._action_gradient(z)]
+            rates = [(r, nf.to_mean(ser, top))
+                     for r, ser in self._series(self._taylor(f, 2 * top))]  # fmt: skip
+            for c, a in grad:  # the Lie transform is multiplicative: <a b> from each mean
+                for r, b in rates:
+                    total += c * r * self._in_J(a.mul(b, top).average())
+        return sp.expand(total / 2)
+
     # --- the averaged model ---------------------------------------------------------------
     @cached_property
     def model(self) -> OdeModel:
-        """dz/dt = <slow_rhs>(J, z), dJ/dt = 0, dpsi/dt = omega(J, z)."""
+        """dz/dt = <slow_rhs>(J, z), dJ/dt = <dJ/dt>(J, z) (`action_rate_expr`), dpsi/dt =
+        omega(J, z)."""
         s = self.system
         rhs = [self.averaged_expr(e) for e in s.slow_rhs]
         return OdeModel(
@@ -891,7 +947,7 @@ class Averaged:
             time=TIME,
             states=(*s.slow, J, PSI),
             params=self.symbolic_parameters,
-            rhs=(*rhs, sp.S.Zero, self.frequency_expr),
+            rhs=(*rhs, self.action_rate_expr, self.frequency_expr),
             crossings=tuple(
                 c
                 for c in s.crossings
@@ -912,6 +968,19 @@ class Averaged:
             f"{len(self.lattice.exprs)}, symbolic parameters "
             f"{[p.name for p in self.symbolic_parameters]}>"
         )
+
+
+def _d_z(f: PoissonSeries, var: int) -> PoissonSeries:
+    """d/dz (var 0) or d/dzb (var 1) of a series without powers of 1/I."""
+    if f.shift:
+        raise ValueError("internal: d/dz of a series over a power of I")
+    out = {}
+    for e, r, i in f.terms():
+        if e[var]:
+            e2 = list(e)
+            e2[var] -= 1
+            out[tuple(e2)] = (e[var] * r, e[var] * i)
+    return f.ring.from_dict(out)
 
 
 def _casadi(m: OdeModel) -> dict:

@@ -1,0 +1,115 @@
+"""The mean action's drift in a System whose slow rates depend on the fast state.
+
+J is an adiabatic invariant when the slow states move on their own; when their rates depend on
+(q, p) and H depends on them, the correlation of dJ/dz with dz/dt makes J drift at the slow
+rate, and the averaged model carries dJ/dt = <(dJ/dz at fixed q, p) dz/dt> (`action_rate_expr`):
+
+- the harmonic oscillator with a slow stiffness heated by q^2, in closed form;
+- a slow state that moves on its own: no drift, exactly;
+- the pendulum with a slow gravity heated by p^2: the series against a quadrature over the
+  torus of dJ/dz by central differences of `to_mean`;
+- full against averaged through the generated C over 1000 fast periods, within the
+  first-order bound, while J itself moves by four orders of magnitude more.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import lieavg
+
+q, p, z = sp.symbols("q p z", real=True)
+eps = sp.Symbol("eps", positive=True)
+J = sp.Symbol("J", real=True)
+
+
+def heated_pendulum(eps_value: float = 1e-3):
+    """H = p^2 / 2 + z (1 - cos q), z' = eps p^2: the gravity grows with the kinetic energy."""
+    return lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + z * (1 - sp.cos(q)), slow=(z,),
+                         slow_rhs=(eps * p**2,), parameters={eps: eps_value},
+                         name="heated_pendulum")  # fmt: skip
+
+
+@pytest.mark.parametrize("order", [1, 4])
+def test_the_harmonic_oscillators_drift_in_closed_form(order):
+    """H = p^2/2 + z q^2/2, z' = eps q^2: on the torus q = a sin psi, J = sqrt(z) a^2 / 2,
+    dJ/dz at fixed (q, p) = (q^2 - p^2 / z) / (4 sqrt z), so <J'> = eps <(q^2 - p^2/z) q^2> /
+    (4 sqrt z) = eps a^4 / (16 sqrt z) = eps J^2 / (4 z^(3/2)); <z'> = eps J / sqrt z."""
+    H = p**2 / 2 + z * q**2 / 2
+    S = lieavg.System(fast=(q, p), hamiltonian=H, slow=(z,), slow_rhs=(eps * q**2,),
+                      parameters={eps: 1e-3}, name="stiffening")  # fmt: skip
+    A = S.averaged(order)
+    assert sp.simplify(A.action_rate_expr - eps * J**2 / (4 * z ** sp.Rational(3, 2))) == 0
+    assert sp.simplify(A.averaged_expr(eps * q**2) - eps * J / sp.sqrt(z)) == 0
+    assert A.model.rhs[1] == A.action_rate_expr
+
+
+def test_a_slow_state_that_moves_on_its_own_leaves_j_invariant():
+    S = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + z * (1 - sp.cos(q)), slow=(z,),
+                      slow_rhs=(eps * z,), parameters={eps: 1e-3}, name="drifting")  # fmt: skip
+    assert S.averaged(8).action_rate_expr == 0
+
+
+def _drift_by_quadrature(A, J_value: float, z_value: float, eps_value: float):
+    """(<g>, max |g - <g>|) on the torus of (J, z), g = (dJ/dz at fixed q, p) eps p^2, dJ/dz
+    by central differences of `to_mean` (step h: error ~ h^2 |d^3 J / dz^3|, ~1e-10 here)."""
+    psi = 2 * np.pi * np.arange(256) / 256
+    qq, pp = A.osculating_on_torus(J_value, psi, A.system.resolve({"z": z_value}))
+    h = 1e-5
+    dJ = np.array([(A.to_mean(a, b, z=z_value + h)[0] - A.to_mean(a, b, z=z_value - h)[0])
+                   / (2 * h) for a, b in zip(qq, pp, strict=True)])  # fmt: skip
+    g = dJ * eps_value * pp**2
+    return float(g.mean()), float(np.max(np.abs(g - g.mean())))
+
+
+def test_the_drift_series_is_the_quadrature_of_dj_dz_times_the_rate():
+    S = heated_pendulum()
+    A = S.averaged(8)
+    rate = sp.lambdify((J, z), A.action_rate_expr.subs(eps, 1e-3))
+    for J_value, z_value in ((0.12, 1.0), (0.1, 1.8)):
+        mean, _ = _drift_by_quadrature(A, J_value, z_value, 1e-3)
+        # the central difference's error and its rounding (1e-16 |J| / h) over |<g>| ~ 2e-6
+        assert rate(J_value, z_value) == pytest.approx(mean, rel=1e-6)
+
+
+def test_full_against_averaged_j_and_z_over_1000_periods_within_the_first_order_bound():
+    """J_mean(t) (the full state mapped by `to_mean`) against the averaged J(t): their
+    difference is (eps / omega) times the integral of g~ over the fast angle, at most
+    pi (eps / omega) max |g~| (max over the run's start and end tori), plus the integration's
+    steps x tol x |J|. J itself moves by -14 %, and z by +84 %."""
+    eps_value = 1e-3
+    S = heated_pendulum(eps_value)
+    A = S.averaged(8)
+    start = {"q": 0.5, "p": 0.0, "z": 1.0}
+    J0, _ = A.to_mean(0.5, 0.0, z=1.0)
+    t_end = 1000 * 2 * math.pi / A.frequency(J0, z=1.0)
+    ts = np.linspace(0, t_end, 201)
+    tol = 1e-11
+    full = S.simulate("full", initial=start, t_end=t_end, tol=tol, t_eval=ts)
+    avg = S.simulate("averaged", order=8, initial=start, t_end=t_end, tol=tol, t_eval=ts)
+    J_full = np.array([A.to_mean(a, b, z=c)[0] for a, b, c in full.states])
+    J_avg, z_avg = avg.states[:, 1], avg.states[:, 0]
+    bound = 0.0
+    for J_value, z_value in ((J0, 1.0), (J_avg[-1], z_avg[-1])):
+        _, g_max = _drift_by_quadrature(A, J_value, z_value, eps_value)
+        bound = max(bound, math.pi * g_max / A.frequency(J_value, z=z_value))
+    margin = full.steps * tol * J0
+    err = float(np.max(np.abs(J_full - J_avg)))
+    assert err <= bound + margin
+    assert abs(J_full[-1] - J0) > 1e3 * err  # the drift the averaged model carries
+    # z: its own oscillation, pi (eps / omega) max |p^2 - <p^2>|, plus the J error carried
+    # into <z'> = eps <p^2>(J, z) over the run
+    dmean = sp.lambdify((J, z), sp.diff(A.averaged_expr(p**2), J))
+    z_bound = 0.0
+    for J_value, z_value in ((J0, 1.0), (J_avg[-1], z_avg[-1])):
+        psi = 2 * np.pi * np.arange(256) / 256
+        _, pp = A.osculating_on_torus(J_value, psi, S.resolve({"z": z_value}))
+        osc = math.pi * eps_value * np.max(np.abs(pp**2 - np.mean(pp**2)))
+        carried = eps_value * t_end * abs(dmean(J_value, z_value)) * (bound + margin)
+        z_bound = max(z_bound, osc / A.frequency(J_value, z=z_value) + carried)
+    z_err = np.max(np.abs(full.states[:, 2] - z_avg))
+    assert z_err <= z_bound + full.steps * tol * full.final_state["z"]
