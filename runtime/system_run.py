@@ -38,11 +38,13 @@ class SystemResult:
     t_eval: np.ndarray
     states: np.ndarray  # (len(t_eval), n_states)
     records: dict[str, np.ndarray] = field(default_factory=dict)  # crossing -> (t, states...)
+    eps_order: int = 0  # the averaged model's order in the small parameter
 
     def to_dict(self) -> dict:
         """JSON-able: every field, arrays as lists."""
         return {
             "system": self.system, "model": self.model, "averaging_order": self.averaging_order,
+            "eps_order": self.eps_order,
             "state_names": list(self.state_names), "initial_state": self.initial_state,
             "final_state": self.final_state, "t_end": self.t_end,
             "stop_reason": self.stop_reason, "steps": self.steps, "rejected": self.rejected,
@@ -53,19 +55,22 @@ class SystemResult:
         }  # fmt: skip
 
 
-def _model(system: _symbolic.System, model: str, order: int | None, parameters: dict):
+def _model(system: _symbolic.System, model: str, order: int | None, parameters: dict,
+           eps_order: int = 0):  # fmt: skip
     if model not in MODELS:
         raise SystemDefinitionError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if model == "full":
-        if order is not None:
+        if order is not None or eps_order:
             raise SystemDefinitionError(
-                "order is the averaged model's averaging order; the full model takes none"
+                "order and eps_order are the averaged model's; the full model takes neither"
             )
         return system.full_model(), None
     if order is None:
         raise SystemDefinitionError("the averaged model needs its averaging order (order=N)")
     av = system.averaged(
-        order, {k: v for k, v in parameters.items() if k in {p.name for p in system.parameters}}
+        order,
+        {k: v for k, v in parameters.items() if k in {p.name for p in system.parameters}},
+        eps_order=eps_order,
     )
     return av.model, av
 
@@ -148,11 +153,13 @@ def simulate(
     tol: float = 1e-10,
     integrator: str = "dop853",
     t_eval=None,
+    eps_order: int = 0,
 ) -> SystemResult:
     """Integrate the full or the averaged (averaging order ``order``) model of ``system`` from
     ``initial`` ({state name: value}; for the averaged model either its own state, slow states
     with J and psi, or the full state, mapped by `to_mean`) over [0, t_end], with rtol = atol =
-    tol. ``parameters`` overrides the defaults; ``t_eval``: times to report the state at."""
+    tol. ``parameters`` overrides the defaults; ``t_eval``: times to report the state at;
+    ``eps_order``: the averaged model's order in the small parameter (`System.averaged`)."""
     if integrator not in INTEGRATORS:
         raise SystemDefinitionError(
             f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}"
@@ -162,7 +169,7 @@ def simulate(
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
         raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
-    m, av = _model(system, model, order, values)
+    m, av = _model(system, model, order, values, eps_order)
     y0 = _initial(system, m, av, initial, values)
     ts = np.asarray([] if t_eval is None else t_eval, dtype=float)
     if ts.size and (np.any(np.diff(ts) < 0) or ts[0] < 0 or ts[-1] > t_end):
@@ -182,7 +189,7 @@ def simulate(
         final_state={n: float(v) for n, v in zip(m.state_names, traj.y_end, strict=False)},
         t_end=float(traj.t_end), stop_reason=traj.stop_reason, steps=traj.steps,
         rejected=traj.rejected, integrator=integrator, t_eval=ts,
-        states=np.asarray(traj.samples)[:, :ns], records=records,
+        states=np.asarray(traj.samples)[:, :ns], records=records, eps_order=eps_order,
     )  # fmt: skip
 
 
@@ -200,6 +207,7 @@ def export(
     fmi: int = 3,
     binary: bool = False,
     tol: float | None = None,
+    eps_order: int = 0,
 ) -> list[str]:
     """Write the C bundle (``format="c"``: model C, DOP853 and Taylor integrators, drivers,
     CasADi Functions, Makefile) or the CasADi Functions (``"casadi"``) of a System's model
@@ -212,7 +220,7 @@ def export(
             f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}"
         )
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
-    m, av = _model(system, model, order, values)
+    m, av = _model(system, model, order, values, eps_order)
     if format == "fmu":
         y0 = _initial(system, m, av, _rest_state(system, av, values) if initial is None
                       else initial, values)  # fmt: skip

@@ -57,9 +57,12 @@ def eps_degrees(ring: SeriesRing) -> tuple[int, ...]:
     return tuple(int(p[1:]) if p[0] in "dt" and p[1:].isdigit() else 0 for p in ring.params)
 
 
-def truncate_eps(f: PoissonSeries, eps_order: int) -> PoissonSeries:
-    """f without the monomials of eps order above ``eps_order``."""
-    deg = eps_degrees(f.ring)
+def truncate_eps(
+    f: PoissonSeries, eps_order: int, degrees: tuple[int, ...] | None = None
+) -> PoissonSeries:
+    """f without the monomials of eps order above ``eps_order`` (``degrees``: each ring
+    parameter's eps order; default `eps_degrees`)."""
+    deg = eps_degrees(f.ring) if degrees is None else degrees
     if not any(deg):
         return f
     ctx = f.ring.ctx
@@ -78,10 +81,21 @@ def _eps(exps: tuple[int, ...], deg: tuple[int, ...]) -> int:
     return sum(k * e for k, e in zip(deg, exps[2:], strict=True) if k)
 
 
-def time_derivative(f: PoissonSeries, eps_order: int) -> PoissonSeries:
-    """D f = sum_p (df/dp) D p, truncated at eps order ``eps_order``."""
+Images = list[tuple[int, flint.fmpq_mpoly]]
+
+
+def time_derivative(
+    f: PoissonSeries,
+    eps_order: int,
+    images: Images | None = None,
+    degrees: tuple[int, ...] | None = None,
+) -> PoissonSeries:
+    """D f = sum_p (df/dp) D p, truncated at eps order ``eps_order``; ``images``: [(variable
+    index, D of that parameter)] (default: the sail's, `_parameter_images`, which keep the
+    grade; other images may raise it, and the result is then regrouped by grade)."""
     R = f.ring
-    images = _parameter_images(R, eps_order)
+    regroup = images is not None
+    images = _parameter_images(R, eps_order) if images is None else images
     out: dict[int, tuple[flint.fmpq_mpoly, flint.fmpq_mpoly]] = {}
     for g, (re, im) in f.comps.items():
         acc_r, acc_i = re - re, im - im
@@ -89,7 +103,10 @@ def time_derivative(f: PoissonSeries, eps_order: int) -> PoissonSeries:
             acc_r = acc_r + re.derivative(var) * image
             acc_i = acc_i + im.derivative(var) * image
         out[g] = (acc_r, acc_i)
-    return truncate_eps(PoissonSeries(R, out, f.shift), eps_order)
+    D = PoissonSeries(R, out, f.shift)
+    if regroup:
+        D = R.from_dict({e: (r, i) for e, r, i in D.terms()}, f.shift)
+    return truncate_eps(D, eps_order, degrees)
 
 
 def _parameter_images(R: SeriesRing, eps_order: int) -> list[tuple[int, flint.fmpq_mpoly]]:
@@ -110,19 +127,28 @@ def _parameter_images(R: SeriesRing, eps_order: int) -> list[tuple[int, flint.fm
     return out
 
 
-def normalize_slow(H: PoissonSeries, order: object, eps_order: int) -> Normalization:
+def normalize_slow(
+    H: PoissonSeries,
+    order: object,
+    eps_order: int,
+    images: Images | None = None,
+    degrees: tuple[int, ...] | None = None,
+) -> Normalization:
     """Normalize H(psi, I; p(s)) to grade N + 1 and eps order K in the extended phase space.
 
     H is a series of `slow_ring(K)` without derivative parameters (the frozen Hamiltonian);
-    the generators chi_(n, k) remove the angle at grade n + 1, eps order k."""
+    the generators chi_(n, k) remove the angle at grade n + 1, eps order k. Another ring
+    gives its parameters' time derivatives (``images``, as `time_derivative` takes them) and
+    eps orders (``degrees``)."""
     N = Fraction(str(order))
     K = check_eps_order(eps_order)
-    H = truncate_eps(H.truncate(N + 1), K)
+    H = truncate_eps(H.truncate(N + 1), K, degrees)
     _check_h0(H)
 
     def transform(H: PoissonSeries, chi: PoissonSeries) -> PoissonSeries:
-        H = H.exp_lie(chi, N + 1) + _phi1(-time_derivative(chi, K), chi, N + 1)
-        return truncate_eps(H, K)
+        D_chi = time_derivative(chi, K, images, degrees)
+        H = H.exp_lie(chi, N + 1) + _phi1(-D_chi, chi, N + 1)
+        return truncate_eps(H, K, degrees)
 
     # each pass at a grade leaves only terms of one eps order higher there
     gens, nf = remove_angle(H, N, transform, passes=K + 1)

@@ -24,6 +24,15 @@ of H_e that are not rational numbers (parameters, slow states, roots of them) ar
 monomials in a few ring variables, each a power of one base (`_Bases`), so
 the normal form is exact and its coefficients come back as SymPy expressions.
 
+Slowly moving slow states (``averaged(order, eps_order=K)``, with the small parameter named
+``small``): where the slow states the fast motion depends on move on their own, their time
+derivatives d^k z/dtau^k (tau = omega0 t, k <= K) become ring variables of eps order k and
+grade weight k. The time-dependent linear map adds 2 R / omega0 to H_e (R the remainder of
+the moving map, linear and quadratic in Q, P), d/dtau acts on each ring variable by the chain
+rule (the ring closed under it, `_Core._closed_bases`), and the normalization runs in the
+extended phase space (`adiabatic.normalize_slow`). In the averaged model the derivatives are
+those along the slow rates.
+
 Everything stays exact when H_e's coefficients need at most `MAX_SYMBOLIC_ATOMS` ring
 variables, one of them at most a number (2^(1/4) for the sail). Otherwise the numbers
 (cos(2/5), sqrt 13) become rationals of `RATIONAL_DIGITS` significant digits, the parameters
@@ -49,8 +58,8 @@ from gmpy2 import mpq
 from .cache_codec import cacheable
 from .lie import Normalization, normalize
 from .model import Bound, Crossing, OdeModel
-from .series import PoissonSeries, SeriesRing
-from .series_convert import _birkhoff_monomials, _taylor_lc, birkhoff_terms
+from .series import PoissonSeries, SeriesRing, _fmpq
+from .series_convert import _birkhoff_monomials, _lc_from_expr, _taylor_lc, birkhoff_terms
 
 # the averaging orders a System takes (the series' cost grows fast beyond)
 MAX_AVERAGING_ORDER = 40
@@ -185,6 +194,8 @@ class System:
         crossings, guard, period: the events the integrators record, as `model.OdeModel`
             declares them (`model.Crossing`, `model.Bound`; names of the full model's states).
         name: an identifier for the generated code (default "system").
+        small: the small parameter (one of ``parameters``) at whose zero every slow rate
+            vanishes; `averaged` expands in it with ``eps_order`` > 0.
 
     J, psi and time are the user's: see the module's docstring.
     """
@@ -202,6 +213,7 @@ class System:
         guard: Bound | None = None,
         period: str = "",
         name: str = "system",
+        small: sp.Symbol | None = None,
     ) -> None:
         fast = tuple(fast)
         if len(fast) != 2:
@@ -254,6 +266,7 @@ class System:
         for e in (self.q0, self.p0):
             self._check_symbols("equilibrium", e, set(self.slow) | set(self.parameters))
         self.crossings, self.guard, self.period = tuple(crossings), guard, period
+        self.small = self._check_small(small)
         self._check_equilibrium()
         try:  # the events' declaration, checked now
             m = self.full_model()
@@ -262,6 +275,38 @@ class System:
             raise SystemDefinitionError(f"events: {exc}") from None
 
     # --- validation ------------------------------------------------------------------------
+    def _check_small(self, small: object) -> sp.Symbol | None:
+        """The small parameter: a parameter at whose zero every slow rate vanishes."""
+        if small is None:
+            return None
+        if small not in self.parameters:
+            raise SystemDefinitionError(f"small must be one of the parameters, not {small!r}")
+        for z, e in zip(self.slow, self.slow_rhs, strict=True):
+            at0 = sp.simplify(e.subs(small, 0))
+            if at0 != 0 and any(abs(v) > 1e-12 for v in self._numbers(at0.subs(
+                    {self.q: 0.21, self.p: -0.17}))):  # fmt: skip
+                raise SystemDefinitionError(
+                    f"slow_rhs of {z.name} does not vanish at {small.name} = 0 ({at0}): "
+                    f"{z.name} is not slow in {small.name}"
+                )
+        return small
+
+    def adiabatic_states(self) -> tuple[sp.Symbol, ...]:
+        """The slow states that the fast motion depends on (through H or its equilibrium),
+        with those their rates depend on in turn: the ones whose time derivatives an eps
+        order > 0 expands in."""
+        deps = self.hamiltonian.free_symbols | self.q0.free_symbols | self.p0.free_symbols
+        rate = dict(zip(self.slow, self.slow_rhs, strict=True))
+        out: set = set()
+        todo = [z for z in self.slow if z in deps]
+        while todo:
+            z = todo.pop()
+            if z in out:
+                continue
+            out.add(z)
+            todo += [w for w in self.slow if w in rate[z].free_symbols]
+        return tuple(z for z in self.slow if z in out)
+
     def _check_symbols(self, what: str, expr: sp.Expr, known: set) -> None:
         unknown = expr.free_symbols - known
         if unknown:
@@ -370,10 +415,17 @@ class System:
             header_note=f"time: the system's own time t; states {', '.join(map(str, self.states))}",
         )
 
-    def averaged(self, order: int, parameters: Mapping[object, float] | None = None) -> Averaged:
+    def averaged(
+        self, order: int, parameters: Mapping[object, float] | None = None, eps_order: int = 0
+    ) -> Averaged:
         """The normalization to averaging order N (1 <= N <= MAX_AVERAGING_ORDER). Parameters
         stay symbolic where the engine can keep them (module docstring); otherwise the values
-        in ``parameters`` (by symbol or name; the defaults for the others) are substituted."""
+        in ``parameters`` (by symbol or name; the defaults for the others) are substituted.
+
+        ``eps_order`` K > 0 normalizes in the extended phase space with the slow states'
+        time derivatives to order K (module docstring, "Slowly moving slow states"): the mean
+        action is then conserved to that order in the small parameter. It needs ``small`` and
+        slow states that H depends on whose rates do not depend on q, p."""
         if (
             isinstance(order, bool)
             or not isinstance(order, int)
@@ -382,8 +434,34 @@ class System:
             raise SystemDefinitionError(
                 f"order must be an integer in 1..{MAX_AVERAGING_ORDER}, not {order!r}"
             )
+        K = self._check_eps_order(eps_order, order)
         values = self.resolve(parameters or {}, need_slow=False)
-        return _averaged(self, order, tuple(sorted((k.name, v) for k, v in values.items())))
+        return _averaged(self, order, tuple(sorted((k.name, v) for k, v in values.items())), K)
+
+    def _check_eps_order(self, eps_order: object, order: int) -> int:
+        from .series_numeric import MAX_EPS_ORDER
+
+        if (isinstance(eps_order, bool) or not isinstance(eps_order, int)
+                or not 0 <= eps_order <= min(MAX_EPS_ORDER, order)):  # fmt: skip
+            raise SystemDefinitionError(
+                f"eps_order must be an integer in 0..{min(MAX_EPS_ORDER, order)} (at most "
+                f"{MAX_EPS_ORDER} and the averaging order), not {eps_order!r}"
+            )
+        if eps_order == 0:
+            return 0
+        if self.small is None:
+            raise SystemDefinitionError(
+                "eps_order > 0 expands in the small parameter: name it, System(..., small=eps)"
+            )
+        rate = dict(zip(self.slow, self.slow_rhs, strict=True))
+        for z in self.adiabatic_states():
+            if rate[z].has(self.q, self.p):
+                raise SystemDefinitionError(
+                    f"eps_order > 0 needs the slow states the fast motion depends on to move on "
+                    f"their own: the rate of {z.name} depends on {self.q.name}, {self.p.name} "
+                    "(eps_order=0 averages it, with the action's drift)"
+                )
+        return eps_order
 
     def resolve(self, values: Mapping[object, float], need_slow: bool = True) -> dict:
         """{symbol: value} of the parameters (defaults filled in) and slow states, from names or
@@ -432,14 +510,15 @@ class System:
         )
 
 
-def _averaged(system: System, order: int, values: tuple) -> Averaged:
+def _averaged(system: System, order: int, values: tuple, eps_order: int = 0) -> Averaged:
     """The Averaged view for these values; the normalization behind it is built once per
-    system and order (once per values where they had to be substituted)."""
+    system, order and eps order (once per values where they had to be substituted)."""
     cores = system.__dict__.setdefault("_cores", {})
-    core = cores.get((order, None)) or cores.get((order, values))
+    key = (order, eps_order)
+    core = cores.get((key, None)) or cores.get((key, values))
     if core is None:
-        core = _Core(system, order, dict(values))
-        cores[(order, None) if not core.substituted else (order, values)] = core
+        core = _Core(system, order, dict(values), eps_order)
+        cores[(key, None) if not core.substituted else (key, values)] = core
     return Averaged(system, order, dict(values), core)
 
 
@@ -447,9 +526,10 @@ def _averaged(system: System, order: int, values: tuple) -> Averaged:
 # Non-rational coefficients as ring variables
 
 
-def _atoms(poly: dict) -> list[sp.Expr]:
-    """The non-rational coefficient atoms of the terms of degree > 2 of a Taylor polynomial."""
-    return [a for (i, j), lc in poly.items() if i + j > 2 for a in lc if a != 1]
+def _atoms(poly: dict, above: int = 2) -> list[sp.Expr]:
+    """The non-rational coefficient atoms of the terms of degree > ``above`` of a Taylor
+    polynomial."""
+    return [a for (i, j), lc in poly.items() if i + j > above for a in lc if a != 1]
 
 
 def _rational(x: sp.Expr) -> sp.Rational:
@@ -542,9 +622,16 @@ class _Core:
     """The normalization of a System to order N and what it is built on (the linear map,
     the ring variables): built once, shared by the `Averaged` views."""
 
-    def __init__(self, system: System, order: int, values: Mapping[str, float]) -> None:
+    def __init__(
+        self, system: System, order: int, values: Mapping[str, float], eps_order: int = 0
+    ) -> None:
         self.system = system
         self.order = order
+        self.eps_order = eps_order
+        # d^k z / dtau^k (tau = omega0 t, the engine's time) of the slow states the fast
+        # motion depends on: ring variables of eps order k
+        self.Z = {(z, k): sp.Symbol(f"_lieavg_{z.name}_d{k}", real=True)
+                  for z in system.adiabatic_states() for k in range(1, eps_order + 1)}  # fmt: skip
         self._values = dict(values)
         self.substituted: dict[sp.Symbol, sp.Rational] = {}
         self.memo: dict = {}
@@ -599,13 +686,33 @@ class _Core:
         self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
         self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
 
+    def _moving_map_terms(self) -> sp.Expr:
+        """2 R / omega0 in (Q, P): what the slow states' motion adds to H_e through the
+        time-dependent linear map (q0, p0, lam, beta of z), R = -(q0'/lam) P + lam (p0' +
+        beta q0') Q - (lam'/lam) Q P - lam^2 beta' Q^2 / 2 with ' = d/dt = omega0 d/dtau."""
+        lam, beta = self.lam, self.beta
+        out = sp.S.Zero
+        for z in self.system.adiabatic_states():
+            dq0, dp0, dlam, dbeta = (sp.diff(e, z) for e in (self.q0, self.p0, lam, beta))
+            r = (-dq0 / lam * _P + lam * (dp0 + beta * dq0) * _Q - dlam / lam * _Q * _P
+                 - lam**2 * dbeta * _Q**2 / 2)  # fmt: skip
+            out += 2 * self.Z[(z, 1)] * r
+        return out
+
+    def _frozen_and_moving(self, degree: int) -> tuple[dict, dict]:
+        """Taylor polynomials of H_e (the frozen Hamiltonian) and of the moving map's terms."""
+        frozen = self._taylor(2 * self.system.hamiltonian / self.omega0, degree)
+        moving = self._taylor(self._moving_map_terms(), 2) if self.Z else {}
+        return frozen, {k: v for k, v in moving.items() if v}
+
     def _cheap_enough(self, degree: int) -> tuple[bool, dict]:
-        """Whether this mode's ring is small enough (at most MAX_SYMBOLIC_ATOMS variables, of
-        which at most one a number: two independent roots such as sqrt 10 and 71^(1/4), whose
-        relations the ring does not know, made order 20 take 125 s instead of seconds), and the
-        Taylor polynomial of H_e to ``degree``."""
-        poly = self._taylor(2 * self.system.hamiltonian / self.omega0, degree)
-        exprs = _Bases(_atoms(poly)).exprs
+        """Whether this mode's ring is small enough (at most MAX_SYMBOLIC_ATOMS variables
+        besides the slow derivatives, of which at most one a number: two independent roots
+        such as sqrt 10 and 71^(1/4), whose relations the ring does not know, made order 20
+        take 125 s instead of seconds), and the Taylor polynomial of H_e to ``degree``."""
+        poly, moving = self._frozen_and_moving(degree)
+        exprs = [e for e in _Bases(_atoms(poly) + _atoms(moving, 0)).exprs
+                 if not e.free_symbols & set(self.Z.values())]  # fmt: skip
         numbers = sum(1 for e in exprs if not sp.sympify(e).free_symbols)
         return len(exprs) <= MAX_SYMBOLIC_ATOMS and numbers <= 1, poly
 
@@ -621,16 +728,20 @@ class _Core:
                 break
         subst = tuple(sorted((k.name, str(v)) for k, v in self.substituted.items()))
         key = (s.identity(), N, subst, self.rationalized)
+        if self.eps_order:  # the slow rates too (K = 0 keeps its earlier key)
+            key += (self.eps_order, tuple(map(sp.srepr, s.slow_rhs)))
         self.cache_key = key
         data = cached_result("system.core", key, self._compute)
         self._setup(data.rationalized, data.substitute)
         self.lattice = _Bases.from_index(data.index)
-        self.var_exprs = list(self.lattice.exprs)  # each ring variable's value
+        rates = self._rates()
+        # each ring variable's value (a slow derivative: along the slow rates)
+        self.var_exprs = [sp.sympify(e).xreplace(rates) for e in self.lattice.exprs]
         self.normalization: Normalization = data.normalization
         self.ring = self.normalization.ring
 
     def _compute(self) -> CoreData:
-        N = self.order
+        N, K = self.order, self.eps_order
         mode = (self.rationalized, self.substitute)
         ok, poly = self._cheap_enough(2 * N + 2)
         for later in self.MODES[self.MODES.index(mode) + 1 :]:
@@ -639,16 +750,97 @@ class _Core:
             self._setup(*later)  # the long expansion needs more than the short one showed
             ok, poly = self._cheap_enough(2 * N + 2)
         self._check_quadratic(poly)
-        bases = _Bases(_atoms(poly))
+        _, moving = self._frozen_and_moving(0)
+        bases = self._closed_bases(_atoms(poly) + _atoms(moving, 0))
         self.lattice = bases
-        self.ring = SeriesRing(tuple(f"a{k}" for k in range(len(bases.exprs))))
-        parts = self._series({k: v for k, v in poly.items() if sum(k) > 2})
+        names = tuple(f"a{k}" for k in range(len(bases.exprs)))
+        degrees = tuple(self._eps_degree(e) for e in bases.exprs)
+        # a slow derivative of eps order k counts k in the grade: the moving map's terms
+        # (2 Z_1 r, of degree 1 and 2 in Q, P) then start at grade 3/2
+        self.ring = SeriesRing(names, {n: d for n, d in zip(names, degrees, strict=True) if d})
+        terms = {k: v for k, v in poly.items() if sum(k) > 2}
+        for k, v in moving.items():
+            terms[k] = {**terms.get(k, {})}
+            for atom, c in v.items():
+                terms[k][atom] = terms[k].get(atom, 0) + c
         H = self.ring.action()
-        for c, series in parts:
+        for c, series in self._series(terms):
             if c != 1:
                 raise AssertionError("internal: a Hamiltonian atom outside the ring")
             H = H + series
-        return CoreData(normalize(H, N), bases.index_list(), self.rationalized, self.substitute)
+        if K:
+            from .adiabatic import normalize_slow
+
+            images = self._images(bases)
+            nf = normalize_slow(H, N, K, images, degrees)
+        else:
+            nf = normalize(H, N)
+        return CoreData(nf, bases.index_list(), self.rationalized, self.substitute)
+
+    # --- slow derivatives (eps_order > 0) ------------------------------------------------------
+    def _eps_degree(self, e: sp.Expr) -> int:
+        for (_, k), sym in self.Z.items():
+            if e == sym:
+                return k
+        return 0
+
+    def _D(self, e: sp.Expr) -> sp.Expr:
+        """d/dtau of a ring variable's expression: d^k z/dtau^k -> the next one (none beyond
+        K), any other through its slow states."""
+        for (z, k), sym in self.Z.items():
+            if e == sym:
+                return self.Z.get((z, k + 1), sp.S.Zero)
+        return sp.Add(*[sp.diff(e, z) * self.Z[(z, 1)] for z in self.system.adiabatic_states()])
+
+    def _closed_bases(self, atoms: list) -> _Bases:
+        """The ring variables of ``atoms``, closed under d/dtau: every ring variable's
+        derivative a polynomial in them (new bases are added until it is)."""
+        if not self.Z:
+            return _Bases(atoms)
+        atoms = list(atoms) + list(self.Z.values())
+        for _ in range(16):
+            bases = _Bases(atoms)
+            new = [a for e in bases.exprs for a in _lc_from_expr(self._D(e))
+                   if a != 1 and bases.split(a)[1] != 1]  # fmt: skip
+            if not new:
+                return bases
+            atoms += new
+        raise SystemDefinitionError(
+            "the fast motion's dependence on the slow states does not close under d/dt in "
+            "powers of a few functions of them (eps_order > 0); use eps_order=0"
+        )
+
+    def _images(self, bases: _Bases) -> list:
+        """[(variable index, d/dtau of that ring variable as a polynomial)]."""
+        R = self.ring
+        n = len(bases.exprs)
+        out = []
+        for m, e in enumerate(bases.exprs):
+            terms: dict = {}
+            for atom, c in _lc_from_expr(self._D(e)).items():
+                exps, rest = ((0,) * n, sp.Integer(1)) if atom == 1 else bases.split(atom)
+                if rest != 1:
+                    raise AssertionError("internal: a slow derivative outside the ring")
+                key = (0, 0, *exps)
+                terms[key] = terms.get(key, 0) + c
+            if terms:
+                out.append((2 + m, R.ctx.from_dict({k: _fmpq(v) for k, v in terms.items() if v})))
+        return out
+
+    def _rates(self) -> dict[sp.Symbol, sp.Expr]:
+        """d^k z/dtau^k along the slow rates (which depend on the slow states alone)."""
+        s = self.system
+        if not self.Z:
+            return {}
+        rate = {z: self._subs(e) for z, e in zip(s.slow, s.slow_rhs, strict=True)}
+        moving = s.adiabatic_states()
+        out = {}
+        for z in moving:
+            e = rate[z] / self.omega0
+            for k in range(1, self.eps_order + 1):
+                out[self.Z[(z, k)]] = e
+                e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving]) / self.omega0
+        return out
 
     def _check_quadratic(self, poly: dict) -> None:
         """The map makes H_e = Q^2 + P^2 + (degree >= 3): checked, then taken as exact."""
@@ -698,6 +890,7 @@ class Averaged:
         self, system: System, order: int, values: Mapping[str, float], core: _Core
     ) -> None:
         self.system, self.order, self.core = system, order, core
+        self.eps_order = core.eps_order
         self._values = dict(values)
         self.substituted = core.substituted
         self.lattice, self.ring, self.normalization = core.lattice, core.ring, core.normalization
@@ -922,6 +1115,8 @@ class Averaged:
         makes J drift at the rate of the slow states. Complete through grade N + 1 (J^(N+1)),
         as the normal form: what the generators of the order-N normalization determine."""
         s, nf = self.system, self.normalization
+        if self.eps_order:  # the slow states H depends on move on their own (refused else)
+            return sp.S.Zero
         top = self.order + 1
         total = sp.S.Zero
         for j in self._moving():
@@ -941,9 +1136,12 @@ class Averaged:
         omega(J, z)."""
         s = self.system
         rhs = [self.averaged_expr(e) for e in s.slow_rhs]
+        k = f"_k{self.eps_order}" if self.eps_order else ""
         return OdeModel(
-            name=f"{s.name}_averaged_n{self.order}",
-            description=f"{s.name}: averaged to order {self.order} (states: slow, J, psi)",
+            name=f"{s.name}_averaged_n{self.order}{k}",
+            description=f"{s.name}: averaged to order {self.order}"
+            + (f", eps order {self.eps_order}" if self.eps_order else "")
+            + " (states: slow, J, psi)",
             time=TIME,
             states=(*s.slow, J, PSI),
             params=self.symbolic_parameters,
