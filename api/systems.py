@@ -36,22 +36,37 @@ def variable_inertia(I0: float = 1.0, kappa: float = 0.5, kspring: float = 1.0,
                   name="variable_inertia")  # fmt: skip
 
 
-def sail_attitude(alpha_deg: float = 45.0, eta: float = 0.9) -> System:
-    """The sail's attitude in region G with the orbit frozen and no gravity gradient, as a
-    System: H = Phi^2 / 2 - cos(2 phi) / 2 in the fast time (`model.fast_hamiltonian_g` at
-    delta = 0), alpha and eta kept symbolic (they enter the SRP factors, not H). Its normal
-    form and averaged SRP factors are the ones `lieavg.symbolic.averaged` derives by the
-    sail's own route (tests/test_system.py checks them against each other)."""
+def sail_attitude(alpha_deg: float = 45.0, eta: float = 0.9, gravity_gradient: bool = False,
+                  delta: float | None = None, theta: float = 0.0) -> System:  # fmt: skip
+    """The sail's attitude in region G with the orbit frozen, as a System: H = Phi^2 / 2 +
+    V(phi) in the fast time (`model.fast_hamiltonian_g`), alpha and eta kept symbolic (they
+    enter the SRP factors, not H). Without the gravity gradient V = -cos(2 phi) / 2; with it,
+    V gains -(delta / 2) cos(2 theta - 2 phi), delta and theta parameters (default delta:
+    the paper's eps^2 c2 at r = 1) and delta the perturbation (weight 1), so the shifted
+    equilibrium and frequency come out of the normalization. Its normal form and averaged SRP
+    factors are the ones `lieavg.symbolic.averaged` derives by the sail's own route
+    (tests/test_system_sail.py checks them against each other)."""
     import math
 
     from lieavg.symbolic import model
-    from lieavg.symbolic.symbols import Phi, alpha, delta, phi
+    from lieavg.symbolic.symbols import Phi, alpha, phi
+    from lieavg.symbolic.symbols import delta as delta_symbol
     from lieavg.symbolic.symbols import eta as eta_symbol
+    from lieavg.symbolic.symbols import theta as theta_symbol
 
-    H = model.fast_hamiltonian_g().subs(delta, 0)
-    return System(fast=(phi, Phi), hamiltonian=H,
-                  parameters={alpha: math.radians(alpha_deg), eta_symbol: eta},
-                  name="sail_attitude")  # fmt: skip
+    H = model.fast_hamiltonian_g()
+    parameters = {alpha: math.radians(alpha_deg), eta_symbol: eta}
+    if not gravity_gradient:
+        return System(fast=(phi, Phi), hamiltonian=H.subs(delta_symbol, 0),
+                      parameters=parameters, name="sail_attitude")  # fmt: skip
+    if delta is None:
+        from lieavg.runtime.case import paper
+
+        c = paper().constants()
+        delta = c.eps**2 * c.c2
+    parameters |= {delta_symbol: float(delta), theta_symbol: float(theta)}
+    return System(fast=(phi, Phi), hamiltonian=H, parameters=parameters,
+                  perturbation=delta_symbol, name="sail_attitude_gg")  # fmt: skip
 
 
 def sail(case=None) -> System:

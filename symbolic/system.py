@@ -59,7 +59,13 @@ from .cache_codec import cacheable
 from .lie import Normalization, normalize
 from .model import Bound, Crossing, OdeModel
 from .series import PoissonSeries, SeriesRing, _fmpq
-from .series_convert import _birkhoff_monomials, _lc_from_expr, _taylor_lc, birkhoff_terms
+from .series_convert import (
+    _birkhoff_monomials,
+    _lc_add,
+    _lc_from_expr,
+    _taylor_lc,
+    birkhoff_terms,
+)
 
 # the averaging orders a System takes (the series' cost grows fast beyond)
 MAX_AVERAGING_ORDER = 40
@@ -196,6 +202,11 @@ class System:
         name: an identifier for the generated code (default "system").
         small: the small parameter (one of ``parameters``) at whose zero every slow rate
             vanishes; `averaged` expands in it with ``eps_order`` > 0.
+        perturbation: a parameter or slow state whose terms perturb the fast motion (or
+            {symbol: grade weight}, weight > 1/2, default 1): the equilibrium and its
+            quadratic part are those at 0, and its terms of degree 1 and 2 in the fast
+            variables (a shifted equilibrium, a changed frequency) are normalized with the
+            rest, each power counting its weight in the grade.
 
     J, psi and time are the user's: see the module's docstring.
     """
@@ -214,6 +225,7 @@ class System:
         period: str = "",
         name: str = "system",
         small: sp.Symbol | None = None,
+        perturbation: Mapping[sp.Symbol, object] | sp.Symbol | None = None,
     ) -> None:
         fast = tuple(fast)
         if len(fast) != 2:
@@ -267,6 +279,7 @@ class System:
             self._check_symbols("equilibrium", e, set(self.slow) | set(self.parameters))
         self.crossings, self.guard, self.period = tuple(crossings), guard, period
         self.small = self._check_small(small)
+        self.perturbation = self._check_perturbation(perturbation)
         self._check_equilibrium()
         try:  # the events' declaration, checked now
             m = self.full_model()
@@ -290,6 +303,36 @@ class System:
                     f"{z.name} is not slow in {small.name}"
                 )
         return small
+
+    def _check_perturbation(self, perturbation: object) -> dict[sp.Symbol, Fraction]:
+        """{symbol: grade weight}: parameters or slow states whose terms perturb the fast
+        motion (the equilibrium and its quadratic part are those at 0)."""
+        if perturbation is None:
+            return {}
+        pert = perturbation if isinstance(perturbation, Mapping) else {perturbation: 1}
+        out = {}
+        for sym, w in pert.items():
+            if sym not in self.parameters and sym not in self.slow:
+                raise SystemDefinitionError(
+                    f"perturbation must name parameters or slow states, not {sym!r}"
+                )
+            try:
+                weight = Fraction(str(w))
+            except (TypeError, ValueError):
+                raise SystemDefinitionError(f"perturbation weight {w!r} is not a number") from None
+            if weight <= Fraction(1, 2):
+                raise SystemDefinitionError(
+                    f"perturbation weight of {sym.name} is {weight}: it must be > 1/2 (its "
+                    "term linear in the fast variables must have grade > 1)"
+                )
+            out[sym] = weight
+        return out
+
+    def unperturbed(self, expr: sp.Expr) -> sp.Expr:
+        """expr with the perturbation set to 0."""
+        return (
+            expr.xreplace({k: sp.S.Zero for k in self.perturbation}) if self.perturbation else expr
+        )
 
     def adiabatic_states(self) -> tuple[sp.Symbol, ...]:
         """The slow states that the fast motion depends on (through H or its equilibrium),
@@ -347,11 +390,12 @@ class System:
                 f"the Hamiltonian is not analytic at the equilibrium (or uses a function "
                 f"lieavg cannot expand: sums, products, powers, sin, cos, exp): {exc}"
             ) from None
+        at0 = " of the unperturbed H" if self.perturbation else ""
         for var in (self.q, self.p):
-            g = sp.simplify(self._at_equilibrium(sp.diff(self.hamiltonian, var)))
+            g = sp.simplify(self._at_equilibrium(sp.diff(self.unperturbed(self.hamiltonian), var)))
             if g != 0 and any(abs(v) > 1e-12 for v in self._numbers(g)):
                 raise SystemDefinitionError(
-                    f"({self.q0}, {self.p0}) is not an equilibrium: dH/d{var.name} = {g} there"
+                    f"({self.q0}, {self.p0}) is not an equilibrium{at0}: dH/d{var.name} = {g} there"
                 )
         w2 = self.omega0_squared
         if w2.is_nonpositive or any(v.real <= 0 for v in self._numbers(w2)):
@@ -367,7 +411,7 @@ class System:
 
     @cached_property
     def _hessian(self) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
-        H, q, p = self.hamiltonian, self.q, self.p
+        H, q, p = self.unperturbed(self.hamiltonian), self.q, self.p
         return tuple(
             sp.simplify(self._at_equilibrium(sp.diff(H, *v))) for v in ((q, q), (q, p), (p, p))
         )  # type: ignore[return-value]
@@ -501,6 +545,8 @@ class System:
             self.slow_rhs,
             tuple(sorted(self.parameters, key=lambda s: s.name)),
         )
+        if self.perturbation:  # (a declaration without one keeps its earlier identity)
+            decl += (tuple(sorted((k.name, str(w)) for k, w in self.perturbation.items())),)
         return sha256_text(sp.srepr(decl))
 
     def __repr__(self) -> str:
@@ -700,21 +746,32 @@ class _Core:
         return out
 
     def _frozen_and_moving(self, degree: int) -> tuple[dict, dict]:
-        """Taylor polynomials of H_e (the frozen Hamiltonian) and of the moving map's terms."""
-        frozen = self._taylor(2 * self.system.hamiltonian / self.omega0, degree)
+        """Taylor polynomials of H_e (the frozen Hamiltonian, its perturbation's terms of
+        degree 1 and 2 left out) and of the terms of degree 1 and 2 that are small: those of
+        the perturbation and of the moving map."""
+        s = self.system
+        frozen = self._taylor(2 * s.hamiltonian / self.omega0, degree)
         moving = self._taylor(self._moving_map_terms(), 2) if self.Z else {}
+        if s.perturbation:
+            quad = self._taylor(2 * s.unperturbed(s.hamiltonian) / self.omega0, 2)
+            for k in [k for k in frozen if 1 <= sum(k) <= 2]:
+                small = _lc_add(frozen.pop(k), quad.get(k, {}), -1)
+                moving[k] = _lc_add(moving.get(k, {}), small)
+            for k, v in quad.items():
+                if 1 <= sum(k) <= 2:
+                    frozen[k] = v
         return frozen, {k: v for k, v in moving.items() if v}
 
-    def _cheap_enough(self, degree: int) -> tuple[bool, dict]:
+    def _cheap_enough(self, degree: int) -> tuple[bool, dict, dict]:
         """Whether this mode's ring is small enough (at most MAX_SYMBOLIC_ATOMS variables
         besides the slow derivatives, of which at most one a number: two independent roots
         such as sqrt 10 and 71^(1/4), whose relations the ring does not know, made order 20
-        take 125 s instead of seconds), and the Taylor polynomial of H_e to ``degree``."""
+        take 125 s instead of seconds), and the Taylor polynomials of `_frozen_and_moving`."""
         poly, moving = self._frozen_and_moving(degree)
         exprs = [e for e in _Bases(_atoms(poly) + _atoms(moving, 0)).exprs
                  if not e.free_symbols & set(self.Z.values())]  # fmt: skip
         numbers = sum(1 for e in exprs if not sp.sympify(e).free_symbols)
-        return len(exprs) <= MAX_SYMBOLIC_ATOMS and numbers <= 1, poly
+        return len(exprs) <= MAX_SYMBOLIC_ATOMS and numbers <= 1, poly, moving
 
     def _build(self) -> None:
         from .derived_cache import cached_result
@@ -743,21 +800,19 @@ class _Core:
     def _compute(self) -> CoreData:
         N, K = self.order, self.eps_order
         mode = (self.rationalized, self.substitute)
-        ok, poly = self._cheap_enough(2 * N + 2)
+        ok, poly, moving = self._cheap_enough(2 * N + 2)
         for later in self.MODES[self.MODES.index(mode) + 1 :]:
             if ok:
                 break
             self._setup(*later)  # the long expansion needs more than the short one showed
-            ok, poly = self._cheap_enough(2 * N + 2)
+            ok, poly, moving = self._cheap_enough(2 * N + 2)
         self._check_quadratic(poly)
-        _, moving = self._frozen_and_moving(0)
         bases = self._closed_bases(_atoms(poly) + _atoms(moving, 0))
         self.lattice = bases
         names = tuple(f"a{k}" for k in range(len(bases.exprs)))
         degrees = tuple(self._eps_degree(e) for e in bases.exprs)
-        # a slow derivative of eps order k counts k in the grade: the moving map's terms
-        # (2 Z_1 r, of degree 1 and 2 in Q, P) then start at grade 3/2
-        self.ring = SeriesRing(names, {n: d for n, d in zip(names, degrees, strict=True) if d})
+        weights = self._weights(bases)
+        self.ring = SeriesRing(names, {n: w for n, w in zip(names, weights, strict=True) if w})
         terms = {k: v for k, v in poly.items() if sum(k) > 2}
         for k, v in moving.items():
             terms[k] = {**terms.get(k, {})}
@@ -776,6 +831,34 @@ class _Core:
         else:
             nf = normalize(H, N)
         return CoreData(nf, bases.index_list(), self.rationalized, self.substitute)
+
+    def _map_moves(self) -> bool:
+        moving = set(self.system.adiabatic_states())
+        return bool(self.Z) and any(sp.sympify(e).free_symbols & moving
+                                    for e in (self.q0, self.p0, self.lam, self.beta))  # fmt: skip
+
+    def _weights(self, bases: _Bases) -> list[Fraction]:
+        """Each ring variable's grade weight: a perturbation's power (its weight times the
+        power), a slow derivative's (that of the state it differentiates, plus k for
+        d^k z/dtau^k where the linear map moves: its terms of degree 1 and 2 in Q, P then
+        start above grade 1)."""
+        pert = self.system.perturbation
+        by_sym = {sym: (z, k) for (z, k), sym in self.Z.items()}
+        moves = self._map_moves()
+        out = []
+        for (b, sign), (_, g) in sorted(bases.index.items(), key=lambda kv: kv[1][0]):
+            if b in pert:
+                if sign < 0:
+                    raise SystemDefinitionError(
+                        f"H is not analytic in the perturbation {b.name} (a negative power)"
+                    )
+                out.append(Fraction(int(g.p), int(g.q)) * pert[b])
+            elif b in by_sym:
+                z, k = by_sym[b]
+                out.append(pert.get(z, Fraction(0)) + (k if moves else 0))
+            else:
+                out.append(Fraction(0))
+        return out
 
     # --- slow derivatives (eps_order > 0) ------------------------------------------------------
     def _eps_degree(self, e: sp.Expr) -> int:
