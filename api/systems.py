@@ -69,28 +69,37 @@ def sail_attitude(alpha_deg: float = 45.0, eta: float = 0.9, gravity_gradient: b
                   perturbation=delta_symbol, name="sail_attitude_gg")  # fmt: skip
 
 
-def sail(case=None) -> System:
-    """The paper's sail as one System, without the gravity-gradient torque: the attitude
-    (phi, Phi) fast, the orbit (x, y, vx, vy) and the Sun's longitude lam slow, in the fast
-    time t (`model.full_g` with c2 = 0: the same equations, built through the general path).
-    ``case``: a `lieavg.Case` (default: the paper's sail and orbit); its constants are the
-    parameters' defaults, and alpha, eta stay symbolic in the averaged model.
+def sail(case=None, gravity_gradient: bool = False) -> System:
+    """The paper's sail as one System: the attitude (phi, Phi) fast, the orbit (x, y, vx, vy)
+    and the Sun's longitude lam slow, in the fast time t (`model.full_g`: the same
+    equations, built through the general path). ``case``: a `lieavg.Case` (default: the
+    paper's sail and orbit); its constants are the parameters' defaults, and alpha, eta stay
+    symbolic in the averaged model.
 
-    The gravity gradient moves the attitude's equilibrium off phi = 0 by an amount with no
-    closed form (a root of V'(phi) = delta sin(2 theta - 2 phi)); the sail's own route expands
-    in delta instead (`symbolic.adiabatic`), which a System does not do yet."""
+    With ``gravity_gradient``, H gains -(delta / 2) cos(2 theta - 2 phi) with delta = eps^2 c2
+    / r^3 and theta = atan2(y, x) - lam of the orbit state. The torque moves the attitude's
+    equilibrium off phi = 0 by an amount with no closed form; c2 is the perturbation (weight
+    1, as the sail's own route weighs delta), so the normalization carries that shift. The
+    drift that an eps order > 0 follows is gravity and J2 alone (`model.orbit_drift`, the
+    SRP acceleration, c4 ~ 4e-6 of it, left out), as in `symbolic.adiabatic`."""
     from lieavg.runtime.case import paper
     from lieavg.runtime.experiment import model_parameters
     from lieavg.symbolic import model
-    from lieavg.symbolic.symbols import Phi, delta, phi
+    from lieavg.symbolic.symbols import Phi, c2, delta, eps, phi
 
     case = case if case is not None else paper()
     full = model.full_g()
-    values = model_parameters(case.sail, case.constants(), gravity_gradient=False)
-    H = model.fast_hamiltonian_g().subs(delta, 0)
+    values = model_parameters(case.sail, case.constants(), gravity_gradient=gravity_gradient)
+    H = model.fast_hamiltonian_g()
+    H = H.subs(model.slow_substitution()) if gravity_gradient else H.subs(delta, 0)
     rhs = full.rhs[2:]
     used = set().union(*(e.free_symbols for e in rhs)) | H.free_symbols
     parameters = {s: float(values[s.name]) for s in full.params if s in used}
+    extra: dict = {}
+    if gravity_gradient:
+        extra = {"perturbation": c2, "small": eps,
+                 "drift": tuple(eps * e for e in model.orbit_drift())}  # fmt: skip
     return System(fast=(phi, Phi), hamiltonian=H, slow=full.states[2:], slow_rhs=rhs,
                   parameters=parameters, crossings=full.crossings, guard=full.guard,
-                  period=full.period, name="sail")  # fmt: skip
+                  period=full.period, name="sail_gg" if gravity_gradient else "sail",
+                  **extra)  # fmt: skip

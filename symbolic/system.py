@@ -202,6 +202,8 @@ class System:
         name: an identifier for the generated code (default "system").
         small: the small parameter (one of ``parameters``) at whose zero every slow rate
             vanishes; `averaged` expands in it with ``eps_order`` > 0.
+        drift: the slow rates without their fast part (free of q, p), which an eps order
+            > 0 follows (default: ``slow_rhs``, which must then be free of q, p).
         perturbation: a parameter or slow state whose terms perturb the fast motion (or
             {symbol: grade weight}, weight > 1/2, default 1): the equilibrium and its
             quadratic part are those at 0, and its terms of degree 1 and 2 in the fast
@@ -226,6 +228,7 @@ class System:
         name: str = "system",
         small: sp.Symbol | None = None,
         perturbation: Mapping[sp.Symbol, object] | sp.Symbol | None = None,
+        drift: Sequence[object] | None = None,
     ) -> None:
         fast = tuple(fast)
         if len(fast) != 2:
@@ -279,6 +282,7 @@ class System:
             self._check_symbols("equilibrium", e, set(self.slow) | set(self.parameters))
         self.crossings, self.guard, self.period = tuple(crossings), guard, period
         self.small = self._check_small(small)
+        self.drift = self._check_drift(drift, known)
         self.perturbation = self._check_perturbation(perturbation)
         self._check_equilibrium()
         try:  # the events' declaration, checked now
@@ -303,6 +307,24 @@ class System:
                     f"{z.name} is not slow in {small.name}"
                 )
         return small
+
+    def _check_drift(self, drift: object, known: set) -> tuple[sp.Expr, ...]:
+        """The slow rates that an eps order > 0 follows: the declared ones by default."""
+        if drift is None:
+            return self.slow_rhs
+        rates = tuple(_exact(e) for e in drift)  # type: ignore[union-attr]
+        if len(rates) != len(self.slow):
+            raise SystemDefinitionError(
+                f"drift has {len(rates)} rates for {len(self.slow)} slow states"
+            )
+        for z, e in zip(self.slow, rates, strict=True):
+            self._check_symbols(f"drift of {z.name}", e, known)
+            if e.has(self.q, self.p):
+                raise SystemDefinitionError(
+                    f"drift of {z.name} depends on {self.q.name}, {self.p.name}: the drift is "
+                    "the slow motion without its fast part"
+                )
+        return rates
 
     def _check_perturbation(self, perturbation: object) -> dict[sp.Symbol, Fraction]:
         """{symbol: grade weight}: parameters or slow states whose terms perturb the fast
@@ -339,7 +361,7 @@ class System:
         with those their rates depend on in turn: the ones whose time derivatives an eps
         order > 0 expands in."""
         deps = self.hamiltonian.free_symbols | self.q0.free_symbols | self.p0.free_symbols
-        rate = dict(zip(self.slow, self.slow_rhs, strict=True))
+        rate = dict(zip(self.slow, self.drift, strict=True))
         out: set = set()
         todo = [z for z in self.slow if z in deps]
         while todo:
@@ -497,13 +519,14 @@ class System:
             raise SystemDefinitionError(
                 "eps_order > 0 expands in the small parameter: name it, System(..., small=eps)"
             )
-        rate = dict(zip(self.slow, self.slow_rhs, strict=True))
+        rate = dict(zip(self.slow, self.drift, strict=True))
         for z in self.adiabatic_states():
             if rate[z].has(self.q, self.p):
                 raise SystemDefinitionError(
                     f"eps_order > 0 needs the slow states the fast motion depends on to move on "
                     f"their own: the rate of {z.name} depends on {self.q.name}, {self.p.name} "
-                    "(eps_order=0 averages it, with the action's drift)"
+                    "(declare drift=, the rates without their fast part, or use eps_order=0, "
+                    "which averages it with the action's drift)"
                 )
         return eps_order
 
@@ -722,8 +745,10 @@ class _Core:
         s = self.system
         self.rationalized, self.substitute = rationalized, substitute
         by_name = {p.name: p for p in s.parameters}
+        # a perturbation keeps its symbol: its powers count in the grade
         self.substituted = {by_name[k]: sp.Rational(repr(v)) for k, v in self._values.items()
-                            if k in by_name} if substitute else {}  # fmt: skip
+                            if k in by_name and by_name[k] not in s.perturbation
+                            } if substitute else {}  # fmt: skip
         lam, beta = s._linear
         consts = [sp.simplify(self._subs(e)) for e in (s.omega0, lam, beta)]
         if rationalized:
@@ -786,7 +811,7 @@ class _Core:
         subst = tuple(sorted((k.name, str(v)) for k, v in self.substituted.items()))
         key = (s.identity(), N, subst, self.rationalized)
         if self.eps_order:  # the slow rates too (K = 0 keeps its earlier key)
-            key += (self.eps_order, tuple(map(sp.srepr, s.slow_rhs)))
+            key += (self.eps_order, tuple(map(sp.srepr, s.drift)))
         self.cache_key = key
         data = cached_result("system.core", key, self._compute)
         self._setup(data.rationalized, data.substitute)
@@ -915,7 +940,7 @@ class _Core:
         s = self.system
         if not self.Z:
             return {}
-        rate = {z: self._subs(e) for z, e in zip(s.slow, s.slow_rhs, strict=True)}
+        rate = {z: self._subs(e) for z, e in zip(s.slow, s.drift, strict=True)}
         moving = s.adiabatic_states()
         out = {}
         for z in moving:
@@ -995,15 +1020,22 @@ class Averaged:
         return tuple(p for p in self.system.parameters if p not in self.substituted)
 
     def _in_J(
-        self, series: PoissonSeries, scale: sp.Expr = sp.S.One, derivative: bool = False
+        self,
+        series: PoissonSeries,
+        scale: sp.Expr = sp.S.One,
+        derivative: bool = False,
+        exprs: Sequence[sp.Expr] | None = None,
     ) -> sp.Expr:
-        """A psi-free series in I as a SymPy expression in J (I = 2 J), times ``scale``."""
+        """A psi-free series in I as a SymPy expression in J (I = 2 J), times ``scale``
+        (``exprs``: what stands for each ring variable, default its value)."""
+        exprs = self.var_exprs if exprs is None else exprs
         terms = []
         for (pw, pexp), c in series.normalized().action_coefficients().items():
             k = sp.Rational(pw.numerator, pw.denominator)
-            coeff = sp.Rational(c.numerator, c.denominator) * sp.Mul(
-                *[a**e for a, e in zip(self.var_exprs, pexp, strict=True)]
-            )
+            number = sp.Rational(c.numerator, c.denominator)
+            if self.rationalized:  # an approximation already: 30 digits, not 500
+                number = sp.Float(number, RATIONAL_DIGITS)
+            coeff = number * sp.Mul(*[a**e for a, e in zip(exprs, pexp, strict=True)])
             if derivative:
                 if k == 0:
                     continue
@@ -1023,15 +1055,18 @@ class Averaged:
 
     def averaged_expr(self, expr: object) -> sp.Expr:
         """<f>(J): the fast-motion average at mean action J of f(q, p, slow, parameters)."""
-        f = _exact(expr)
-        key = ("avg", f)
+        return self._averaged_in(_exact(expr), None)
+
+    def _averaged_in(self, f: sp.Expr, exprs: Sequence[sp.Expr] | None) -> sp.Expr:
+        """`averaged_expr` with ``exprs`` standing for the ring variables."""
+        key = ("avg", f, None if exprs is None else tuple(exprs))
         if key not in self._memo:
             s = self.system
             s._check_symbols("the expression", f, set(s.states) | set(s.parameters))
             total = sp.S.Zero
             for rest, series in self._series(self._taylor(f, 2 * self.order)):
                 mean = self.normalization.to_mean(series, self.order).average()
-                total += rest * self._in_J(mean)
+                total += rest * self._in_J(mean, exprs=exprs)
             self._memo[key] = sp.expand(total)
         return self._memo[key]
 
@@ -1123,7 +1158,8 @@ class Averaged:
         )  # type: ignore[return-value]
 
     def _map_series(self, which: int) -> PoissonSeries:
-        """0: z_old as a series in the mean variables; 1: z_new in the old ones."""
+        """0: z_old as a series in the mean variables; 1: z_new in the old ones; 2: the mean
+        action I_new in the old ones, through grade N + 1 (as the normal form)."""
         from .derived_cache import cached_result
 
         key = ("map", which)
@@ -1132,6 +1168,8 @@ class Averaged:
             top = nf.order + Fraction(1, 2)
 
             def compute() -> PoissonSeries:
+                if which == 2:
+                    return nf.to_osculating(self.ring.action(), nf.order + 1)
                 return nf.to_mean(z, top) if which == 0 else nf.to_osculating(z, top)
 
             self._memo[key] = cached_result("system.map", (*self.core.cache_key, which), compute)
@@ -1143,8 +1181,9 @@ class Averaged:
         q0, p0, lam, beta = self._linear_values(pt)
         x, y = q - q0, p - p0
         z_old = complex(lam * (y + beta * x), x / lam)
-        z_new = self._map_series(1).evaluate_z(z_old, self._ring_values(pt))
-        return abs(z_new) ** 2 / 2, cmath.phase(z_new)
+        rv = self._ring_values(pt)
+        z_new = self._map_series(1).evaluate_z(z_old, rv)
+        return self._map_series(2).evaluate_z(z_old, rv).real / 2, cmath.phase(z_new)
 
     def to_osculating(self, J_value: float, psi: float, **values: float) -> tuple[float, float]:
         """(q, p) of the mean action and angle (J, psi)."""
@@ -1160,11 +1199,13 @@ class Averaged:
     # --- the action's drift ------------------------------------------------------------------
     def _moving(self) -> list[int]:
         """The indices of the slow states that the fast motion's map depends on (through its
-        ring variables or the linear map) and that move."""
+        ring variables or the linear map) and whose rates depend on the fast state (one that
+        moves on its own adds nothing: the average of dJ/dz vanishes, the adiabatic theorem;
+        tests/test_system_drift.py checks that by quadrature)."""
         deps = set().union(*(sp.sympify(e).free_symbols for e in
                              (*self.var_exprs, self.q0, self.p0, self.lam, self.beta)))  # fmt: skip
         s = self.system
-        return [j for j, z in enumerate(s.slow) if z in deps and s.slow_rhs[j] != 0]
+        return [j for j, z in enumerate(s.slow) if z in deps and s.slow_rhs[j].has(s.q, s.p)]
 
     def _action_gradient(self, z: sp.Symbol) -> list[tuple[sp.Expr, PoissonSeries]]:
         """dI_new/dz at fixed (q, p), I_new the mean action (times 2) in the old variables, as
@@ -1218,7 +1259,16 @@ class Averaged:
         """dz/dt = <slow_rhs>(J, z), dJ/dt = <dJ/dt>(J, z) (`action_rate_expr`), dpsi/dt =
         omega(J, z)."""
         s = self.system
-        rhs = [self.averaged_expr(e) for e in s.slow_rhs]
+        # the ring variables that depend on the slow states as named intermediates, computed
+        # once per evaluation: the averaged rhs is then a polynomial in them
+        ring, definitions = list(self.var_exprs), []
+        for k, e in enumerate(self.var_exprs):
+            if sp.sympify(e).free_symbols & set(s.slow):
+                ring[k] = sp.Symbol(f"_ring{k}", real=True)
+                definitions.append((ring[k], _doubles(sp.sympify(e))))
+        rhs = [_doubles(self._averaged_in(_exact(e), ring)) for e in s.slow_rhs]
+        nf = self.normalization.normal_form
+        freq = _doubles(self._in_J(nf, self.omega0, derivative=True, exprs=ring))
         k = f"_k{self.eps_order}" if self.eps_order else ""
         return OdeModel(
             name=f"{s.name}_averaged_n{self.order}{k}",
@@ -1228,7 +1278,8 @@ class Averaged:
             time=TIME,
             states=(*s.slow, J, PSI),
             params=self.symbolic_parameters,
-            rhs=(*rhs, self.action_rate_expr, self.frequency_expr),
+            rhs=(*rhs, _doubles(self.action_rate_expr), freq),
+            definitions=tuple(definitions),
             crossings=tuple(
                 c
                 for c in s.crossings
@@ -1249,6 +1300,16 @@ class Averaged:
             f"{len(self.lattice.exprs)}, symbolic parameters "
             f"{[p.name for p in self.symbolic_parameters]}>"
         )
+
+
+def _doubles(expr: sp.Expr) -> sp.Expr:
+    """expr with each rational whose numerator or denominator a double cannot hold exactly
+    (from substituted values: 0.0362 is 181071971339413/5000000000000000, and its eighth
+    power has 120 digits) as a 20-digit float: the generated C reads it as the nearest
+    double, where the emitter would otherwise split it into integers beyond its range."""
+    big = {r: sp.Float(r, 20) for r in expr.atoms(sp.Rational)
+           if max(abs(r.p), r.q) > 2**53}  # fmt: skip
+    return expr.xreplace(big) if big else expr
 
 
 def _d_z(f: PoissonSeries, var: int) -> PoissonSeries:

@@ -49,9 +49,21 @@ def test_the_harmonic_oscillators_drift_in_closed_form(order):
 
 
 def test_a_slow_state_that_moves_on_its_own_leaves_j_invariant():
+    """z' = eps z: <J'> = eps z <dJ/dz> = 0 by the adiabatic theorem, which the averaged model
+    takes as given; checked here by quadrature of dJ/dz (central differences of to_mean)
+    over the torus, against the size of dJ/dz itself."""
     S = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + z * (1 - sp.cos(q)), slow=(z,),
                       slow_rhs=(eps * z,), parameters={eps: 1e-3}, name="drifting")  # fmt: skip
-    assert S.averaged(8).action_rate_expr == 0
+    A = S.averaged(8)
+    assert A.action_rate_expr == 0 and A.model.rhs[1] == 0
+    for J_value, z_value in ((0.1, 1.0), (0.05, 2.0)):
+        psi = 2 * np.pi * np.arange(256) / 256
+        qq, pp = A.osculating_on_torus(J_value, psi, S.resolve({"z": z_value}))
+        h = 1e-5
+        dJ = np.array([(A.to_mean(a, b, z=z_value + h)[0] - A.to_mean(a, b, z=z_value - h)[0])
+                       / (2 * h) for a, b in zip(qq, pp, strict=True)])  # fmt: skip
+        # the central difference's error (h^2, ~1e-10) and the order-8 truncation
+        assert abs(dJ.mean()) < 1e-8 * np.max(np.abs(dJ))
 
 
 def _drift_by_quadrature(A, J_value: float, z_value: float, eps_value: float):

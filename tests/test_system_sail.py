@@ -68,3 +68,33 @@ def test_the_slowly_varying_gravity_gradient_normal_form(order, eps_order):
     ref = averaged.normal_form(order, gg=True, eps_order=eps_order)
     ref = ref.xreplace({s: names[s.name] for s in ref.free_symbols if s.name in names})
     assert _same(mine, ref)
+
+
+def test_the_sail_with_the_gravity_gradient_as_one_system_reproduces_the_sails_runs():
+    """lieavg.systems.sail(case, gravity_gradient=True) through the general path against the
+    sail's own models. The full model is the same equations, bit for bit. The averaged one
+    (order 4: fast time, DOP853 at 1e-14, global error ~1e4 tol on averaged systems,
+    docs/runtime.md) against the sail's averaged_n4_gg (slow time, Taylor at 1e-12: ~steps x
+    tol) agrees to the sum of the two, 1e-9; its mean action is the sail's to rounding (the
+    same normalization and I-map, 1e-14)."""
+    from lieavg.runtime import api
+    from lieavg.runtime import experiment as xp
+    from lieavg.runtime.case import paper
+
+    case = paper()
+    S = lieavg.systems.sail(case, gravity_gradient=True)
+    assert S.perturbation and S.small is not None
+    p = case.sail
+    phi0, years = 0.3 * p.alpha, 0.004
+    start = dict(zip(("phi", "Phi", "x", "y", "vx", "vy", "lam"),
+                     xp.full_initial_state(p, phi0, case=case), strict=True))  # fmt: skip
+    t_end = years * xp.year_fast(case.constants())
+    mine = S.simulate("full", initial=start, t_end=t_end, tol=1e-12)
+    ref = api.simulate(case, "full", phi0=phi0, years=years, tol=1e-12, integrator="dop853")
+    assert mine.final_state == ref.final_state
+    assert len(mine.records["sigma"]) == ref.crossings
+    mean = S.simulate("averaged", order=4, initial=start, t_end=t_end, tol=1e-14)
+    ref = api.simulate(case, "averaged", phi0=phi0, years=years, tol=1e-12, order=4, gg=True)
+    assert mean.final_state["J"] == pytest.approx(ref.J, rel=1e-14)
+    for k, v in ref.final_state.items():
+        assert mean.final_state[k] == pytest.approx(v, abs=1e-9)
