@@ -39,6 +39,16 @@ class Task:
     def alpha_deg(self) -> float:
         return self.case.alpha_deg
 
+    @property
+    def model_key(self):
+        """The `registry.ModelKey` of this task's model, the one identity its integrator,
+        sources and caches are found by (the averaged model's averaging order defaults to 1)."""
+        from lieavg.symbolic.registry import model_key
+
+        if self.model == "averaged":
+            return model_key("averaged", self.order or 1, self.averaged_gg, self.eps_order)
+        return model_key(self.model)
+
     def as_dict(self) -> dict:
         d = asdict(self)
         d["case"] = self.case.to_dict()

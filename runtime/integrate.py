@@ -88,13 +88,15 @@ class Integrator:
 
 @cache
 def integrator(
-    model_name: str, averaging_order: int | None = None, gg: bool = False, eps_order: int = 0
+    model_name, averaging_order: int | None = None, gg: bool = False, eps_order: int = 0
 ) -> Integrator:
-    """The compiled integrator of a named model (built once per process, cached on disk);
-    ``averaging_order``: the averaged model's, ``eps_order`` its slow-rate order."""
-    from lieavg.symbolic.registry import model_key, model_object
+    """The compiled integrator of a named model (built once per process, cached on disk):
+    ``model_name`` a `registry.ModelKey`, or a kind with ``averaging_order`` (the averaged
+    model's), ``gg`` and ``eps_order`` (its slow-rate order)."""
+    from lieavg.symbolic.registry import ModelKey, model_key, model_object
 
-    key = model_key(model_name, averaging_order, gg, eps_order)
+    key = (model_name if isinstance(model_name, ModelKey)
+           else model_key(model_name, averaging_order, gg, eps_order))  # fmt: skip
     try:
         return Integrator(source_of(key))
     except ccompile.CompilerError as exc:

@@ -87,7 +87,7 @@ def mean_action_drift(task, records: np.ndarray, pars: dict) -> dict:
 
 def with_mean_action_drift(task, summary: dict, arrays: dict) -> tuple[dict, dict]:
     """A full run's summary with J_mean_drift and its companions added (simulate's)."""
-    if model_key_of(task).full:
+    if task.model_key.full:
         pars = prepare(task)["pars"]
         summary = summary | {"eps_order": task.eps_order}
         summary |= mean_action_drift(task, arrays["records"], pars)
@@ -122,32 +122,21 @@ def resolve_integrator(choice: str, model: str, batch: bool) -> str:
     return "dop853"
 
 
-def model_key_of(task):
-    """The `registry.ModelKey` of a task's model (the averaged model's averaging order
-    defaults to 1)."""
-    from lieavg.symbolic.registry import model_key
-
-    if task.model == "averaged":
-        return model_key("averaged", task.order or 1, task.averaged_gg, task.eps_order)
-    return model_key(task.model)
-
-
 def _integrator(kind: str, key):
     from lieavg.runtime import ccompile
 
     ccompile.refuse_an_untrusted_cache()  # before the model's derivation, not after it
-    args = (key.kind, key.averaging_order, key.gg, key.eps_order)
     if kind == "taylor":
         from lieavg.runtime.taylor import taylor_integrator
 
-        return taylor_integrator(*args)
-    return integrator(*args)
+        return taylor_integrator(key)
+    return integrator(key)
 
 
 def integrator_for(task, batch: bool):
     """(kind, compiled integrator) that runs ``task`` alone (batch=False) or in an ensemble."""
     kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch)
-    return kind, _integrator(kind, model_key_of(task))
+    return kind, _integrator(kind, task.model_key)
 
 
 def prepare(task) -> dict:
@@ -155,7 +144,7 @@ def prepare(task) -> dict:
     p = task.case.sail
     c = constants(p)
     pars = xp.model_parameters(p, c, gravity_gradient=task.gravity_gradient)
-    if model_key_of(task).full:
+    if task.model_key.full:
         y0 = xp.full_initial_state(p, task.phi0, case=task.case)
         return {"p": p, "y0": y0, "pars": pars, "t1": task.years * xp.year_fast(c),
                 "time_unit": c.time_unit_s}  # fmt: skip
@@ -179,7 +168,7 @@ def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
     first = tasks[0]
     if any(getattr(t, k) != getattr(first, k) for t in tasks for k in BATCH_KEYS):
         raise ValueError("a batch must share model, case, span, tolerance and order")
-    integ = _integrator("taylor", model_key_of(first))
+    integ = _integrator("taylor", first.model_key)
     preps = [prepare(t) for t in tasks]
     y0s = np.array([pr["y0"] for pr in preps])
     pm = np.array([integ.params_vector(pr["pars"]) for pr in preps])
@@ -214,7 +203,7 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
         "integrator": kind,
         "wall_s": wall,
     }
-    if model_key_of(task).full:
+    if task.model_key.full:
         nq = len(traj.quad_names)
         sigma_a_u = rec[:, 1 + ns + nq + traj.quad_names.index("a_u")] if len(rec) else []
         summary |= {

@@ -368,7 +368,7 @@ def _longest_first(est: np.ndarray, threads: int) -> list[np.ndarray]:
 
 @cache
 def taylor_integrator(
-    model_name: str,
+    model_name,
     averaging_order: int | None = None,
     gg: bool = False,
     eps_order: int = 0,
@@ -377,13 +377,15 @@ def taylor_integrator(
     lanes: int | None = None,
 ) -> TaylorIntegrator:
     """The compiled Taylor integrator of a named model (built once per process, cached on
-    disk). ``averaging_order`` is the averaged model's (the Taylor order comes from the
+    disk): ``model_name`` a `registry.ModelKey`, or a kind with the key's fields.
+    ``averaging_order`` is the averaged model's (the Taylor order comes from the
     tolerance, or a run's ``taylor_order``); ``lanes`` those of the batch kernel (default:
     `default_lanes`)."""
     from lieavg.runtime.source_cache import source_of
-    from lieavg.symbolic.registry import model_key
+    from lieavg.symbolic.registry import ModelKey, model_key
 
-    key = model_key(model_name, averaging_order, gg, eps_order)
+    key = (model_name if isinstance(model_name, ModelKey)
+           else model_key(model_name, averaging_order, gg, eps_order))  # fmt: skip
     lanes = default_lanes(key) if lanes is None else lanes
     # the SymPy emission takes seconds (tens for the gravity-gradient averaged models): cached
     return _integrator_from(lambda kind, build: source_of(key, kind, build), key, real, lanes)

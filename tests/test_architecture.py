@@ -163,3 +163,21 @@ def test_one_cache_identity():
     for name in ("source_cache", "rundir"):
         assert "identity(" in mods[name] and "code_hash" not in mods[name], name
     assert "identity(name, args" in mods["derived_cache"]
+
+
+def test_a_tasks_model_key_is_composed_once_and_carried():
+    """A run's model identity is `ensemble.Task.model_key`: composed in one place from the
+    task the API or CLI built, and handed whole to the integrators (which find their sources
+    and caches by it); the simulation layer composes none of its own."""
+    mods = {name: p.read_text() for name, p in _modules().items()}
+    composing = sorted(n.split(".")[-1] for n, text in mods.items() if "model_key(" in text)
+    # registry defines it; ensemble composes a task's; integrate, taylor and export take a
+    # kind and its fields from a caller that has no task (their public name-based forms)
+    assert composing == ["ensemble", "export", "integrate", "registry", "taylor"]
+    sim = next(text for n, text in mods.items() if n.endswith("runtime.simulate"))
+    assert "integrator(key)" in sim and "taylor_integrator(key)" in sim
+    from lieavg.runtime.api import make_task
+    from lieavg.symbolic.registry import ModelKey
+
+    task = make_task(None, "averaged", order=4, j=0, gg=True, eps_order=1)
+    assert task.model_key == ModelKey("averaged", 4, True, 1)
