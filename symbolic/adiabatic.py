@@ -49,11 +49,14 @@ def slow_ring(eps_order: int, delta_weight: object = 1) -> SeriesRing:
     w = base.weights[base.params.index("delta")]
     names = derivative_params(eps_order)
     weights = {"delta": w} | {n: w for n in names if n.startswith("d")}
-    return SeriesRing(GG_PARAMS + names, weights)
+    # a ring that keeps no term above eps order K: products never form one
+    return SeriesRing(GG_PARAMS + names, weights, {n: int(n[1:]) for n in names}, eps_order)
 
 
 def eps_degrees(ring: SeriesRing) -> tuple[int, ...]:
     """The eps order of each ring parameter (k for d_k and t_k, 0 otherwise)."""
+    if ring.eps_max is not None:
+        return ring.eps_degrees
     return tuple(int(p[1:]) if p[0] in "dt" and p[1:].isdigit() else 0 for p in ring.params)
 
 
@@ -61,7 +64,14 @@ def truncate_eps(
     f: PoissonSeries, eps_order: int, degrees: tuple[int, ...] | None = None
 ) -> PoissonSeries:
     """f without the monomials of eps order above ``eps_order`` (``degrees``: each ring
-    parameter's eps order; default `eps_degrees`)."""
+    parameter's eps order; default `eps_degrees`). A ring with eps orders holds them in its
+    keys: the components above are dropped whole."""
+    R = f.ring
+    if R.eps_max is not None:
+        if eps_order >= R.eps_max:
+            return f
+        return PoissonSeries(R, {g: c for g, c in f.comps.items() if g % R.M <= eps_order},
+                             f.shift)  # fmt: skip
     deg = eps_degrees(f.ring) if degrees is None else degrees
     if not any(deg):
         return f
@@ -96,17 +106,38 @@ def time_derivative(
     R = f.ring
     regroup = images is not None
     images = _parameter_images(R, eps_order) if images is None else images
+    shift = _key_shift(R, images) if R.eps_max is not None else None
+    top = min(eps_order, R.eps_max) if R.eps_max is not None else eps_order
     out: dict[int, tuple[flint.fmpq_mpoly, flint.fmpq_mpoly]] = {}
     for g, (re, im) in f.comps.items():
+        if shift is not None and g % R.M + 1 > top:
+            continue  # D raises the eps order by one: above the order kept
         acc_r, acc_i = re - re, im - im
         for var, image in images:
             acc_r = acc_r + re.derivative(var) * image
             acc_i = acc_i + im.derivative(var) * image
-        out[g] = (acc_r, acc_i)
+        out[g if shift is None else g + shift] = (acc_r, acc_i)
     D = PoissonSeries(R, out, f.shift)
+    if shift is not None:
+        return D
     if regroup:
         D = R.from_dict({e: (r, i) for e, r, i in D.terms()}, f.shift)
     return truncate_eps(D, eps_order, degrees)
+
+
+def _key_shift(R: SeriesRing, images: Images) -> int | None:
+    """The change of key that D makes, where every image changes a parameter's key by the
+    same amount (one eps order, and the same grade); None where not."""
+    shifts = set()
+    for var, image in images:
+        before = [0] * (2 + len(R.params))
+        before[var] = 1
+        for e in image.to_dict():
+            shifts.add(R.key(tuple(int(x) for x in e)) - R.key(tuple(before)))
+    if len(shifts) != 1:
+        return None
+    shift = shifts.pop()
+    return shift if shift % R.M == 1 else None
 
 
 def _parameter_images(R: SeriesRing, eps_order: int) -> list[tuple[int, flint.fmpq_mpoly]]:

@@ -81,7 +81,10 @@ def encode(value):
     if isinstance(value, dict):
         return {"t": "dict", "v": [[encode(k), encode(v)] for k, v in value.items()]}
     if isinstance(value, SeriesRing):
-        return {"t": "ring", "params": list(value.params), "weights": encode(value.weights)}
+        out = {"t": "ring", "params": list(value.params), "weights": encode(value.weights)}
+        if value.eps_max is not None:  # (a ring without eps orders keeps its earlier form)
+            out |= {"eps_degrees": list(value.eps_degrees), "eps_max": value.eps_max}
+        return out
     if isinstance(value, PoissonSeries):
         return {"t": "series", "ring": encode(value.ring), "shift": value.shift,
                 "comps": [[g, _poly_terms(re), _poly_terms(im)]
@@ -148,7 +151,11 @@ def decode(obj):
         from .series import SeriesRing
 
         params = tuple(obj["params"])
-        return SeriesRing(params, dict(zip(params, decode(obj["weights"]), strict=True)))
+        weights = dict(zip(params, decode(obj["weights"]), strict=True))
+        if "eps_max" not in obj:
+            return SeriesRing(params, weights)
+        degrees = dict(zip(params, obj["eps_degrees"], strict=True))
+        return SeriesRing(params, weights, degrees, obj["eps_max"])
     if t == "series":
         import flint
 

@@ -76,10 +76,19 @@ def _frac(x: object) -> Fraction:
 
 
 class SeriesRing:
-    """The algebra of Poisson series with given parameter names and grade weights."""
+    """The algebra of Poisson series with given parameter names and grade weights.
+
+    With ``eps_degrees`` (each parameter's order in a small parameter eps) and ``eps_max`` K,
+    the ring keeps no term above eps order K: its components are split by eps order as well as
+    by grade, so a product or bracket multiplies only the pairs of components whose eps orders
+    sum to at most K, and never forms a term that would be dropped."""
 
     def __init__(
-        self, params: Sequence[str] = (), weights: Mapping[str, object] | None = None
+        self,
+        params: Sequence[str] = (),
+        weights: Mapping[str, object] | None = None,
+        eps_degrees: Mapping[str, int] | None = None,
+        eps_max: int | None = None,
     ) -> None:
         params = tuple(params)
         for p in params:
@@ -96,23 +105,44 @@ class SeriesRing:
         if any(w < 0 for w in self.weights):
             raise ValueError("parameter weights must be >= 0")
         self.ctx = flint.fmpq_mpoly_ctx.get(RESERVED + params, "lex")
-        # Components are keyed by the integer grade * L (Fraction keys hash slowly).
+        degrees = dict(eps_degrees or {})
+        if set(degrees) - set(params) or any(int(d) < 0 for d in degrees.values()):
+            raise ValueError(f"eps degrees {degrees}: non-negative, for parameters {params}")
+        self.eps_degrees = tuple(int(degrees.get(p, 0)) for p in params)
+        if any(self.eps_degrees) and (eps_max is None or eps_max < 0):
+            raise ValueError("eps degrees need the eps order kept, eps_max >= 0")
+        self.eps_max = int(eps_max) if any(self.eps_degrees) else None
+        # Components are keyed by the integer grade * L (Fraction keys hash slowly), times M
+        # plus the eps order (M = K + 1; M = 1 without eps degrees).
         self.L = math.lcm(2, *[w.denominator for w in self.weights])
         self._wL = tuple(int(w * self.L) for w in self.weights)
+        self.M = self.eps_max + 1 if self.eps_max is not None else 1
 
     def __eq__(self, other: object) -> bool:
         return (
             isinstance(other, SeriesRing)
             and self.params == other.params
             and self.weights == other.weights
+            and self.eps_degrees == other.eps_degrees
+            and self.eps_max == other.eps_max
         )
 
     def __hash__(self) -> int:
-        return hash((self.params, self.weights))
+        return hash((self.params, self.weights, self.eps_degrees, self.eps_max))
 
     def __repr__(self) -> str:
         w = dict(zip(self.params, map(str, self.weights), strict=True))
-        return f"SeriesRing(params={self.params}, weights={w})"
+        eps = ""
+        if self.eps_max is not None:
+            d = {p: k for p, k in zip(self.params, self.eps_degrees, strict=True) if k}
+            eps = f", eps_degrees={d}, eps_max={self.eps_max}"
+        return f"SeriesRing(params={self.params}, weights={w}{eps})"
+
+    def eps_order(self, exps: Sequence[int]) -> int:
+        """The eps order of a monomial (0 without eps degrees)."""
+        if self.M == 1:
+            return 0
+        return sum(d * e for d, e in zip(self.eps_degrees, exps[2:], strict=True) if d)
 
     def grade(self, exps: Sequence[int], shift: int = 0) -> Fraction:
         g = Fraction(exps[0] + exps[1], 2) - shift
@@ -122,19 +152,30 @@ class SeriesRing:
         return g
 
     def key(self, exps: Sequence[int], shift: int = 0) -> int:
-        """grade * L of a monomial, an integer."""
+        """(grade * L) * M + eps order of a monomial, an integer."""
         k = (exps[0] + exps[1]) * (self.L // 2) - shift * self.L
         for w, e in zip(self._wL, exps[2:], strict=True):
             if e:
                 k += w * e
-        return k
+        return k * self.M + self.eps_order(exps) if self.M > 1 else k
 
     def key_floor(self, grade: object) -> int:
         """The largest key whose grade is <= grade."""
-        return math.floor(_frac(grade) * self.L)
+        return math.floor(_frac(grade) * self.L) * self.M + self.M - 1
 
     def grade_of_key(self, key: int) -> Fraction:
-        return Fraction(key, self.L)
+        return Fraction(key // self.M, self.L)
+
+    def action_key(self) -> int:
+        """The key of I = z zb."""
+        return self.L * self.M
+
+    def joined(self, k1: int, k2: int, lowered: int = 0) -> int | None:
+        """The key of a product of components k1, k2 (its grade lowered by ``lowered`` * the
+        grade of I, as a bracket's is), or None where its eps order exceeds the ring's."""
+        if self.M > 1 and k1 % self.M + k2 % self.M > self.eps_max:  # type: ignore[operator]
+            return None
+        return k1 + k2 - lowered * self.L * self.M
 
     # --- constructors ------------------------------------------------------------------------
     def zero(self) -> PoissonSeries:
@@ -149,6 +190,8 @@ class SeriesRing:
             exps = tuple(int(e) for e in exps)
             if len(exps) != n or min(exps) < 0:
                 raise ValueError(f"bad exponent tuple {exps}: need {n} non-negative integers")
+            if self.M > 1 and self.eps_order(exps) > self.eps_max:  # type: ignore[operator]
+                continue  # above the eps order this ring keeps
             re, im = c if isinstance(c, tuple) else (c, 0)
             re, im = _fmpq(re), _fmpq(im)
             slot = by_grade.setdefault(self.key(exps, shift), ({}, {}))
@@ -286,7 +329,7 @@ class PoissonSeries:
             raise ValueError("can only raise the shift")
         if k == self.shift:
             return self
-        f = self.ring.action().comps[self.ring.L][0] ** (k - self.shift)
+        f = self.ring.action().comps[self.ring.action_key()][0] ** (k - self.shift)
         return PoissonSeries(self.ring, {g: (c[0] * f, c[1] * f) for g, c in self.comps.items()}, k)
 
     def __add__(self, other: PoissonSeries) -> PoissonSeries:
@@ -327,10 +370,11 @@ class PoissonSeries:
         self._check(other)
         mg = None if max_grade is None else self.ring.key_floor(max_grade)
         out: dict[int, _Pair] = {}
+        R = self.ring
         for g1, c1 in self.comps.items():
             for g2, c2 in other.comps.items():
-                g = g1 + g2
-                if mg is not None and g > mg:
+                g = g1 + g2 if R.M == 1 else R.joined(g1, g2)
+                if g is None or (mg is not None and g > mg):
                     continue
                 p = _cmul(c1, c2)
                 out[g] = _cadd(out[g], p) if g in out else p
@@ -349,15 +393,22 @@ class PoissonSeries:
         g = _frac(grade) * self.ring.L
         if g.denominator != 1:
             return self.ring.zero()
+        M = self.ring.M
         g = int(g)
-        return PoissonSeries(self.ring, {g: self.comps[g]} if g in self.comps else {}, self.shift)
+        if M == 1:
+            return PoissonSeries(self.ring, {g: self.comps[g]} if g in self.comps else {},
+                                 self.shift)  # fmt: skip
+        return PoissonSeries(self.ring, {k: c for k, c in self.comps.items() if k // M == g},
+                             self.shift)  # fmt: skip
 
     def is_zero(self) -> bool:
         return not self.comps
 
     @property
     def grades(self) -> list[Fraction]:
-        return [self.ring.grade_of_key(k) for k in sorted(self.comps)]
+        if self.ring.M == 1:
+            return [self.ring.grade_of_key(k) for k in sorted(self.comps)]
+        return sorted({self.ring.grade_of_key(k) for k in self.comps})
 
     def min_grade(self) -> Fraction | None:
         return self.ring.grade_of_key(min(self.comps)) if self.comps else None
@@ -379,10 +430,18 @@ class PoissonSeries:
 
     # --- terms --------------------------------------------------------------------------------
     def terms(self) -> Iterator[tuple[tuple[int, ...], Fraction, Fraction]]:
-        """(exponents (a, b, *params), real, imag) of every monomial, the I^-shift not applied."""
+        """(exponents (a, b, *params), real, imag) of every monomial, the I^-shift not applied;
+        by grade, then by exponents (the eps slices of a grade merged)."""
+        M = self.ring.M
+        groups: dict[int, list[_Pair]] = {}
         for g in sorted(self.comps):
-            r, i = self.comps[g]
-            dr, di = r.to_dict(), i.to_dict()
+            groups.setdefault(g // M, []).append(self.comps[g])
+        for pairs in groups.values():
+            dr: dict = {}
+            di: dict = {}
+            for r, i in pairs:
+                dr.update(r.to_dict())
+                di.update(i.to_dict())
             for e in sorted(set(dr) | set(di)):
                 yield tuple(int(x) for x in e), _frac(dr.get(e, 0)), _frac(di.get(e, 0))
 
@@ -447,19 +506,20 @@ class PoissonSeries:
         """{self, other} = self_psi other_I - self_I other_psi, truncated at max_grade."""
         self._check(other)
         mg = None if max_grade is None else self.ring.key_floor(max_grade)
-        L = self.ring.L
+        R = self.ring
+        L = R.L
         k, l = self.shift, other.shift
         # Derivatives of the second argument are reused for every component of the first.
         dz2 = {g: _deriv(c, 0) for g, c in other.comps.items()}
         dzb2 = {g: _deriv(c, 1) for g, c in other.comps.items()}
         rot2 = {g: _rot(c) for g, c in other.comps.items()} if k else {}
-        act = self.ring.action().comps[L][0]
+        act = R.action().comps[R.action_key()][0]
         out: dict[int, _Pair] = {}
         for g1, c1 in self.comps.items():
             dz1 = dzb1 = rot1 = None
             for g2, c2 in other.comps.items():
-                g = g1 + g2 - L
-                if mg is not None and g > mg:
+                g = g1 + g2 - L if R.M == 1 else R.joined(g1, g2, lowered=1)
+                if g is None or (mg is not None and g > mg):
                     continue
                 if dz1 is None:
                     dz1, dzb1 = _deriv(c1, 0), _deriv(c1, 1)

@@ -837,7 +837,9 @@ class _Core:
         names = tuple(f"a{k}" for k in range(len(bases.exprs)))
         degrees = tuple(self._eps_degree(e) for e in bases.exprs)
         weights = self._weights(bases)
-        self.ring = SeriesRing(names, {n: w for n, w in zip(names, weights, strict=True) if w})
+        eps = {n: d for n, d in zip(names, degrees, strict=True) if d}
+        self.ring = SeriesRing(names, {n: w for n, w in zip(names, weights, strict=True) if w},
+                               eps, K if eps else None)  # fmt: skip
         terms = {k: v for k, v in poly.items() if sum(k) > 2}
         for k, v in moving.items():
             terms[k] = {**terms.get(k, {})}
