@@ -218,3 +218,46 @@ def test_eq28a_expansion_of_K0():
         for j in range(2, 7)
     )  # fmt: skip
     assert _exactly_zero(mine - eq28a)
+
+
+# --- a ring that keeps eps orders only up to K ---------------------------------------------------
+# d carries grade 1 and eps order 0, e grade 0 and eps order 1, f grade 1/2 and eps order 2
+PLAIN = SeriesRing(["d", "e", "f"], {"d": 1, "f": Fraction(1, 2)})
+EPS_K = 2
+EPS_RING = SeriesRing(["d", "e", "f"], {"d": 1, "f": Fraction(1, 2)}, {"e": 1, "f": 2}, EPS_K)
+
+
+def _eps_pair(max_ab: int, min_ab: int = 0, max_terms: int = 6):
+    exps = st.tuples(st.integers(0, max_ab), st.integers(0, max_ab), st.integers(0, 1),
+                     st.integers(0, 3), st.integers(0, 1)).filter(
+        lambda e: e[0] + e[1] >= min_ab)  # fmt: skip
+    return st.dictionaries(exps, coef, max_size=max_terms)
+
+
+def _kept(terms: dict) -> dict:
+    return {e: c for e, c in terms.items() if e[3] + 2 * e[4] <= EPS_K}
+
+
+def _same(plain: PoissonSeries, eps: PoissonSeries) -> bool:
+    """The eps ring's series is the plain one's without the terms above eps order K."""
+    want = {e: (r, i) for e, r, i in plain.terms() if e[3] + 2 * e[4] <= EPS_K}
+    got = {e: (r, i) for e, r, i in eps.terms()}
+    return want == got
+
+
+@settings(max_examples=60, deadline=None)
+@given(_eps_pair(4), _eps_pair(4), _eps_pair(5, min_ab=3, max_terms=3))
+def test_an_eps_ring_forms_no_term_above_its_order_and_drops_nothing_below(a, b, w):
+    """Products, brackets and Lie transforms in the eps ring equal those in the plain ring
+    truncated at eps order K afterwards: truncating while multiplying is exact."""
+    pa, pb, pw = (PLAIN.from_dict(x) for x in (a, b, w))
+    ea, eb, ew = (EPS_RING.from_dict(_kept(x)) for x in (a, b, w))
+    assert _same(pa, ea)
+    assert _same(pa.mul(pb), ea.mul(eb))
+    assert _same(pa.mul(pb, G), ea.mul(eb, G))
+    assert _same(pa.bracket(pb, G), ea.bracket(eb, G))
+    assert _same(pa.exp_lie(pw, G), ea.exp_lie(ew, G))
+    assert _same(pa.with_shift(1).bracket(pb, G), ea.with_shift(1).bracket(eb, G))
+    assert ea.grades == sorted(set(ea.grades))
+    for g in ea.grades:
+        assert _same(pa.part(g), ea.part(g))
