@@ -470,16 +470,16 @@ def model_description(
             "ModelExchange",
             modelIdentifier=identifier,
             needsCompletedIntegratorStep="true",
-            canGetAndSetFMUState="false",
-            canSerializeFMUState="false",
+            canGetAndSetFMUState="true",
+            canSerializeFMUState="true",
         )
         ET.SubElement(
             root,
             "CoSimulation",
             modelIdentifier=identifier,
             canHandleVariableCommunicationStepSize="true",
-            canGetAndSetFMUState="false",
-            canSerializeFMUState="false",
+            canGetAndSetFMUState="true",
+            canSerializeFMUState="true",
             hasEventMode="false",
             mightReturnEarlyFromDoStep="true",
         )
@@ -487,9 +487,10 @@ def model_description(
         root = ET.Element(
             "fmiModelDescription", {**common, "guid": token, "numberOfEventIndicators": str(n_ind)}
         )
+        state = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
         for kind, extra in (
-            ("ModelExchange", {}),
-            ("CoSimulation", {"canHandleVariableCommunicationStepSize": "true"}),
+            ("ModelExchange", state),
+            ("CoSimulation", {"canHandleVariableCommunicationStepSize": "true", **state}),
         ):
             el = ET.SubElement(root, kind, modelIdentifier=identifier, **extra)
             ET.SubElement(ET.SubElement(el, "SourceFiles"), "File", name=GLUE)

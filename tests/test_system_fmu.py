@@ -193,3 +193,63 @@ def test_a_bad_fmu_export_is_refused_and_writes_nothing(tmp_path):
         S.export(format="fmu", out=other, initial=START)
     assert sorted(f.name for f in tmp_path.iterdir()) == ["mine.fmu"]
     assert other.read_text() == "not an export"
+
+
+def _slave(folder, fmi: int):
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    md = read_model_description(str(folder))
+    kw = {"unzipDirectory": str(folder), "modelIdentifier": md.coSimulation.modelIdentifier,
+          "instanceName": "rollback"}  # fmt: skip
+    if fmi == 3:
+        fmu = FMU3Slave(guid=md.guid, **kw)  # FMPy keeps the instantiation token as guid
+        fmu.instantiate()
+        fmu.enterInitializationMode()
+    else:
+        fmu = FMU2Slave(guid=md.guid, **kw)
+        fmu.instantiate()
+        fmu.setupExperiment()
+        fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    vrs = [v.valueReference for v in md.modelVariables if v.name in STATES]
+    counter = next(v.valueReference for v in md.modelVariables if v.name == "n_up")
+    if fmi == 3:
+        return fmu, lambda: [*fmu.getFloat64(vrs), *fmu.getInt32([counter])]
+    return fmu, lambda: [*fmu.getReal(vrs), *fmu.getInteger([counter])]
+
+
+@pytest.mark.parametrize("fmi", [3, 2])
+def test_a_get_set_state_rollback_reproduces_the_run_bit_for_bit(tmp_path, fmi):
+    """Steps to t1, the state saved, on to t2; back to t1 (directly, and through its
+    serialized bytes): the same steps reach the same state, the crossing counter included,
+    bit for bit."""
+    S = driven_pendulum()
+    _, folder = _built(tmp_path, S, fmi)
+    fmu, read = _slave(folder, fmi)
+    get, put = ((fmu.getFMUState, fmu.setFMUState) if fmi == 3
+                else (fmu.getFMUstate, fmu.setFMUstate))  # fmt: skip
+    ser, deser, free = ((fmu.serializeFMUState, fmu.deserializeFMUState, fmu.freeFMUState)
+                        if fmi == 3 else (fmu.serializeFMUstate, fmu.deSerializeFMUstate,
+                                          fmu.freeFMUstate))  # fmt: skip
+    t, h = 0.0, 1.7
+    for _ in range(5):
+        fmu.doStep(t, h)
+        t += h
+    saved, t1 = get(), t
+    runs = []
+    for restore in (None, "state", "bytes"):
+        if restore == "state":
+            put(saved)
+        elif restore == "bytes":
+            put(deser(ser(saved)))
+        t = t1
+        for _ in range(7):
+            fmu.doStep(t, h)
+            t += h
+        runs.append(read())
+    assert runs[0] == runs[1] == runs[2]
+    assert runs[0][-1] >= 2  # crossings counted after the save are counted again
+    free(saved)
+    fmu.terminate()
+    fmu.freeInstance()
