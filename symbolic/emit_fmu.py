@@ -25,6 +25,8 @@ import uuid
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+import sympy as sp
+
 from . import __version__
 from .codegen_common import cse_program
 from .emit_c import CPrinter, render
@@ -353,6 +355,65 @@ def constants_c(names: dict[str, str]) -> list[str]:
     return lines
 
 
+def _sail_outputs(model: OdeModel, rhs: tuple[sp.Expr, ...]) -> dict[str, sp.Expr]:
+    """The sail's SI outputs as expressions in the state, with L, T (T_s), c3 and the
+    model-to-slow time scale as symbols (what `update_values` computes in C)."""
+    from .symbols import vx, vy, x, y
+
+    L, T, c3, scale = _GLUE_SYMBOLS
+    r = sp.sqrt(x**2 + y**2)
+    hh = x * vy - y * vx
+    ex, ey = vy * hh - x / r, -vx * hh - y / r
+    i = model.states.index
+    acc = [rhs[i(v)] / scale + q / r**3 + c3 * q / r**5 for q, v in ((x, vx), (y, vy))]
+    return {"r_x_m": x * L, "r_y_m": y * L, "v_x_mps": vx * L / T, "v_y_mps": vy * L / T,
+            "a_m": L / (2 / r - vx**2 - vy**2), "e": sp.sqrt(ex**2 + ey**2),
+            "gamma": sp.atan2(ey, ex), "a_srp_x_mps2": acc[0] * L / T**2,
+            "a_srp_y_mps2": acc[1] * L / T**2}  # fmt: skip
+
+
+# the glue's own quantities in the sail's output expressions: L, T_s, c3 and d(model time)/d tau
+_GLUE_SYMBOLS = sp.symbols("_glue_L _glue_T _glue_c3 _glue_scale", positive=True)
+
+
+def gradient_rows(model: OdeModel, table: list[Variable], sail: bool) -> dict:
+    """The rows of d(unknown)/d(state) the FMU's directional derivatives read: the states'
+    derivatives (the generated Jacobian over the time unit), the states as outputs (one), and
+    the other outputs, each differentiated symbolically here (per region for a piecewise
+    model). Returns the template's context: ``row_vrs`` and C ``rows`` per region."""
+    vr = {v.name: v.vr for v in table}
+    states = list(model.state_names)
+    outputs = [v.name for v in table if v.causality == "output" and v.type == "Float64"
+               and v.name not in states]  # fmt: skip
+    names = {sym: f"y[{k}]" for k, sym in enumerate(model.states)}
+    names |= {sym: f"c->p[{k}]" for k, sym in enumerate(model.params)}
+    names[model.time] = "t"
+    names |= dict(zip(_GLUE_SYMBOLS, ("c->v[VR_P_L]", "c->v[VR_T_S]", "c->v[VR_C3]", "scale"),
+                      strict=True))  # fmt: skip
+    pr = CPrinter(names)
+    ns = len(states)
+    base = 2 * ns  # rows 0..ns-1: der(state); ns..2ns-1: the states themselves
+
+    def rows_for(rhs: tuple[sp.Expr, ...]) -> list[str]:
+        exprs = _sail_outputs(model, rhs) if sail else dict(model.observables)
+        grads = [sp.diff(exprs[n], s) for n in outputs for s in model.states]
+        defs, reduced = cse_program([], grads, "g")
+        lines = [f"const double {d.name} = {pr.doprint(e)};" for d, e in defs]
+        k = 0
+        for r in range(len(outputs)):
+            for j in range(ns):
+                if reduced[k] != 0:
+                    lines.append(f"G[{(base + r) * ns + j}] = {pr.doprint(reduced[k])};")
+                k += 1
+        return lines
+
+    regions = [(r.index, r.rhs) for r in model.regions] or [(0, model.rhs)]
+    by_region = [(index, rows_for(rhs)) for index, rhs in regions]
+    row_vrs = [vr[f"der({n})"] for n in states] + [vr[n] for n in states]
+    row_vrs += [vr[n] for n in outputs]
+    return {"row_vrs": row_vrs, "gradient_rows": by_region}
+
+
 def instantiation_token(model: OdeModel, table: list[Variable], fmi: int, unit_hash: str) -> str:
     """The FMU's token (FMI 2: guid): a hash of its variables and of its integrator's source."""
     digest = sha256_text(model.name, fmi, [(v.name, v.vr, v.type, v.start) for v in table],
@@ -407,6 +468,7 @@ def glue_source(
         "piecewise": bool(model.regions),
         "n_switch": len(model.switching),
         "sail": sail,
+        **gradient_rows(model, table, sail),
     }
     if sail:
         names = {sym: f"c->v[{vr[fmu]}]" for fmu, sym, _, _ in PHYSICAL}
@@ -470,6 +532,8 @@ def model_description(
             "ModelExchange",
             modelIdentifier=identifier,
             needsCompletedIntegratorStep="true",
+            providesDirectionalDerivatives="true",
+            providesAdjointDerivatives="true",
             canGetAndSetFMUState="true",
             canSerializeFMUState="true",
         )
@@ -478,6 +542,8 @@ def model_description(
             "CoSimulation",
             modelIdentifier=identifier,
             canHandleVariableCommunicationStepSize="true",
+            providesDirectionalDerivatives="true",
+            providesAdjointDerivatives="true",
             canGetAndSetFMUState="true",
             canSerializeFMUState="true",
             hasEventMode="false",
@@ -487,7 +553,11 @@ def model_description(
         root = ET.Element(
             "fmiModelDescription", {**common, "guid": token, "numberOfEventIndicators": str(n_ind)}
         )
-        state = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
+        state = {
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "true",
+        }
         for kind, extra in (
             ("ModelExchange", state),
             ("CoSimulation", {"canHandleVariableCommunicationStepSize": "true", **state}),

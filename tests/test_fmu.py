@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from bounds import U, agree, agree_rel, rounding_K
+from fmu_checks import DIRECTIONAL_RTOL, directional_errors
 
 from lieavg.runtime import api, fmu
 from lieavg.runtime.case import paper
@@ -486,3 +487,17 @@ def test_the_fmu_events_are_read_from_the_declaration():
     assert [n for n, _ in emit_fmu.event_indicators(two)][:2] == ["z_sigma", "z_up"]
     assert [c["counter"] for c in emit_fmu._crossing_contexts(two)] == ["n_sigma", "n_up"]
     assert emit_fmu._crossing_contexts(two)[1]["counts"] == "xp"  # upward: counted on arrival
+
+
+@pytest.mark.parametrize(("name", "fmi"), [("full_g", 3), ("full_g", 2), ("averaged_n8", 3),
+                                           ("full_piecewise", 3)])  # fmt: skip
+def test_the_directional_derivatives_agree_with_central_differences(built, name, fmi):
+    """Every derivative and output (the SI positions, the Kepler elements, the SRP
+    acceleration) by every state, against central differences; the adjoint is the
+    transpose."""
+    _, folder = built(name, fmi)
+    worst, adjoint = directional_errors(folder, fmi)
+    agree([worst], DIRECTIONAL_RTOL, bound=None, label=f"fmu directional {name} {fmi}",
+          why="the issue's floor; central differences' truncation and the SRP outputs' "
+          "cancellation")  # fmt: skip
+    assert adjoint <= 1e-14

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from bounds import U, agree
+from fmu_checks import DIRECTIONAL_RTOL, directional_errors
 
 import lieavg
 from lieavg.symbolic.model import Bound, Crossing
@@ -253,3 +254,15 @@ def test_a_get_set_state_rollback_reproduces_the_run_bit_for_bit(tmp_path, fmi):
     free(saved)
     fmu.terminate()
     fmu.freeInstance()
+
+
+@pytest.mark.parametrize("fmi", [3, 2])
+def test_the_directional_derivatives_are_the_jacobian(tmp_path, fmi):
+    """d(der(state), outputs)/d(state) by directional derivatives against central differences
+    (the rhs's Jacobian, H's gradient, the states' identity); the adjoint is the transpose."""
+    S = driven_pendulum()
+    _, folder = _built(tmp_path, S, fmi, start={"q": 0.3, "p": 0.2, "E": 0.1})
+    worst, adjoint = directional_errors(folder, fmi)
+    agree([worst], DIRECTIONAL_RTOL, bound=None, label=f"system fmu directional {fmi}",
+          why="the issue's floor; central differences' truncation and rounding")  # fmt: skip
+    assert adjoint <= 1e-14  # the same products, summed the other way
