@@ -61,6 +61,11 @@ def setup(
                     averaged_gg=averaged_gg, eps_order=eps_order)  # fmt: skip
         x0, pars = averaged_initial_state(task, p, xp.model_parameters(p, c))
         out["J"] = float(pars["J"])
+        # the mean action of the libration that reaches the edge of G, |phi| = alpha
+        from lieavg.symbolic.series_numeric import osculating_to_mean
+
+        J_edge = osculating_to_mean(float(p.alpha), 0.0, order or 1)[0]
+        out["ranges"] = {"J": (0.0, J_edge, False)}
         out["tolerance"] = TOLERANCE["averaged"]
     out["x0"] = dict(zip(model.state_names, map(float, x0), strict=True))
     # an importer's own solver tolerance (FMPy's CVode picks it up): one for Model Exchange;

@@ -56,6 +56,16 @@ PHYSICAL = (
     ("R", "R_E", "m", "the Earth's equatorial radius"),
     ("L", "L", "m", "length unit of the adimensional states"),
 )
+# the physical parameters' ranges (low, high, open): a value outside is refused by fmiSet
+# with a message, as a case file's would be
+RANGES = {
+    "alpha": (0.0, 1.5707963267948966, True),
+    "eta": (0.0, 1.0, True),
+    **{n: (0.0, None, True) for n in ("m_b", "m_s", "w", "h", "I_zeta_b", "p_SR", "mu", "R", "L")},
+    "J2": (0.0, None, False),
+    "n_sun": (0.0, None, False),
+    "tolerance": (1e-15, 1e-3, False),
+}
 # fixed, not tunable: the length unit and mu set the states' units (T_s = sqrt(L^3 / mu)), so
 # changing them during a run would move the orbit the adimensional states stand for
 FIXED = {"L": "fixed", "mu": "fixed"}
@@ -115,6 +125,7 @@ class Variable:
     unit: str | None
     description: str
     derivative: int | None = None  # vr of the state this is the derivative of
+    range: tuple[float | None, float | None, bool] | None = None  # (min, max, open)
 
 
 @dataclass(frozen=True)
@@ -169,7 +180,11 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
     description}, the case file's)."""
     out: list[Variable] = []
 
+    ranges = dict(RANGES) | setup.get("ranges", {})
+
     def add(*args, **kw) -> Variable:
+        if args[2] == "parameter" and args[0] in ranges:
+            kw.setdefault("range", ranges[args[0]])
         v = Variable(args[0], len(out), *args[1:], **kw)
         out.append(v)
         return v
@@ -421,6 +436,10 @@ def instantiation_token(model: OdeModel, table: list[Variable], fmi: int, unit_h
     return "{" + str(uuid.UUID(digest[:32])) + "}"
 
 
+def _c_bound(b: float | None) -> str:
+    return "NAN" if b is None else repr(float(b))
+
+
 def _fmt(v: float | int | bool) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -460,6 +479,11 @@ def glue_source(
         "settable": [
             int(v.causality == "parameter" or v.name in model.state_names) for v in floats
         ],
+        "ranges": [
+            (v.vr, v.name, _c_bound(v.range[0]), _c_bound(v.range[1]), int(v.range[2]))
+            for v in floats
+            if v.range is not None
+        ],  # fmt: skip
         "params": [(i, vr[n]) for i, n in enumerate(model.param_names)],
         "indicators": [n for n, _ in indicators],
         "guard": model.guard_table(),
@@ -587,6 +611,10 @@ def model_description(
         typed = {}
         if v.unit and v.type == "Float64":
             typed["unit"] = v.unit
+        if v.range is not None:
+            for attr, bound in zip(("min", "max"), v.range[:2], strict=True):
+                if bound is not None:
+                    typed[attr] = repr(float(bound))
         if v.start is not None:
             typed["start"] = _fmt(v.start)
         if v.derivative is not None:

@@ -501,3 +501,29 @@ def test_the_directional_derivatives_agree_with_central_differences(built, name,
           why="the issue's floor; central differences' truncation and the SRP outputs' "
           "cancellation")  # fmt: skip
     assert adjoint <= 1e-14
+
+
+def test_parameters_outside_their_ranges_are_refused_with_a_message(built):
+    """The averaged FMU declares min and max (eta in (0, 1), J up to the libration that reaches
+    |phi| = alpha, ...) and its fmiSet refuses values outside with fmi3Error and a logged
+    message; values inside are taken."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi3 import FMU3Slave
+
+    path, folder = built("averaged_n8", 3)
+    md = read_model_description(str(path))
+    v = {x.name: x for x in md.modelVariables}
+    assert (float(v["eta"].min), float(v["eta"].max)) == (0.0, 1.0)
+    assert float(v["J"].min) == 0.0 and 0.1 < float(v["J"].max) < 1.0
+    messages = []
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(folder), instanceName="ranges",
+                    modelIdentifier=md.coSimulation.modelIdentifier)  # fmt: skip
+    fmu.instantiate(logMessage=lambda env, status, category, message: messages.append(
+        message.decode() if isinstance(message, bytes) else message))  # fmt: skip
+    for name, bad in (("eta", 1.5), ("J", 5.0), ("alpha", 0.0), ("m_s", -1.0)):
+        with pytest.raises(FMICallException):
+            fmu.setFloat64([v[name].valueReference], [bad])
+        assert name in messages[-1] and "outside its range" in messages[-1]
+    fmu.setFloat64([v["eta"].valueReference, v["J"].valueReference], [0.5, 0.01])
+    assert fmu.getFloat64([v["eta"].valueReference]) == [0.5]
+    fmu.freeInstance()
