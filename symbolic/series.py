@@ -493,7 +493,13 @@ class PoissonSeries:
         return self.ring.from_dict(out, self.shift + 1)
 
     def d_param(self, name: str) -> PoissonSeries:
-        k = 2 + self.ring.params.index(name)
+        return self.d_var(2 + self.ring.params.index(name))
+
+    def d_var(self, k: int) -> PoissonSeries:
+        """d/d(variable k): 0 is z, 1 zb, 2 + j the ring's parameter j (z and zb only for a
+        series without powers of 1/I, which depend on them)."""
+        if k < 2 and self.shift:
+            raise ValueError("d/dz of a series over a power of I")
         out = {}
         for e, r, i in self.terms():
             if e[k]:

@@ -1216,7 +1216,7 @@ class Averaged:
         R, N = self.ring, self.order
         z_new = self._map_series(1)
         I_new = z_new.mul(z_new.conjugate(), N + Fraction(3, 2))
-        dz, dzb = _d_z(I_new, 0), _d_z(I_new, 1)
+        dz, dzb = I_new.d_var(0), I_new.d_var(1)
         dP, dQ = dz + dzb, (dz - dzb).times_i()  # z = P + i Q
         Qs = (R.z() - R.zb()).times_i().scale(Fraction(-1, 2))
         Ps = (R.z() + R.zb()).scale(Fraction(1, 2))
@@ -1312,19 +1312,6 @@ def _doubles(expr: sp.Expr) -> sp.Expr:
     big = {r: sp.Float(r, 20) for r in expr.atoms(sp.Rational)
            if max(abs(r.p), r.q) > 2**53}  # fmt: skip
     return expr.xreplace(big) if big else expr
-
-
-def _d_z(f: PoissonSeries, var: int) -> PoissonSeries:
-    """d/dz (var 0) or d/dzb (var 1) of a series without powers of 1/I."""
-    if f.shift:
-        raise ValueError("internal: d/dz of a series over a power of I")
-    out = {}
-    for e, r, i in f.terms():
-        if e[var]:
-            e2 = list(e)
-            e2[var] -= 1
-            out[tuple(e2)] = (e[var] * r, e[var] * i)
-    return f.ring.from_dict(out)
 
 
 def _casadi(m: OdeModel) -> dict:

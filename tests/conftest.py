@@ -95,3 +95,19 @@ def pytest_sessionfinish(session, exitstatus):
         os.remove(part)
     with open(path, "w") as fh:
         json.dump(records, fh, indent=1)
+
+
+@pytest.fixture(scope="module")
+def cmake_on_path():
+    """FMPy builds with `cmake`: the one pip installed (the test extra) may sit in this
+    interpreter's scripts folder without that folder being on PATH."""
+    import os
+    import shutil
+    import sysconfig
+
+    folders = [sysconfig.get_path("scripts"), sysconfig.get_path("scripts", f"{os.name}_user")]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("PATH", os.pathsep.join([*folders, os.environ.get("PATH", "")]))
+        if shutil.which("cmake") is None:
+            pytest.skip("cmake is not installed (pip install cmake)")
+        yield

@@ -13,15 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("fmpy")
 
 
+@pytest.mark.usefixtures("cmake_on_path")
 def test_the_fmpy_snippet_runs_in_a_fresh_folder(tmp_path, monkeypatch):
-    import os
-    import shutil
-    import sysconfig
-
-    folders = [sysconfig.get_path("scripts"), sysconfig.get_path("scripts", f"{os.name}_user")]
-    monkeypatch.setenv("PATH", os.pathsep.join([*folders, os.environ.get("PATH", "")]))
-    if shutil.which("cmake") is None:
-        pytest.skip("cmake is not installed (pip install cmake)")
     text = (ROOT / "docs" / "export.md").read_text()
     section = text[text.index("### In FMPy") :]
     command = re.search(r"`(lieavg export --format fmu [^`]+)`", section).group(1)

@@ -34,20 +34,7 @@ CS_POSITION_TOL = 1e-9
 ME_POSITION_TOL = 1e-7  # FMPy's CVode (BDF) at rtol 1e-10, attitude resolved (full model)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cmake_on_path():
-    """FMPy builds with `cmake`: the one pip installed (the test extra) may sit in this
-    interpreter's scripts folder without that folder being on PATH."""
-    import os
-    import shutil
-    import sysconfig
-
-    folders = [sysconfig.get_path("scripts"), sysconfig.get_path("scripts", f"{os.name}_user")]
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("PATH", os.pathsep.join([*folders, os.environ.get("PATH", "")]))
-        if shutil.which("cmake") is None:
-            pytest.skip("cmake is not installed (pip install cmake)")
-        yield
+pytestmark = pytest.mark.usefixtures("cmake_on_path")
 
 
 def _model(name: str):

@@ -45,19 +45,7 @@ def driven_pendulum(qmax_value: float = 2.0):
     )  # fmt: skip
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cmake_on_path():
-    """FMPy builds with `cmake` (the test extra's, in this interpreter's scripts folder)."""
-    import os
-    import shutil
-    import sysconfig
-
-    folders = [sysconfig.get_path("scripts"), sysconfig.get_path("scripts", f"{os.name}_user")]
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("PATH", os.pathsep.join([*folders, os.environ.get("PATH", "")]))
-        if shutil.which("cmake") is None:
-            pytest.skip("cmake is not installed (pip install cmake)")
-        yield
+pytestmark = pytest.mark.usefixtures("cmake_on_path")
 
 
 def _built(tmp_path, S, fmi: int, start=START):
