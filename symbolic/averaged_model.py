@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 import sympy as sp
 
 from .model import (
+    ORBIT_STATES,
     OdeModel,
     radius,
     slow_definitions,
@@ -134,6 +135,7 @@ def averaged_model(
             "Slow time tau. The order-N area factors A_eff(J), A_perp(J) of the Lie series "
             "are parameter-only and live in the cache k[]."
         ),
+        orbit_states=ORBIT_STATES,
     )
 
 

@@ -186,11 +186,10 @@ def mean_action_expr(order: int, gg: bool = True) -> sp.Expr:
 def observable_exprs(model: OdeModel) -> dict[str, sp.Expr]:
     """Kepler elements plus the model's own observables, and J where the model declares its
     order (`OdeModel.mean_action_order`)."""
-    from .symbols import vx, vy, x, y
-
-    # the orbit's elements where the model has the orbit's states (the sail's models)
-    orbit = {x, y, vx, vy} <= set(model.states)
-    obs = dict(kepler_elements(x, y, vx, vy)) if orbit else {}
+    # the orbit's elements where the model declares an orbit among its states
+    by_name = dict(zip(model.state_names, model.states, strict=True))
+    orbit = [by_name[n] for n in model.orbit_states]
+    obs = dict(kepler_elements(*orbit)) if orbit else {}
     obs.update(model.observables)
     if model.mean_action_order and "J" not in obs:
         obs["J"] = mean_action_expr(model.mean_action_order)

@@ -111,6 +111,9 @@ SIGMA = Crossing("sigma", "x", 0, "y", -1)
 MEAN_ACTION_ORDER = 4
 
 
+ORBIT_STATES = ("x", "y", "vx", "vy")  # the sail's orbit in its models' states
+
+
 @cacheable
 @dataclass(frozen=True)
 class OdeModel:
@@ -146,8 +149,15 @@ class OdeModel:
     # what a reader of the generated header needs beyond the description (its time unit, where
     # parameter-only values live); the emitters print it, and it is not part of the input hash
     header_note: str = ""
+    # the states (x, y, vx, vy) of an orbit about a unit mass whose osculating Kepler elements
+    # the CasADi observables add; () for a model without one
+    orbit_states: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        unknown = set(self.orbit_states) - set(self.state_names)
+        if unknown or len(self.orbit_states) not in (0, 4):
+            raise ValueError(f"{self.name}: orbit_states names four states (x, y, vx, vy), not "
+                             f"{self.orbit_states}")  # fmt: skip
         defined = [s for s, _ in self.definitions]
         known = set(self.states) | set(self.params) | {self.time}
         if len(set(defined)) != len(defined) or known & set(defined):
@@ -345,6 +355,7 @@ def full_g() -> OdeModel:
         observables=observables(),
         mean_action_order=MEAN_ACTION_ORDER,
         quadratures=full_quadratures(a_u, a_perp),
+        orbit_states=ORBIT_STATES,
     )
 
 
@@ -392,6 +403,7 @@ def full_piecewise() -> OdeModel:
         observables=observables(),
         mean_action_order=MEAN_ACTION_ORDER,
         quadratures=full_quadratures(*srp_factors_g()),  # the regions' own below
+        orbit_states=ORBIT_STATES,
     )
 
 

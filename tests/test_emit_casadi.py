@@ -227,3 +227,19 @@ def test_initial_state_maps_round_trip(gg: bool) -> None:
         label="(phi, Phi) round trip, order 4",
         why="next orders' geometric tail",
     )
+
+
+def test_the_kepler_elements_follow_the_declared_orbit_states():
+    """The CasADi observables add the osculating elements where the model declares its orbit
+    states (the sail's models), not where some states happen to be named x, y, vx, vy."""
+    import dataclasses
+
+    from lieavg.symbolic.emit_casadi import observable_exprs
+    from lieavg.symbolic.model import full_g
+
+    m = full_g()
+    assert {"a", "e", "gamma"} <= set(observable_exprs(m))
+    bare = dataclasses.replace(m, orbit_states=())
+    assert not {"a", "e", "gamma"} & set(observable_exprs(bare))
+    with pytest.raises(ValueError, match="orbit_states"):
+        dataclasses.replace(m, orbit_states=("x", "y"))
