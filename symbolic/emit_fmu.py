@@ -429,6 +429,31 @@ def gradient_rows(model: OdeModel, table: list[Variable], sail: bool) -> dict:
     return {"row_vrs": row_vrs, "gradient_rows": by_region}
 
 
+def dependencies(model: OdeModel, table: list[Variable]) -> dict[int, list[int]]:
+    """{vr of a state derivative or Float64 output: vrs of the states (and the time) it
+    depends on}: the structural nonzeros of its gradient (any region's, for a piecewise
+    model), what `ModelStructure` declares."""
+    vr = {v.name: v.vr for v in table}
+    sail = "gravity_gradient" in vr
+    states = list(model.state_names)
+    outputs = [v.name for v in table if v.causality == "output" and v.type == "Float64"
+               and v.name not in states]  # fmt: skip
+    rhs_sets = [r.rhs for r in model.regions] or [model.rhs]
+    used: dict[str, set[int]] = {}
+    for rhs in rhs_sets:
+        exprs = {f"der({n})": rhs[k] for k, n in enumerate(states)}
+        exprs |= _sail_outputs(model, rhs) if sail else dict(model.observables)
+        for name in [f"der({n})" for n in states] + outputs:
+            e = exprs[name]
+            deps = used.setdefault(name, set())
+            deps |= {vr[n] for n, sym in zip(states, model.states, strict=True) if e.has(sym)}
+            if e.has(model.time):
+                deps.add(vr["time"])
+    out = {vr[n]: sorted(d) for n, d in used.items()}
+    out |= {vr[n]: [vr[n]] for n in states}
+    return out
+
+
 def instantiation_token(model: OdeModel, table: list[Variable], fmi: int, unit_hash: str) -> str:
     """The FMU's token (FMI 2: guid): a hash of its variables and of its integrator's source."""
     digest = sha256_text(model.name, fmi, [(v.name, v.vr, v.type, v.start) for v in table],
@@ -628,6 +653,7 @@ def model_description(
             )
         index[v.vr] = len(index) + 1
     ms = ET.SubElement(root, "ModelStructure")
+    deps = dependencies(model, table)
     outputs = [v for v in table if v.causality == "output"]
     derivs = [v for v in table if v.derivative is not None]
     initial = [
@@ -643,7 +669,10 @@ def model_description(
             ("EventIndicator", [v for v in table if v.name.startswith("z_")]),
         ):
             for v in vs:
-                ET.SubElement(ms, tag, valueReference=str(v.vr))
+                attrs = {"valueReference": str(v.vr)}
+                if tag in ("Output", "ContinuousStateDerivative") and v.vr in deps:
+                    attrs["dependencies"] = " ".join(map(str, deps[v.vr]))
+                ET.SubElement(ms, tag, attrs)
     else:
         for tag, vs in (
             ("Outputs", outputs),
@@ -652,7 +681,12 @@ def model_description(
         ):
             group = ET.SubElement(ms, tag)
             for v in vs:
-                ET.SubElement(group, "Unknown", index=str(index[v.vr]))
+                attrs = {"index": str(index[v.vr])}
+                # (FMI 2 knowns: the states; the time is not one)
+                known = [index[d] for d in deps.get(v.vr, []) if table[d].name != "time"]
+                if tag in ("Outputs", "Derivatives") and v.vr in deps:
+                    attrs["dependencies"] = " ".join(map(str, known))
+                ET.SubElement(group, "Unknown", attrs)
     ET.indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
 

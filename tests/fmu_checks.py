@@ -50,6 +50,13 @@ def directional_errors(folder, fmi: int) -> tuple[float, float]:
         fd = (side[0] - side[1]) / (2 * h)
         scale = np.maximum(np.abs(fd), 1e-3 * np.max(np.abs(fd)) + 1e-300)
         worst = max(worst, float(np.max(np.abs(G[:, j] - fd) / scale)))
+    # the declared dependencies hold every nonzero of the gradient (ModelStructure)
+    declared = {u.variable.valueReference: {d.valueReference for d in u.dependencies}
+                for u in (*md.derivatives, *md.outputs) if u.dependencies is not None}  # fmt: skip
+    for r, u in enumerate(unknowns):
+        if u in declared:
+            nonzero = {states[j] for j in range(len(states)) if G[r, j] != 0}
+            assert nonzero <= declared[u], (u, nonzero, declared[u])
     adjoint = 0.0
     if fmi == 3:
         seed = np.linspace(0.5, 1.5, len(unknowns))

@@ -514,3 +514,14 @@ def test_parameters_outside_their_ranges_are_refused_with_a_message(built):
     fmu.setFloat64([v["eta"].valueReference, v["J"].valueReference], [0.5, 0.01])
     assert fmu.getFloat64([v["eta"].valueReference]) == [0.5]
     fmu.freeInstance()
+
+
+def test_the_model_structure_declares_each_derivatives_states(built):
+    """ModelStructure's dependencies are the gradient's structural nonzeros: x' = eps vx,
+    phi' = Phi, Phi' on the attitude and, through the gravity gradient, the orbit and lam."""
+    path, _ = built("full_g", 3)
+    md = read_model_description(str(path))
+    deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.derivatives}
+    assert deps["der(x)"] == ["vx"]
+    assert deps["der(phi)"] == ["Phi"]
+    assert deps["der(Phi)"] == ["lam", "phi", "x", "y"]
