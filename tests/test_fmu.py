@@ -476,8 +476,10 @@ def test_the_fmu_events_are_read_from_the_declaration():
     assert emit_fmu._crossing_contexts(two)[1]["counts"] == "xp"  # upward: counted on arrival
 
 
-@pytest.mark.parametrize(("name", "fmi"), [("full_g", 3), ("full_g", 2), ("averaged_n8", 3),
-                                           ("full_piecewise", 3)])  # fmt: skip
+@pytest.mark.parametrize(("name", "fmi"), [("full_g", 3), ("averaged_n8", 3),
+                                           pytest.param("full_g", 2, marks=pytest.mark.slow),
+                                           pytest.param("full_piecewise", 3,
+                                                        marks=pytest.mark.slow)])  # fmt: skip
 def test_the_directional_derivatives_agree_with_central_differences(built, name, fmi):
     """Every derivative and output (the SI positions, the Kepler elements, the SRP
     acceleration) by every state, against central differences; the adjoint is the

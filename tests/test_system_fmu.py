@@ -89,7 +89,7 @@ def _bound(S, tol_fmu: float, ref) -> float:
     return float(np.max(np.abs(want - b)) + np.max(np.abs(s - b))) + 10 * ref.steps * U
 
 
-@pytest.mark.parametrize("fmi", [3, 2])
+@pytest.mark.parametrize("fmi", [3, pytest.param(2, marks=pytest.mark.slow)])
 def test_co_simulation_and_model_exchange_end_where_simulate_ends(tmp_path, fmi):
     S = driven_pendulum()
     _, folder = _built(tmp_path, S, fmi)
@@ -208,7 +208,7 @@ def _slave(folder, fmi: int):
     return fmu, lambda: [*fmu.getReal(vrs), *fmu.getInteger([counter])]
 
 
-@pytest.mark.parametrize("fmi", [3, 2])
+@pytest.mark.parametrize("fmi", [3, pytest.param(2, marks=pytest.mark.slow)])
 def test_a_get_set_state_rollback_reproduces_the_run_bit_for_bit(tmp_path, fmi):
     """Steps to t1, the state saved, on to t2; back to t1 (directly, and through its
     serialized bytes): the same steps reach the same state, the crossing counter included,
@@ -244,7 +244,7 @@ def test_a_get_set_state_rollback_reproduces_the_run_bit_for_bit(tmp_path, fmi):
     fmu.freeInstance()
 
 
-@pytest.mark.parametrize("fmi", [3, 2])
+@pytest.mark.parametrize("fmi", [3, pytest.param(2, marks=pytest.mark.slow)])
 def test_the_directional_derivatives_are_the_jacobian(tmp_path, fmi):
     """d(der(state), outputs)/d(state) by directional derivatives against central differences
     (the rhs's Jacobian, H's gradient, the states' identity); the adjoint is the transpose."""
