@@ -410,6 +410,7 @@ def gradient_rows(model: OdeModel, table: list[Variable], sail: bool) -> dict:
     base = 2 * ns  # rows 0..ns-1: der(state); ns..2ns-1: the states themselves
 
     def rows_for(rhs: tuple[sp.Expr, ...]) -> list[str]:
+        rhs = tuple(model.closed(e) for e in rhs)  # in the states and parameters alone
         exprs = _sail_outputs(model, rhs) if sail else dict(model.observables)
         grads = [sp.diff(exprs[n], s) for n in outputs for s in model.states]
         defs, reduced = cse_program([], grads, "g")
@@ -441,6 +442,7 @@ def dependencies(model: OdeModel, table: list[Variable]) -> dict[int, list[int]]
     rhs_sets = [r.rhs for r in model.regions] or [model.rhs]
     used: dict[str, set[int]] = {}
     for rhs in rhs_sets:
+        rhs = tuple(model.closed(e) for e in rhs)
         exprs = {f"der({n})": rhs[k] for k, n in enumerate(states)}
         exprs |= _sail_outputs(model, rhs) if sail else dict(model.observables)
         for name in [f"der({n})" for n in states] + outputs:
