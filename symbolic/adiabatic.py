@@ -120,8 +120,13 @@ def time_derivative(
     D = PoissonSeries(R, out, f.shift)
     if shift is not None:
         return D
-    if regroup:
-        D = R.from_dict({e: (r, i) for e, r, i in D.terms()}, f.shift)
+    if regroup:  # each component rebuilt by its own grade and summed: they may share terms
+        D = R.zero()
+        for re, im in out.values():
+            terms = {e: (c, 0) for e, c in re.to_dict().items()}
+            for e, c in im.to_dict().items():
+                terms[e] = (terms.get(e, (0, 0))[0], c)
+            D = D + R.from_dict(terms, f.shift)
     return truncate_eps(D, eps_order, degrees)
 
 

@@ -180,7 +180,9 @@ def variables(model: OdeModel, setup: dict) -> list[Variable]:
     description}, the case file's)."""
     out: list[Variable] = []
 
-    ranges = dict(RANGES) | setup.get("ranges", {})
+    # the sail's physical ranges for the sail's FMU; a System's from its setup alone
+    ranges = dict(RANGES) if profile(setup) == SAIL else {"tolerance": RANGES["tolerance"]}
+    ranges |= setup.get("ranges", {})
 
     def add(*args, **kw) -> Variable:
         if args[2] == "parameter" and args[0] in ranges:
@@ -656,6 +658,7 @@ def model_description(
         index[v.vr] = len(index) + 1
     ms = ET.SubElement(root, "ModelStructure")
     deps = dependencies(model, table)
+    indicator_names = {n for n, _ in event_indicators(model)}
     outputs = [v for v in table if v.causality == "output"]
     derivs = [v for v in table if v.derivative is not None]
     initial = [
@@ -668,7 +671,7 @@ def model_description(
             ("Output", outputs),
             ("ContinuousStateDerivative", derivs),
             ("InitialUnknown", initial),
-            ("EventIndicator", [v for v in table if v.name.startswith("z_")]),
+            ("EventIndicator", [v for v in table if v.name in indicator_names]),
         ):
             for v in vs:
                 attrs = {"valueReference": str(v.vr)}
@@ -684,8 +687,7 @@ def model_description(
             group = ET.SubElement(ms, tag)
             for v in vs:
                 attrs = {"index": str(index[v.vr])}
-                # (FMI 2 knowns: the states; the time is not one)
-                known = [index[d] for d in deps.get(v.vr, []) if table[d].name != "time"]
+                known = [index[d] for d in deps.get(v.vr, [])]
                 if tag in ("Outputs", "Derivatives") and v.vr in deps:
                     attrs["dependencies"] = " ".join(map(str, known))
                 ET.SubElement(group, "Unknown", attrs)

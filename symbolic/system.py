@@ -1199,15 +1199,23 @@ class Averaged:
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 
     # --- the action's drift ------------------------------------------------------------------
-    def _moving(self) -> list[int]:
+    def _unfollowed_rates(self) -> list[sp.Expr]:
+        """The part of each slow rate the normalization does not follow: all of it at eps
+        order 0, the rate minus the drift (`System.drift`) above."""
+        s = self.system
+        if not self.eps_order:
+            return list(s.slow_rhs)
+        return [sp.expand(f - d) for f, d in zip(s.slow_rhs, s.drift, strict=True)]
+
+    def _moving(self, rates: list[sp.Expr]) -> list[int]:
         """The indices of the slow states that the fast motion's map depends on (through its
-        ring variables or the linear map) and whose rates depend on the fast state (one that
-        moves on its own adds nothing: the average of dJ/dz vanishes, the adiabatic theorem;
-        tests/test_system_drift.py checks that by quadrature)."""
+        ring variables or the linear map) and whose ``rates`` depend on the fast state (one
+        that moves on its own adds nothing: the average of dJ/dz vanishes, the adiabatic
+        theorem; tests/test_system_drift.py checks that by quadrature)."""
         deps = set().union(*(sp.sympify(e).free_symbols for e in
                              (*self.var_exprs, self.q0, self.p0, self.lam, self.beta)))  # fmt: skip
         s = self.system
-        return [j for j, z in enumerate(s.slow) if z in deps and s.slow_rhs[j].has(s.q, s.p)]
+        return [j for j, z in enumerate(s.slow) if z in deps and rates[j].has(s.q, s.p)]
 
     def _action_gradient(self, z: sp.Symbol) -> list[tuple[sp.Expr, PoissonSeries]]:
         """dI_new/dz at fixed (q, p), I_new the mean action (times 2) in the old variables, as
@@ -1239,14 +1247,15 @@ class Averaged:
         fast motion, and where the rates do not depend on q, p (J is then an adiabatic
         invariant: the average of dJ/dz_j vanishes); otherwise the correlation of the two
         makes J drift at the rate of the slow states. Complete through grade N + 1 (J^(N+1)),
-        as the normal form: what the generators of the order-N normalization determine."""
+        as the normal form: what the generators of the order-N normalization determine. At eps
+        order K > 0 the drift that the normalization follows is left out, and the rest of the
+        rates (their fast part: the sail's SRP acceleration) is averaged so, to first order."""
         s, nf = self.system, self.normalization
-        if self.eps_order:  # the slow states H depends on move on their own (refused else)
-            return sp.S.Zero
+        unfollowed = self._unfollowed_rates()
         top = self.order + 1
         total = sp.S.Zero
-        for j in self._moving():
-            z, f = s.slow[j], s.slow_rhs[j]
+        for j in self._moving(unfollowed):
+            z, f = s.slow[j], unfollowed[j]
             grad = [(c, nf.to_mean(ser, top)) for c, ser in self._action_gradient(z)]
             rates = [(r, nf.to_mean(ser, top))
                      for r, ser in self._series(self._taylor(f, 2 * top))]  # fmt: skip

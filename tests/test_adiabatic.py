@@ -253,3 +253,19 @@ def test_mean_action_drift_falls_with_the_eps_order():
         drift[K] = run.J_mean_drift
         assert run.eps_order == K and math.isfinite(run.J_mean_trend)
     assert drift[2] < drift[0] / 2, drift
+
+
+def test_time_derivative_adds_the_terms_that_components_share():
+    """Images that do not shift every key alike (D u = Z1 lowers the grade of the weighted u,
+    D v = -s Z1 keeps it): the derivative is regrouped by grade, and two source components
+    that give the same monomial add. D(I (u s + u^2 v)) = I (Z1 s + 3 u v Z1 - u^2 s Z1)."""
+    from lieavg.symbolic.adiabatic import time_derivative
+    from lieavg.symbolic.series import SeriesRing
+
+    R = SeriesRing(["u", "v", "s", "Z1"], {"u": 1}, {"Z1": 1}, 1)
+    u, v, s, Z1 = (R.ctx.gens()[2 + k] for k in range(4))
+    images = [(2, Z1), (3, -s * Z1), (4, v * Z1)]
+    f = R.from_dict({(1, 1, 1, 0, 1, 0): 1, (1, 1, 2, 1, 0, 0): 1})
+    D = time_derivative(f, 1, images, (0, 0, 0, 1))
+    got = {e: r for e, r, _ in D.terms()}
+    assert got == {(1, 1, 0, 0, 1, 1): 1, (1, 1, 1, 1, 0, 1): 3, (1, 1, 2, 0, 1, 1): -1}

@@ -97,3 +97,19 @@ def test_eps_order_zero_is_the_frozen_normal_form_and_k_2_corrects_the_frequency
     assert sp.simplify(K1.frequency_expr - frozen) == 0
     assert K2.frequency_expr.has(eps)
     assert sp.simplify(K2.frequency_expr.subs(eps, 0) - frozen) == 0
+
+
+def test_at_eps_order_k_the_unfollowed_part_of_the_rates_still_moves_j():
+    """z' = eps z (1 + q^2) with drift eps z: the normalization follows the drift; the rest,
+    eps z q^2, makes J drift as at eps order 0 (its first-order term, eps J^2 / (4 sqrt z)),
+    with corrections of higher order in eps from the K = 1 map."""
+    z = sp.Symbol("z", real=True)
+    S = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + z * q**2 / 2, slow=(z,),
+                      slow_rhs=(eps * z * (1 + q**2),), drift=(eps * z,),
+                      parameters={eps: 1e-3}, small=eps, name="partly_driven")  # fmt: skip
+    J = sp.Symbol("J", real=True)
+    first = eps * J**2 / (4 * sp.sqrt(z))
+    assert sp.simplify(S.averaged(4).action_rate_expr - first) == 0
+    k1 = S.averaged(4, eps_order=1).action_rate_expr
+    assert sp.simplify(sp.series(k1, eps, 0, 2).removeO() - first) == 0
+    assert k1.has(eps**3) or sp.expand(k1 - first) != 0  # the map's corrections are there

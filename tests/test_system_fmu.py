@@ -254,3 +254,19 @@ def test_the_directional_derivatives_are_the_jacobian(tmp_path, fmi):
     agree([worst], DIRECTIONAL_RTOL, bound=None, label=f"system fmu directional {fmi}",
           why="the issue's floor; central differences' truncation and rounding")  # fmt: skip
     assert adjoint <= 1e-14  # the same products, summed the other way
+
+
+def test_a_systems_fmu_takes_no_range_or_indicator_from_the_sails_names(tmp_path):
+    """A System parameter named as a sail parameter (eta) gets no sail range, and a state
+    named z_... is no event indicator (FMI 3 declares exactly the declared events')."""
+    z_s = sp.Symbol("z_s", real=True)
+    eta = sp.Symbol("eta", positive=True)
+    S = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + eta * q**2 / 2, slow=(z_s,),
+                      slow_rhs=(q**2 / 100,), parameters={eta: 2.0}, name="named_like")  # fmt: skip
+    path = tmp_path / "n.fmu"
+    S.export(format="fmu", out=path, initial={"q": 0.1, "p": 0.0, "z_s": 0.0})
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    names = {v.name: v for v in md.modelVariables}
+    assert names["eta"].min is None and names["eta"].max is None
+    assert md.eventIndicators == []
