@@ -26,7 +26,9 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
     def error(self, message: str) -> NoReturn:  # one line, exit 2, no usage dump
-        raise UsageError(f"{self.prog}: {message}")
+        exc = UsageError(message)
+        exc.prog = self.prog  # type: ignore[attr-defined]  # the command the line names
+        raise exc
 
 
 # The API's keywords and the command line's flags for them: the API's errors name keywords
@@ -66,7 +68,10 @@ def _command_modules() -> list:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from lieavg.symbolic import __version__
+
     parser = _Parser(prog="lieavg", description="Lie-series averaging toolkit for a solar sail")
+    parser.add_argument("--version", action="version", version=f"lieavg {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for mod in _command_modules():
@@ -83,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return int(args._run(args) or 0)
     except (UsageError, ParameterError) as exc:
-        print(f"lieavg: error: {in_cli_terms(str(exc))}", file=sys.stderr)
+        prog = getattr(exc, "prog", "lieavg")  # one prefix: "lieavg simulate: error: ..."
+        print(f"{prog}: error: {in_cli_terms(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into a reader that stopped early (head, less)
         import os

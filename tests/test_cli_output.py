@@ -32,3 +32,23 @@ def test_a_reader_that_stops_early_is_not_an_error():
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 0, err
     assert "Traceback" not in err
+
+
+def test_an_error_has_one_prefix_naming_its_command(capsys):
+    """argparse's own errors print as "lieavg simulate: error: ...", once (they printed
+    "lieavg: error: lieavg simulate: ...")."""
+    from lieavg.runtime.cli import main
+
+    assert main(["simulate", "--model", "full", "--phi0", "nan"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("lieavg simulate: error: argument --phi0") and err.count("error") == 1
+    assert main([]) == 2
+    assert capsys.readouterr().err.startswith("lieavg: error: the following arguments")
+
+
+def test_version():
+    from lieavg.symbolic import __version__
+
+    out = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", "--version"],
+                         capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert out.strip() == f"lieavg {__version__}"
