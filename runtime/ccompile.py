@@ -63,6 +63,15 @@ def _compiler_identity(path: str) -> str:
     return path + "\n" + out.stdout
 
 
+def raise_if_interrupted(proc: subprocess.CompletedProcess) -> None:
+    """A compiler stopped by Ctrl-C (SIGINT reaches the whole process group) is the user's
+    interrupt, not a failed compile: raise it as one."""
+    import signal
+
+    if proc.returncode in (-signal.SIGINT, 128 + signal.SIGINT):
+        raise KeyboardInterrupt
+
+
 def is_gcc(cc: str | None = None) -> bool:
     """Whether the C compiler is GCC (its --version names the FSF; clang's does not)."""
     return "Free Software Foundation" in _compiler_identity(find_compiler(cc))
@@ -122,6 +131,7 @@ def _build(sources, compiler, flags, libs, target_dir: Path, lib: Path, stamp: P
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
             os.unlink(partial)
+            raise_if_interrupted(proc)
             raise CompilerError(f"{' '.join(cmd[:1])} failed:\n{proc.stderr.strip()}")
         from lieavg.symbolic.files import write_atomic
 

@@ -36,6 +36,7 @@ def _features(march_name: str, compiler: str) -> frozenset[str]:
     cmd = [compiler, f"-march={march_name}", "-dM", "-E", "-x", "c", os.devnull]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
+        ccompile.raise_if_interrupted(proc)  # Ctrl-C, not a refused -march
         lines = proc.stderr.strip().splitlines() or ["no message"]
         why = next((ln for ln in lines if "error" in ln), lines[0])
         raise ccompile.CompilerError(f"{MARCH_ENV}={march_name}: the compiler refuses it: {why}")

@@ -52,3 +52,27 @@ def test_version():
     out = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", "--version"],
                          capture_output=True, text=True, check=True).stdout  # fmt: skip
     assert out.strip() == f"lieavg {__version__}"
+
+
+def test_ctrl_c_during_a_compile_exits_130_with_one_line(tmp_path):
+    """Ctrl-C reaches the compiler too (the process group): a compiler stopped by SIGINT is
+    the user's interrupt, reported as such (exit 130, one line), not a failed compile with a
+    hint about LIEAVG_MARCH."""
+    import os
+    import shutil
+
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    if gcc is None:
+        import pytest
+
+        pytest.skip("no C compiler")
+    fake = tmp_path / "cc"
+    fake.write_text(f'#!/bin/sh\ncase "$1" in --version) exec {gcc} --version;; esac\n'
+                    "kill -INT $$\n")  # fmt: skip
+    fake.chmod(0o755)
+    env = dict(os.environ, CC=str(fake), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", "simulate", "--model",
+                           "full", "--j", "0", "--years", "0.001"], env=env,
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 130, proc.stderr[-2000:]
+    assert proc.stderr.strip() == "lieavg: interrupted"
