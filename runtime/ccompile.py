@@ -133,6 +133,9 @@ def _build(sources, compiler, flags, libs, target_dir: Path, lib: Path, stamp: P
             os.unlink(partial)
             raise_if_interrupted(proc)
             raise CompilerError(f"{' '.join(cmd[:1])} failed:\n{proc.stderr.strip()}")
+        if os.path.getsize(partial) == 0:  # a compiler that reports success and writes nothing
+            os.unlink(partial)
+            raise CompilerError(f"{cmd[0]} exited 0 but wrote no library")
         from lieavg.symbolic.files import write_atomic
 
         os.chmod(partial, 0o755)  # whatever the umask: a group-writable library is not trusted

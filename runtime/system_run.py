@@ -164,8 +164,7 @@ def simulate(
         raise SystemDefinitionError(
             f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}"
         )
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise SystemDefinitionError(f"t_end must be a finite time > 0, not {t_end!r}")
+    _check_t_end(t_end)
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
         raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
@@ -266,10 +265,14 @@ def _rest_state(system: _symbolic.System, av, values: dict) -> dict:
 def _default_t_end(system: _symbolic.System, values: dict, t_end: float | None) -> float:
     """t_end, or 100 linear periods of the fast motion."""
     if t_end is not None:
-        if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-            raise SystemDefinitionError(f"t_end must be a finite time > 0, not {t_end!r}")
-        return float(t_end)
+        return _check_t_end(t_end)
     return 100 * 2 * math.pi / max(_omega0(system, values), 1e-300)
+
+
+def _check_t_end(t_end: object) -> float:
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
+        raise SystemDefinitionError(f"t_end must be a finite time > 0, not {t_end!r}")
+    return float(t_end)
 
 
 def _export_fmu(system, m, y0: dict, values: dict, out: Path, *, t_end, fmi: int,

@@ -393,15 +393,34 @@ def _sail_outputs(model: OdeModel, rhs: tuple[sp.Expr, ...]) -> dict[str, sp.Exp
 _GLUE_SYMBOLS = sp.symbols("_glue_L _glue_T _glue_c3 _glue_scale", positive=True)
 
 
-def gradient_rows(model: OdeModel, table: list[Variable], sail: bool) -> dict:
-    """The rows of d(unknown)/d(state) the FMU's directional derivatives read: the states'
-    derivatives (the generated Jacobian over the time unit), the states as outputs (one), and
-    the other outputs, each differentiated symbolically here (per region for a piecewise
-    model). Returns the template's context: ``row_vrs`` and C ``rows`` per region."""
-    vr = {v.name: v.vr for v in table}
+def unknown_exprs(model: OdeModel, table: list[Variable]) -> list[tuple[int, dict]]:
+    """[(region index, {unknown name: expression in the states and parameters})]: the state
+    derivatives (the rhs, its named intermediates substituted) and the Float64 outputs other
+    than the states (the sail's SI outputs, a System's observables), per region of a
+    piecewise model; what the directional derivatives and `ModelStructure` are built from."""
+    sail = any(v.name == "gravity_gradient" for v in table)
     states = list(model.state_names)
     outputs = [v.name for v in table if v.causality == "output" and v.type == "Float64"
                and v.name not in states]  # fmt: skip
+    regions = [(r.index, r.rhs) for r in model.regions] or [(0, model.rhs)]
+    out = []
+    for index, rhs in regions:
+        rhs = tuple(model.closed(e) for e in rhs)  # in the states and parameters alone
+        extra = _sail_outputs(model, rhs) if sail else dict(model.observables)
+        exprs = {f"der({n})": rhs[k] for k, n in enumerate(states)}
+        out.append((index, exprs | {n: extra[n] for n in outputs}))
+    return out
+
+
+def gradient_rows(model: OdeModel, table: list[Variable], unknowns: list) -> dict:
+    """The rows of d(unknown)/d(state) the FMU's directional derivatives read: the states'
+    derivatives (the generated Jacobian over the time unit), the states as outputs (one), and
+    the other outputs, each differentiated symbolically here (per region for a piecewise
+    model; ``unknowns`` from `unknown_exprs`). Returns the template's context: ``row_vrs``
+    and C ``gradient_rows`` per region."""
+    vr = {v.name: v.vr for v in table}
+    states = list(model.state_names)
+    outputs = [n for n in unknowns[0][1] if not n.startswith("der(")]
     names = {sym: f"y[{k}]" for k, sym in enumerate(model.states)}
     names |= {sym: f"c->p[{k}]" for k, sym in enumerate(model.params)}
     names[model.time] = "t"
@@ -411,9 +430,7 @@ def gradient_rows(model: OdeModel, table: list[Variable], sail: bool) -> dict:
     ns = len(states)
     base = 2 * ns  # rows 0..ns-1: der(state); ns..2ns-1: the states themselves
 
-    def rows_for(rhs: tuple[sp.Expr, ...]) -> list[str]:
-        rhs = tuple(model.closed(e) for e in rhs)  # in the states and parameters alone
-        exprs = _sail_outputs(model, rhs) if sail else dict(model.observables)
+    def rows_for(exprs: dict) -> list[str]:
         grads = [sp.diff(exprs[n], s) for n in outputs for s in model.states]
         defs, reduced = cse_program([], grads, "g")
         lines = [f"const double {d.name} = {pr.doprint(e)};" for d, e in defs]
@@ -425,30 +442,21 @@ def gradient_rows(model: OdeModel, table: list[Variable], sail: bool) -> dict:
                 k += 1
         return lines
 
-    regions = [(r.index, r.rhs) for r in model.regions] or [(0, model.rhs)]
-    by_region = [(index, rows_for(rhs)) for index, rhs in regions]
+    by_region = [(index, rows_for(exprs)) for index, exprs in unknowns]
     row_vrs = [vr[f"der({n})"] for n in states] + [vr[n] for n in states]
     row_vrs += [vr[n] for n in outputs]
     return {"row_vrs": row_vrs, "gradient_rows": by_region}
 
 
-def dependencies(model: OdeModel, table: list[Variable]) -> dict[int, list[int]]:
+def dependencies(model: OdeModel, table: list[Variable], unknowns: list) -> dict[int, list[int]]:
     """{vr of a state derivative or Float64 output: vrs of the states (and the time) it
     depends on}: the structural nonzeros of its gradient (any region's, for a piecewise
-    model), what `ModelStructure` declares."""
+    model; ``unknowns`` from `unknown_exprs`), what `ModelStructure` declares."""
     vr = {v.name: v.vr for v in table}
-    sail = "gravity_gradient" in vr
     states = list(model.state_names)
-    outputs = [v.name for v in table if v.causality == "output" and v.type == "Float64"
-               and v.name not in states]  # fmt: skip
-    rhs_sets = [r.rhs for r in model.regions] or [model.rhs]
     used: dict[str, set[int]] = {}
-    for rhs in rhs_sets:
-        rhs = tuple(model.closed(e) for e in rhs)
-        exprs = {f"der({n})": rhs[k] for k, n in enumerate(states)}
-        exprs |= _sail_outputs(model, rhs) if sail else dict(model.observables)
-        for name in [f"der({n})" for n in states] + outputs:
-            e = exprs[name]
+    for _, exprs in unknowns:
+        for name, e in exprs.items():
             deps = used.setdefault(name, set())
             deps |= {vr[n] for n, sym in zip(states, model.states, strict=True) if e.has(sym)}
             if e.has(model.time):
@@ -478,9 +486,15 @@ def _fmt(v: float | int | bool) -> str:
 
 
 def glue_source(
-    model: OdeModel, table: list[Variable], fmi: int, identifier: str, token: str
+    model: OdeModel,
+    table: list[Variable],
+    fmi: int,
+    identifier: str,
+    token: str,
+    unknowns: list | None = None,
 ) -> str:
-    """The C of the FMI functions (``lieavg_fmu.c``), which includes the integrator's unit."""
+    """The C of the FMI functions (``lieavg_fmu.c``), which includes the integrator's unit
+    (``unknowns``: `unknown_exprs`, computed when not given)."""
     vr = {v.name: v.vr for v in table}
     floats = [v for v in table if v.type == "Float64"]
     assert [v.vr for v in floats] == list(range(len(floats)))  # Float64 vrs come first
@@ -521,7 +535,7 @@ def glue_source(
         "piecewise": bool(model.regions),
         "n_switch": len(model.switching),
         "sail": sail,
-        **gradient_rows(model, table, sail),
+        **gradient_rows(model, table, unknowns or unknown_exprs(model, table)),
     }
     if sail:
         names = {sym: f"c->v[{vr[fmu]}]" for fmu, sym, _, _ in PHYSICAL}
@@ -568,8 +582,10 @@ def model_description(
     token: str,
     units: Units,
     experiment: dict,
+    unknowns: list | None = None,
 ) -> bytes:
-    """modelDescription.xml for FMI ``fmi``."""
+    """modelDescription.xml for FMI ``fmi`` (``unknowns``: `unknown_exprs`, computed when not
+    given)."""
     common = {
         "fmiVersion": "3.0" if fmi == 3 else "2.0",
         "modelName": identifier,
@@ -657,7 +673,7 @@ def model_description(
             )
         index[v.vr] = len(index) + 1
     ms = ET.SubElement(root, "ModelStructure")
-    deps = dependencies(model, table)
+    deps = dependencies(model, table, unknowns or unknown_exprs(model, table))
     indicator_names = {n for n, _ in event_indicators(model)}
     outputs = [v for v in table if v.causality == "output"]
     derivs = [v for v in table if v.derivative is not None]
@@ -718,11 +734,12 @@ def fmu_files(model: OdeModel, setup: dict, fmi: int = 3) -> dict[str, bytes]:
         units = Units.of(setup["physical"]["L"], c["T_s"], c["time_unit_s"])
     else:  # no adimensional units: the system's own
         units = Units.of(1.0, 1.0, 1.0)
+    unknowns = unknown_exprs(model, table)  # both files' derivative structure: built once
     files = {
         "modelDescription.xml": model_description(
-            model, table, fmi, identifier, token, units, setup["experiment"]
+            model, table, fmi, identifier, token, units, setup["experiment"], unknowns
         ),
-        f"sources/{GLUE}": glue_source(model, table, fmi, identifier, token).encode(),
+        f"sources/{GLUE}": glue_source(model, table, fmi, identifier, token, unknowns).encode(),
         f"sources/{unit_name}": unit_text.encode(),
     }
     if fmi == 3:

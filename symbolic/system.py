@@ -1238,7 +1238,8 @@ class Averaged:
             (-lam * (dp0 + beta * dq0), dP),
             (lam**2 * dbeta, Qs.mul(dP)),
         ]
-        return [(sp.simplify(c), ser) for c, ser in parts if sp.simplify(c) != 0]
+        simplified = [(sp.simplify(c), ser) for c, ser in parts]
+        return [(c, ser) for c, ser in simplified if c != 0]
 
     @cached_property
     def action_rate_expr(self) -> sp.Expr:

@@ -66,9 +66,14 @@ def test_ctrl_c_during_a_compile_exits_130_with_one_line(tmp_path):
         import pytest
 
         pytest.skip("no C compiler")
+    # a compiler that answers --version and is stopped by SIGINT otherwise; the handler is
+    # reset first, since a test worker may run with SIGINT ignored, which its children inherit
     fake = tmp_path / "cc"
-    fake.write_text(f'#!/bin/sh\ncase "$1" in --version) exec {gcc} --version;; esac\n'
-                    "kill -INT $$\n")  # fmt: skip
+    fake.write_text(f"#!{sys.executable}\n"
+                    "import os, signal, sys\n"
+                    f"if sys.argv[1:] == ['--version']: os.execv({gcc!r}, [{gcc!r}, '--version'])\n"
+                    "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+                    "os.kill(os.getpid(), signal.SIGINT)\n")  # fmt: skip
     fake.chmod(0o755)
     env = dict(os.environ, CC=str(fake), XDG_CACHE_HOME=str(tmp_path / "cache"))
     proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", "simulate", "--model",

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from bounds import U
 
 import lieavg
 
@@ -54,38 +55,54 @@ def test_a_slow_state_that_moves_on_its_own_leaves_j_invariant():
     over the torus, against the size of dJ/dz itself."""
     S = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + z * (1 - sp.cos(q)), slow=(z,),
                       slow_rhs=(eps * z,), parameters={eps: 1e-3}, name="drifting")  # fmt: skip
-    A = S.averaged(8)
+    A, finer = S.averaged(8), S.averaged(9)
     assert A.action_rate_expr == 0 and A.model.rhs[1] == 0
     for J_value, z_value in ((0.1, 1.0), (0.05, 2.0)):
-        psi = 2 * np.pi * np.arange(256) / 256
-        qq, pp = A.osculating_on_torus(J_value, psi, S.resolve({"z": z_value}))
-        h = 1e-5
-        dJ = np.array([(A.to_mean(a, b, z=z_value + h)[0] - A.to_mean(a, b, z=z_value - h)[0])
-                       / (2 * h) for a, b in zip(qq, pp, strict=True)])  # fmt: skip
-        # the central difference's error (h^2, ~1e-10) and the order-8 truncation
-        assert abs(dJ.mean()) < 1e-8 * np.max(np.abs(dJ))
+        mean, _, fd_bound = _mean_dj_dz(A, J_value, z_value, lambda p: 1.0)
+        next_order = abs(mean - _mean_dj_dz(finer, J_value, z_value, lambda p: 1.0)[0])
+        assert abs(mean) <= fd_bound + next_order
+
+
+# a J of to_mean is a sum of the I-map's terms: its rounding, at most this many ulps of J
+MAP_ROUNDING_ULPS = 100
+
+
+def _mean_dj_dz(A, J_value: float, z_value: float, weight, h: float = 1e-5):
+    """(<g>, max |g - <g>|, a bound on the error of <g>) on the torus of (J, z), g = (dJ/dz at
+    fixed q, p) weight(p), dJ/dz by central differences of `to_mean`. The bound: the
+    difference's truncation, |<g>_h - <g>_2h| (the 2h one errs four times more, so this is
+    three times the h one's), plus its rounding, MAP_ROUNDING_ULPS u |J| / h times max|weight|."""
+    psi = 2 * np.pi * np.arange(256) / 256
+    qq, pp = A.osculating_on_torus(J_value, psi, A.system.resolve({"z": z_value}))
+
+    def mean_g(step):
+        dJ = np.array([(A.to_mean(a, b, z=z_value + step)[0]
+                        - A.to_mean(a, b, z=z_value - step)[0]) / (2 * step)
+                       for a, b in zip(qq, pp, strict=True)])  # fmt: skip
+        return dJ * weight(pp)
+
+    g, g2 = mean_g(h), mean_g(2 * h)
+    w = float(np.max(np.abs(weight(pp))))
+    bound = abs(g.mean() - g2.mean()) + MAP_ROUNDING_ULPS * U * J_value / h * w
+    return float(g.mean()), float(np.max(np.abs(g - g.mean()))), bound
 
 
 def _drift_by_quadrature(A, J_value: float, z_value: float, eps_value: float):
-    """(<g>, max |g - <g>|) on the torus of (J, z), g = (dJ/dz at fixed q, p) eps p^2, dJ/dz
-    by central differences of `to_mean` (step h: error ~ h^2 |d^3 J / dz^3|, ~1e-10 here)."""
-    psi = 2 * np.pi * np.arange(256) / 256
-    qq, pp = A.osculating_on_torus(J_value, psi, A.system.resolve({"z": z_value}))
-    h = 1e-5
-    dJ = np.array([(A.to_mean(a, b, z=z_value + h)[0] - A.to_mean(a, b, z=z_value - h)[0])
-                   / (2 * h) for a, b in zip(qq, pp, strict=True)])  # fmt: skip
-    g = dJ * eps_value * pp**2
-    return float(g.mean()), float(np.max(np.abs(g - g.mean())))
+    """(<g>, max |g - <g>|) of g = (dJ/dz at fixed q, p) eps p^2 (`_mean_dj_dz`)."""
+    mean, g_max, _ = _mean_dj_dz(A, J_value, z_value, lambda p: eps_value * p**2)
+    return mean, g_max
 
 
 def test_the_drift_series_is_the_quadrature_of_dj_dz_times_the_rate():
+    """The series <J'> against the quadrature, within the quadrature's bound plus the series'
+    next-order term (order 9 minus order 8)."""
     S = heated_pendulum()
-    A = S.averaged(8)
-    rate = sp.lambdify((J, z), A.action_rate_expr.subs(eps, 1e-3))
+    rate, finer = (sp.lambdify((J, z), S.averaged(n).action_rate_expr.subs(eps, 1e-3))
+                   for n in (8, 9))  # fmt: skip
     for J_value, z_value in ((0.12, 1.0), (0.1, 1.8)):
-        mean, _ = _drift_by_quadrature(A, J_value, z_value, 1e-3)
-        # the central difference's error and its rounding (1e-16 |J| / h) over |<g>| ~ 2e-6
-        assert rate(J_value, z_value) == pytest.approx(mean, rel=1e-6)
+        mean, _, bound = _mean_dj_dz(S.averaged(8), J_value, z_value, lambda p: 1e-3 * p**2)
+        next_order = abs(finer(J_value, z_value) - rate(J_value, z_value))
+        assert abs(rate(J_value, z_value) - mean) <= bound + next_order
 
 
 def test_full_against_averaged_j_and_z_over_1000_periods_within_the_first_order_bound():
