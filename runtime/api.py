@@ -16,6 +16,7 @@ import numpy as np
 from lieavg.runtime import validate
 from lieavg.runtime.case import Case, CaseError, paper
 from lieavg.runtime.errors import UsageError
+from lieavg.symbolic.parameters import YEAR_S
 from lieavg.symbolic.registry import USER_NAMES
 
 MODEL_KINDS = USER_NAMES  # the users' model names and their kinds (`registry.USER_NAMES`)
@@ -27,9 +28,40 @@ class Result:
 
     task: object = None  # the validated `ensemble.Task` a simulate result came from
 
-    def __init__(self, fields: dict, arrays: dict[str, np.ndarray] | None = None):
+    def __init__(self, fields: dict, arrays: dict[str, np.ndarray] | None = None, tables=None):
         self._fields = dict(fields)
         self.arrays = dict(arrays or {})
+        self._tables = tables  # a function of the result that builds its named tables
+
+    @property
+    def tables(self) -> dict:
+        """The result's named tables (`tables.Table`: columns with units, SI values): for a
+        run, ``records`` (crossings of Sigma) and, with t_eval, ``samples``."""
+        if self._tables is None:
+            return {}
+        if callable(self._tables):
+            self._tables = self._tables(self)
+        return self._tables
+
+    def _table(self, table: str | None):
+        tables = self.tables
+        if not tables:
+            raise ValueError("this result has no tables (a run's result has them)")
+        if table is None:
+            table = "samples" if "samples" in tables else "records"
+        if table not in tables:
+            raise ValueError(f"no table {table!r}; tables: {', '.join(tables)}")
+        return tables[table]
+
+    def to_dataframe(self, table: str | None = None):
+        """One table as a pandas DataFrame (default: ``samples`` if t_eval was given, else
+        ``records``); ``df.attrs`` holds the units and the run's case and settings."""
+        return self._table(table).to_dataframe()
+
+    def to_xarray(self, table: str | None = None):
+        """One table as an xarray Dataset along t [s], with units and descriptions as the
+        variables' attributes and the run's case and settings as the Dataset's."""
+        return self._table(table).to_xarray()
 
     def __getattr__(self, name: str):
         fields = self.__dict__.get("_fields", {})
@@ -123,20 +155,69 @@ def make_task(
                 key=f"{kind}_a{case.alpha_deg:g}_phi{phi0:.12g}")  # fmt: skip
 
 
-def simulate(case: Case | None = None, model: str = "full", **kw) -> Result:
-    """One trajectory (``model``: full, piecewise or averaged), with its analysis against the
-    series. Keywords: order (averaging order, default 8), phi0 or j, years (1), tol (1e-12),
-    gravity_gradient (True), integrator (auto, dop853, taylor), gg (False: the averaged model's
-    gravity-gradient terms), eps_order (0). Arrays: records (one row per crossing of Sigma),
-    elements (a, e, gamma on Sigma), y_end. A full run also reports J_mean_drift."""
+def simulate(
+    case: Case | None = None,
+    model: str = "full",
+    *,
+    order: int = 8,
+    phi0: float | None = None,
+    phi0_deg: float | None = None,
+    j: int | None = None,
+    years: float = 1.0,
+    tol: float = 1e-12,
+    gravity_gradient: bool = True,
+    integrator: str = "auto",
+    gg: bool = False,
+    eps_order: int = 0,
+    t_eval=None,
+    progress=None,
+) -> Result:
+    """One trajectory of the case's sail, with its analysis against the series.
+
+    model: "full" (region G), "piecewise" (both panels' shadowing) or "averaged".
+    order: the averaging order N of the series and of the averaged model (default 8).
+    phi0 [rad], phi0_deg [deg] or j (the Eq. 36 index 0..479): the initial attitude, Phi0 = 0;
+    give exactly one. years: the span (default 1). tol: rtol = atol (default 1e-12).
+    gravity_gradient: the torque of the gravity gradient (c2; default True).
+    integrator: "auto" (the faster one for this model), "dop853" or "taylor".
+    gg: the averaged model with the series' gravity-gradient terms; eps_order: their slow-rate
+    corrections (a full run: the order of J_mean_drift's mean-action map).
+    t_eval: output times [s] from the start, nondecreasing, within the span: the state there by
+    the integrator's dense output (``result.tables["samples"]``).
+    progress: True (a bar on a terminal), False, or a callable(stage, done, total).
+
+    Returns a `Result`: the fields of ``lieavg simulate --json``; arrays records (one row per
+    crossing of Sigma, in the model's units, columns named by ``record_columns``), elements
+    (a, e, gamma there), y_end and, with t_eval, samples; ``tables`` in SI units, with
+    ``to_dataframe()`` and ``to_xarray()``. A full run also reports J_mean_drift."""
     from lieavg.runtime.simulate import simulate as run_task
     from lieavg.runtime.simulate import with_mean_action_drift
+    from lieavg.symbolic.progress import reporting
 
-    task = make_task(case, model, **kw)
-    summary, arrays = with_mean_action_drift(task, *run_task(task))
-    result = Result(summary, arrays)
+    if phi0_deg is not None:
+        if phi0 is not None:
+            raise UsageError("give phi0 [rad] or phi0_deg [deg], not both")
+        if not _finite(phi0_deg):
+            raise CaseError("phi0_deg", phi0_deg, "a finite number [deg]")
+        phi0 = math.radians(phi0_deg)
+    task = make_task(case, model, order=order, phi0=phi0, j=j, years=years, tol=tol,
+                     gravity_gradient=gravity_gradient, integrator=integrator, gg=gg,
+                     eps_order=eps_order)  # fmt: skip
+    ts = None if t_eval is None else validate.output_times(t_eval, years * YEAR_S, "t_eval")
+    with reporting(progress):
+        summary, arrays = with_mean_action_drift(task, *run_task(task, t_eval=ts))
+    result = Result(summary, arrays, tables=_sail_tables(task))
     result.task = task
     return result
+
+
+def _sail_tables(task):
+    def build(result: Result) -> dict:
+        from lieavg.runtime.run_tables import sail_tables
+
+        return sail_tables(result.to_dict(), result.arrays, task)
+
+    return build
 
 
 def area_factors(
@@ -221,12 +302,18 @@ def compare(
     scheduler: str | None = None,
     out: str | Path | None = None,
     eps_order: int = 0,
+    force: bool = False,
+    progress=None,
 ) -> Result:
     """The order-truncation study on the case: for each averaging order, the area-factor error
     against the full runs and the averaged-vs-full orbit differences on Sigma, with the paper's
-    baselines. ``out``: where the runs are kept (None: a temporary folder, removed after).
-    ``eps_order`` K (with ``gg``): rows for each eps order 0..K of the slow-rate corrections."""
+    baselines. ``out``: where the runs are kept (None: a temporary folder, removed after);
+    ``force``: into a folder that holds other files or another study's runs (those runs are
+    replaced). ``eps_order`` K (with ``gg``): rows for each eps order 0..K of the slow-rate
+    corrections. ``progress``: True, False or a callable(stage, done, total) (None: a bar on
+    a terminal)."""
     from lieavg.runtime.studies import Study, compare_orders, spread_indices
+    from lieavg.symbolic.progress import reporting
 
     case = _case(case)
     orders = sorted({validate.order(o, "orders") for o in orders})
@@ -243,12 +330,15 @@ def compare(
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     validate.scheduler(scheduler)
     if out is not None:
-        out = validate.out_folder(out, marker="runs-*/manifest.json")
+        out = validate.out_folder(out, marker="runs-*/manifest.json", force=force)
 
     def run(folder: Path) -> dict:
         study = Study(folder, years=years, tol=tol, gravity_gradient=gravity_gradient,
-                      scheduler=scheduler, integrator=integrator, case=case)  # fmt: skip
-        return compare_orders(study, case.alpha_deg, orders, spread_indices(ics), gg, eps_order)
+                      scheduler=scheduler, integrator=integrator, case=case,
+                      force=force)  # fmt: skip
+        with reporting(progress):
+            return compare_orders(study, case.alpha_deg, orders, spread_indices(ics), gg,
+                                  eps_order)  # fmt: skip
 
     if out is not None:
         return Result(run(Path(out)))

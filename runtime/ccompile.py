@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 
+from lieavg.symbolic.progress import report
+
 DEFAULT_FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
 
@@ -128,7 +130,9 @@ def _build(sources, compiler, flags, libs, target_dir: Path, lib: Path, stamp: P
         fd, partial = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=target_dir)
         os.close(fd)
         cmd = [compiler, *flags, "-I", str(tmpdir), *c_files, "-o", partial, *libs]
+        report("compiling C", 0, 1)
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        report("compiling C", 1, 1)
         if proc.returncode != 0:
             os.unlink(partial)
             raise_if_interrupted(proc)

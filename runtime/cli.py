@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     for mod in _command_modules():
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
+        p.add_argument(
+            "--quiet", action="store_true", help="no progress bars (they show only on a terminal)"
+        )
         p.set_defaults(_run=mod.run)
     return parser
 
@@ -86,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         args = build_parser().parse_args(argv)
+        from lieavg.symbolic.progress import set_default
+
+        set_default(False if args.quiet else None)
         return int(args._run(args) or 0)
     except (UsageError, ParameterError) as exc:
         prog = getattr(exc, "prog", "lieavg")  # one prefix: "lieavg simulate: error: ..."

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
@@ -16,6 +15,7 @@ import numpy as np
 from lieavg.runtime.case import Case, paper
 from lieavg.runtime.rundir import RunDir
 from lieavg.runtime.simulate import BATCH_KEYS, resolve_integrator, simulate, simulate_batch
+from lieavg.symbolic.progress import report
 
 
 @dataclass(frozen=True)
@@ -100,23 +100,17 @@ def batches(tasks: list[Task]) -> tuple[list[list[Task]], list[Task]]:
 
 
 class Progress:
-    """A one-line progress counter on a terminal; silent otherwise."""
+    """An ensemble's count of finished trajectories, reported to `symbolic.progress` (a tqdm
+    bar on a terminal; silent with --quiet, off a terminal, or as the API's progress= says)."""
 
-    def __init__(self, total: int, label: str, stream=None):
+    def __init__(self, total: int, label: str):
         self.total, self.label, self.done = total, label, 0
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty()
-        self.start = time.perf_counter()
+        if total:
+            report(label, 0, total)
 
     def step(self, n: int = 1) -> None:
         self.done += n
-        if self.enabled:
-            rate = self.done / max(time.perf_counter() - self.start, 1e-9)
-            eta = (self.total - self.done) / rate if rate > 0 else float("inf")
-            self.stream.write(f"\r{self.label}: {self.done}/{self.total} ({eta:.0f} s left)  ")
-            if self.done >= self.total:
-                self.stream.write("\n")
-            self.stream.flush()
+        report(self.label, self.done, self.total)
 
 
 @contextlib.contextmanager

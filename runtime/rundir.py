@@ -63,10 +63,22 @@ class RunDir:
     code that produced it: `code_identity`). Each trajectory file has a checksum beside it;
     a resume recomputes a file that is missing, damaged or unverified, and says so."""
 
-    def __init__(self, path: str | Path, identity: dict, extra: dict | None = None):
+    def __init__(self, path: str | Path, identity: dict, extra: dict | None = None,
+                 force: bool = False):  # fmt: skip
+        """``force``: a folder that holds another run (or another lieavg's) is emptied of that
+        run's files (its manifest, trajectories and tables) and started again."""
         self.path = Path(path)
         self.identity = {**identity, "lieavg": code_identity()}
         manifest = self.path / MANIFEST
+        if manifest.exists() and force:
+            try:
+                same = json.loads(manifest.read_text()).get("identity") == json.loads(
+                    json.dumps(self.identity)
+                )
+            except (OSError, ValueError, AttributeError):
+                same = False
+            if not same:
+                self._remove_run()
         if manifest.exists():
             try:
                 old = json.loads(manifest.read_text()).get("identity", {})
@@ -91,6 +103,13 @@ class RunDir:
         else:
             body = {"identity": self.identity, "versions": versions(), **(extra or {})}
             write_atomic(manifest, json.dumps(body, indent=2, sort_keys=True).encode())
+
+    def _remove_run(self) -> None:
+        """The files of the run this folder holds (what this class writes), nothing else."""
+        for pattern in ("*.npz", "*.npz.sha256", "*.records.*", "*.samples.*", MANIFEST):
+            for f in self.path.glob(pattern):
+                if f.is_file():
+                    f.unlink()
 
     def file(self, key: str) -> Path:
         return self.path / f"{key}.npz"

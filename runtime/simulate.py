@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from lieavg.runtime import experiment as xp
+from lieavg.runtime.columns import quadrature_column
 from lieavg.runtime.integrate import integrator
 from lieavg.symbolic.parameters import SailParameters
 from lieavg.symbolic.registry import AVERAGED_KINDS
@@ -153,13 +154,27 @@ def prepare(task) -> dict:
             "time_unit": c.T_s}  # fmt: skip
 
 
-def simulate(task) -> tuple[dict, dict[str, np.ndarray]]:
-    """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz)."""
+def simulate(task, t_eval=None) -> tuple[dict, dict[str, np.ndarray]]:
+    """Integrate one ``ensemble.Task``; returns (JSON-able summary, arrays for the .npz).
+    ``t_eval``: output times [s] from the start (checked by `validate.output_times`), where
+    the integrator's dense output gives the state (the arrays' ``samples``)."""
     kind, integ = integrator_for(task, batch=False)
     prep = prepare(task)
+    t_out = None if t_eval is None else np.asarray(t_eval, dtype=float) / prep["time_unit"]
     start = time.perf_counter()
-    traj = integ.run(prep["y0"], prep["pars"], prep["t1"], rtol=task.tol, atol=task.tol)
-    return summarize(task, traj, prep, time.perf_counter() - start, kind)
+    traj = integ.run(prep["y0"], prep["pars"], prep["t1"], rtol=task.tol, atol=task.tol,
+                     t_out=t_out)  # fmt: skip
+    summary, arrays = summarize(task, traj, prep, time.perf_counter() - start, kind)
+    if t_out is not None:
+        samples = np.array(traj.samples, dtype=float)
+        samples[t_out > traj.t_end * (1 + 1e-15)] = np.nan  # after a stop: not reached
+        arrays |= {"t_eval": np.asarray(t_eval, dtype=float), "samples": samples}
+        summary["sample_columns"] = [
+            "t",
+            *traj.state_names,
+            *(quadrature_column(q) for q in traj.quad_names),
+        ]
+    return summary, arrays
 
 
 def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
@@ -178,6 +193,21 @@ def simulate_batch(tasks) -> list[tuple[dict, dict[str, np.ndarray]]]:
     return [
         summarize(t, tr, pr, wall, "taylor") for t, tr, pr in zip(tasks, trajs, preps, strict=True)
     ]
+
+
+def averaged_area_factor(task, p: SailParameters, pars: dict) -> dict:
+    """The A_eff an averaged model flies with: the given one (constant-area model), the
+    order-N series at its J (the frozen orbit's model); none for the gravity-gradient model,
+    whose area factor moves with delta and theta along the orbit (A_eff_note says so)."""
+    if "A_eff" in pars:
+        return {"A_eff": float(pars["A_eff"])}
+    if task.averaged_gg:
+        return {"A_eff": math.nan, "A_eff_note": "varies along the orbit with delta and theta "
+                "(the gravity-gradient terms): no single value"}  # fmt: skip
+    from lieavg.symbolic import series_numeric
+
+    order = task.order or 1
+    return {"A_eff": series_numeric.area_factors_numeric(pars["J"], p.alpha, p.eta, order)[0]}
 
 
 def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dict]:
@@ -202,6 +232,13 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
         "rejected": traj.rejected,
         "integrator": kind,
         "wall_s": wall,
+        "time_unit_s": time_unit,  # the records' t and the t_end above are in this unit
+        "record_columns": [
+            "t",
+            *traj.state_names,
+            *(quadrature_column(q) for q in traj.quad_names),
+            *traj.quad_names,
+        ],
     }
     if task.model_key.full:
         nq = len(traj.quad_names)
@@ -224,6 +261,6 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
     else:
         summary["eps_order"] = task.eps_order
         summary["J"] = pars.get("J", math.nan)
-        summary["A_eff"] = pars.get("A_eff", math.nan)
+        summary |= averaged_area_factor(task, p, pars)
     arrays = {"records": rec, "elements": elements, "y_end": traj.y_end}
     return summary, arrays

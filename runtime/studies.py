@@ -61,6 +61,7 @@ class Study:
     workers: int | None = None
     scheduler: str | None = None
     case: Case | None = None  # the sail and orbit (None: the paper's); tasks set alpha
+    force: bool = False  # a runs folder of another study is started again (RunDir's force)
     timings: Timings = field(default_factory=Timings)  # of its ensembles (copies share it)
 
     def base_case(self) -> Case:
@@ -77,7 +78,7 @@ class Study:
                     "case": self.base_case().to_dict()}  # fmt: skip
         gg = "gg" if self.gravity_gradient else "nogg"
         tag = f"{self.years:g}y-tol{self.tol:g}-{gg}-{self.integrator}"
-        return RunDir(self.out / f"runs-{tag}", identity)
+        return RunDir(self.out / f"runs-{tag}", identity, force=self.force)
 
     def run(self, tasks: list[Task], label: str) -> dict[str, Run]:
         rd = self.rundir()

@@ -12,6 +12,8 @@ import math
 import os
 from pathlib import Path
 
+import numpy as np
+
 from lieavg.runtime.errors import UsageError
 
 MAX_ORDER = 200  # averaging order: beyond it the normalization takes hours and the terms ~1e-100
@@ -72,6 +74,31 @@ def years(value, name: str = "--years", maximum: float = MAX_YEARS) -> float:
     if not _real(value) or not 0 < value <= maximum:
         raise UsageError(f"{_given(name, value)}: allowed (0, {maximum:g}] years")
     return float(value)
+
+
+MAX_OUTPUT_TIMES = 10_000_000  # 10^7 rows of states: about a GB of samples
+
+
+def output_times(values, span: float, name: str = "t_eval") -> np.ndarray:
+    """Output times from the start, as an array: finite, nondecreasing, within [0, span]."""
+    try:
+        ts = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise UsageError(f"{name}: numbers (times from the start), not {values!r}") from None
+    if ts.ndim == 0:
+        ts = ts.reshape(1)
+    if ts.ndim != 1 or not len(ts):
+        raise UsageError(f"{name}: a nonempty list of times, not an array of shape {ts.shape}")
+    if len(ts) > MAX_OUTPUT_TIMES:
+        raise UsageError(f"{name}: {len(ts)} times; at most {MAX_OUTPUT_TIMES}")
+    if not np.all(np.isfinite(ts)):
+        raise UsageError(f"{name}: every time must be finite")
+    if np.any(np.diff(ts) < 0):
+        raise UsageError(f"{name}: times must be nondecreasing")
+    if ts[0] < 0 or ts[-1] > span * (1 + 1e-15):
+        raise UsageError(f"{name}: times from {ts[0]:g} to {ts[-1]:g} s; allowed [0, {span:g}] "
+                         "s, the run's span")  # fmt: skip
+    return np.minimum(ts, span)
 
 
 def _real(value) -> bool:

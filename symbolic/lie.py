@@ -35,6 +35,7 @@ from fractions import Fraction
 import sympy as sp
 
 from .cache_codec import cacheable
+from .progress import report
 from .series import PoissonSeries, SeriesRing
 from .series_convert import to_rational_series
 from .symbols import delta, theta
@@ -226,6 +227,7 @@ def remove_angle(
         if not cand:
             break
         n = last = min(cand)
+        report("normal form (order)", float(n), float(N))
         for _ in range(passes):
             osc = H.part(n + 1).oscillating()
             if osc.is_zero():
@@ -233,6 +235,7 @@ def remove_angle(
             chi = invert_rotation(-osc)
             gens.append((n, chi))
             H = transform(H, chi)
+    report("normal form (order)", float(N), float(N))
     nf = H.average()
     if not (H - nf).truncate(N + 1).is_zero():
         raise RuntimeError("internal: the normal form still depends on the angle")

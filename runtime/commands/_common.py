@@ -30,11 +30,48 @@ def nonnegative_int(text: str) -> int:
     return value
 
 
+TIME_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0, "d": 86400.0, "yr": 365.25 * 86400.0}
+
+
+def duration(text: str) -> float:
+    """A time in seconds: a number, or a number with a unit (s, min, h, d, yr: Julian)."""
+    t = text.strip()
+    for unit in sorted(TIME_UNITS, key=len, reverse=True):
+        if t.endswith(unit) and t[: -len(unit)].strip():
+            return finite_float(t[: -len(unit)]) * TIME_UNITS[unit]
+    try:
+        return finite_float(t)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a time: a number of seconds, or with a unit "
+            f"({', '.join(TIME_UNITS)}), e.g. 3600 or 1h") from None  # fmt: skip
+
+
+def duration_list(text: str) -> list[float]:
+    return comma_list(text, duration, "times (seconds, or with a unit: 1h, 2d)")
+
+
+def radians(limit: float = 2 * 3.141592653589793, degree_flag: str | None = None):
+    """An angle flag in radians: a finite number of magnitude at most 2 pi; a larger one is
+    most likely degrees, and the error names the degree flag."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if abs(value) > limit:
+            hint = f"; for degrees use {degree_flag}" if degree_flag else ""
+            raise argparse.ArgumentTypeError(
+                f"{value:g} rad is more than 2 pi: an angle in radians{hint}"
+            )
+        return value
+
+    return parse
+
+
 def comma_list(text: str, convert, what: str) -> list:
     """Parse "a,b,c" with ``convert``; a clear argparse error names ``what`` was expected."""
     try:
         values = [convert(v) for v in text.split(",") if v.strip()]
-    except ValueError:
+    except (ValueError, argparse.ArgumentTypeError):
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of {what}") \
             from None  # fmt: skip
     if not values:
@@ -70,6 +107,56 @@ def print_json(obj: object) -> None:
     sys.stdout.write("\n")
 
 
+# --- flags that several commands share: one name, one help, defaults from the code ---------
+
+
+def add_attitude_arguments(p: argparse.ArgumentParser, required: bool, what: str = "") -> None:
+    """The initial attitude, Phi0 = 0: --j (the Eq. 36 index), --phi0 [rad] or --phi0-deg."""
+    from lieavg.runtime.experiment import N_PAPER_ICS
+
+    ic = p.add_mutually_exclusive_group(required=required)
+    ic.add_argument("--j", type=int, metavar="J",
+                    help=f"{what}initial attitude by the Eq. 36 index 0..{N_PAPER_ICS - 1}: "
+                    f"phi0 = 0.9 (j + 1) / {N_PAPER_ICS} alpha")  # fmt: skip
+    ic.add_argument(
+        "--phi0",
+        type=radians(degree_flag="--phi0-deg"),
+        metavar="RAD",
+        help=f"{what}initial phi [rad], Phi0 = 0",
+    )
+    ic.add_argument(
+        "--phi0-deg", type=finite_float, metavar="DEG", help=f"{what}initial phi [deg], Phi0 = 0"
+    )
+
+
+def attitude_from_args(args: argparse.Namespace) -> float | None:
+    """--phi0 or --phi0-deg in radians (None: neither given)."""
+    if getattr(args, "phi0_deg", None) is not None:
+        return math.radians(args.phi0_deg)
+    return args.phi0
+
+
+def add_span_arguments(p: argparse.ArgumentParser, years: float, tol: float = 1e-12) -> None:
+    """--years (the span) and --tol, their defaults this command's."""
+    p.add_argument(
+        "--years",
+        type=finite_float,
+        default=years,
+        help="span [years of 365.25 d] (default: %(default)g)",
+    )
+    p.add_argument(
+        "--tol",
+        type=finite_float,
+        default=tol,
+        help="integration tolerance, rtol = atol (default: %(default)g)",
+    )
+
+
+def add_alias(p: argparse.ArgumentParser, flag: str, dest: str, **kw) -> None:
+    """An old flag name kept working, hidden from the help (its new name is documented)."""
+    p.add_argument(flag, dest=dest, help=argparse.SUPPRESS, **kw)
+
+
 # --- the case (sail and orbit) of a command: --case FILE, overridden by the sail flags --------
 
 SAIL_FLAGS = {"alpha": "alpha_deg", "eta": "eta", "d": "d"}
@@ -85,10 +172,13 @@ def add_case_arguments(p: argparse.ArgumentParser, flags: tuple[str, ...] = ("al
         metavar="FILE",
         help="case TOML: sail and orbit (lieavg case --template); flags override it",
     )
+    from lieavg.runtime.case import paper
+
+    base = paper()
     helps = {
-        "alpha": "aperture angle [deg] (default: the case's, 45)",
-        "eta": "reflectance (default: the case's, 0.8)",
-        "d": "bus offset d [m] (default: the case's, 0)",
+        "alpha": f"aperture angle [deg] (default: the case's; the paper's {base.alpha_deg:g})",
+        "eta": f"reflectance (default: the case's; the paper's {base.sail.eta:g})",
+        "d": f"bus offset d [m] (default: the case's; the paper's {base.sail.d:g})",
     }
     for flag in flags:
         p.add_argument(f"--{flag}", type=finite_float, default=None, help=helps[flag])

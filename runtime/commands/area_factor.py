@@ -12,6 +12,7 @@ default 0); the JSON gains ``eps_order``, ``delta_rates`` and ``theta_rates``.
 from __future__ import annotations
 
 import argparse
+import math
 
 from lieavg.runtime.commands._common import (
     add_case_arguments,
@@ -20,6 +21,7 @@ from lieavg.runtime.commands._common import (
     finite_float,
     nonnegative_int,
     print_json,
+    radians,
 )
 
 NAME = "area-factor"
@@ -32,7 +34,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", type=nonnegative_int, required=True, help="averaging order N >= 0")
     p.add_argument("--action", type=finite_float, required=True, help="mean action J >= 0")
     p.add_argument("--delta", type=finite_float, default=0.0, help="gravity-gradient delta >= 0")
-    p.add_argument("--theta", type=finite_float, default=0.0, help="theta [rad] (with --delta)")
+    angle = p.add_mutually_exclusive_group()
+    angle.add_argument(
+        "--theta",
+        type=radians(degree_flag="--theta-deg"),
+        default=None,
+        metavar="RAD",
+        help="theta [rad] (with --delta; default 0)",
+    )
+    angle.add_argument(
+        "--theta-deg",
+        type=finite_float,
+        default=None,
+        metavar="DEG",
+        help="theta [deg] (with --delta)",
+    )
     p.add_argument("--delta-weight", default="1", help="grade weight of delta (default 1)")
     p.add_argument(
         "--eps-order",
@@ -59,12 +75,18 @@ def float_list(text: str) -> list[float]:
     return comma_list(text, finite_float, "finite numbers")
 
 
+def theta_from_args(args: argparse.Namespace) -> float:
+    if args.theta_deg is not None:
+        return math.radians(args.theta_deg)
+    return 0.0 if args.theta is None else args.theta
+
+
 def run(args: argparse.Namespace) -> int:
     from lieavg.runtime.api import area_factors
 
     r = area_factors(case_from_args(args), args.order, args.action, delta=args.delta,
-                     theta=args.theta, delta_weight=args.delta_weight, eps_order=args.eps_order,
-                     delta_rates=args.delta_rates,
+                     theta=theta_from_args(args), delta_weight=args.delta_weight,
+                     eps_order=args.eps_order, delta_rates=args.delta_rates,
                      theta_rates=args.theta_rates).to_dict()  # fmt: skip
     if args.json:
         print_json(r)

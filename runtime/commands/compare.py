@@ -7,9 +7,9 @@ from pathlib import Path
 
 from lieavg.runtime.commands._common import (
     add_case_arguments,
+    add_span_arguments,
     case_from_args,
     comma_list,
-    finite_float,
     json_text,
     nonnegative_int,
     print_json,
@@ -30,9 +30,13 @@ def order_list(text: str) -> list[int]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_case_arguments(p, ("alpha", "eta", "d"))
     p.add_argument("--orders", type=order_list, default=[1, 2, 4, 8], help="e.g. 1,2,4,8")
-    p.add_argument("--ics", type=int, default=6, help="initial conditions spread over j (6)")
-    p.add_argument("--years", type=finite_float, default=0.1, help="span in years (0.1)")
-    p.add_argument("--tol", type=finite_float, default=1e-12, help="integration tolerance")
+    p.add_argument(
+        "--ics",
+        type=int,
+        default=6,
+        help="initial conditions spread over j = 0..479 (default: %(default)s)",
+    )
+    add_span_arguments(p, years=0.1)
     p.add_argument(
         "--gg", action="store_true", help="averaged models carry the series' gravity-gradient terms"
     )
@@ -40,7 +44,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --gg: add the rows of the slow-rate corrections to each eps order "
                    "1..K next to the frozen-orbit ones (default 0)")  # fmt: skip
     p.add_argument("--no-gravity-gradient", action="store_true", help="c2 = 0 everywhere")
-    p.add_argument("--out", default="lieavg-compare", help="output folder (lieavg-compare)")
+    p.add_argument("--out", default="lieavg-compare", help="output folder (default: %(default)s)")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty folder that holds no compare output, or replace "
+                   "the runs of another study there")  # fmt: skip
     p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
     p.add_argument(
         "--integrator",
@@ -67,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     result = api.compare(case, args.orders, ics=args.ics, years=args.years, tol=args.tol,
                          gg=args.gg, gravity_gradient=not args.no_gravity_gradient,
                          integrator=args.integrator, scheduler=args.scheduler,
-                         out=out, eps_order=args.eps_order).to_dict()  # fmt: skip
+                         out=out, eps_order=args.eps_order,
+                         force=args.force).to_dict()  # fmt: skip
     from lieavg.runtime.rundir import write_atomic, write_csv_atomic
 
     write_atomic(out / "compare.json", json_text(result).encode())

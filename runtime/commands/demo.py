@@ -26,9 +26,20 @@ ORDER = 0
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_case_arguments(p, ("alpha",))
-    p.add_argument("--j", type=int, default=300, help="Eq. 36 initial condition index (300)")
-    p.add_argument("--years", type=finite_float, default=0.02, help="span in years (0.02)")
-    p.add_argument("--out", default="lieavg-demo", help="output folder (lieavg-demo)")
+    p.add_argument(
+        "--j",
+        type=int,
+        default=300,
+        metavar="J",
+        help="initial attitude by the Eq. 36 index 0..479 (default: %(default)s)",
+    )
+    p.add_argument(
+        "--years",
+        type=finite_float,
+        default=0.02,
+        help="span [years of 365.25 d] (default: %(default)g: the demo's quick run)",
+    )
+    p.add_argument("--out", default="lieavg-demo", help="output folder (default: %(default)s)")
 
 
 def _say(msg: str, start: float) -> None:

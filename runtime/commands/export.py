@@ -20,14 +20,17 @@ import math
 from pathlib import Path
 
 from lieavg.runtime.commands._common import (
+    add_alias,
+    add_attitude_arguments,
     add_case_arguments,
+    attitude_from_args,
     case_from_args,
     finite_float,
     nonnegative_int,
     warn_slow_emission,
 )
 from lieavg.runtime.errors import UsageError
-from lieavg.symbolic.registry import FULL_KINDS, user_name_of
+from lieavg.symbolic.registry import FULL_KINDS, USER_NAMES, user_name_of
 
 NAME = "export"
 HELP = ("write a self-contained C bundle (sources, Makefile, CMake, example) of one model, or "
@@ -35,6 +38,7 @@ HELP = ("write a self-contained C bundle (sources, Makefile, CMake, example) of 
 ORDER = 51
 
 MARKER = "lieavg-bundle.json"
+EXAMPLE_ACTION = 0.05  # the C example's mean action when --action is not given
 FORMATS = ("c", "fmu")
 FULL_MODELS = FULL_KINDS
 
@@ -48,18 +52,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0,
         help="with --gg: their slow-rate corrections to this order in eps (default 0)",
     )
-    p.add_argument("--model", choices=FULL_MODELS, help="export a full model instead")
+    p.add_argument("--model", type=model_name, metavar="{" + ",".join(USER_NAMES) + "}",
+                   help="the model, by the names simulate takes (averaged: with --order N; "
+                   "--order N alone means averaged)")  # fmt: skip
     p.add_argument("--format", choices=FORMATS, default="c",
                    help="c (default): a C bundle folder; fmu: a source FMU (FMI 3.0 or 2.0, "
                    "Model Exchange and Co-Simulation) written to --out PATH.fmu")  # fmt: skip
     p.add_argument("--fmi", type=int, choices=(3, 2), default=3, help="FMI version (fmu)")
     p.add_argument("--out", type=Path, required=True, help="bundle folder, or PATH.fmu")
     add_case_arguments(p, ("alpha", "eta", "d"))
-    p.add_argument("--J", type=finite_float, default=None,
-                   help="the C example's J (averaged model; default 0.05)")  # fmt: skip
-    ic = p.add_mutually_exclusive_group()
-    ic.add_argument("--j", type=int, help="fmu: start attitude, Eq. 36 index 0..479 (default 0)")
-    ic.add_argument("--phi0", type=finite_float, help="fmu: start phi [rad], Phi0 = 0")
+    p.add_argument("--action", type=finite_float, default=None, dest="J", metavar="J",
+                   help=f"the C example's mean action J (averaged model; default "
+                   f"{EXAMPLE_ACTION:g})")  # fmt: skip
+    add_alias(p, "--J", dest="J", type=finite_float)
+    add_attitude_arguments(p, required=False, what="fmu (default j = 0): ")
     p.add_argument(
         "--binary",
         action="store_true",
@@ -199,9 +205,29 @@ def export_bundle(model, out: Path, setup: dict, force: bool = False) -> list[st
     return sorted(files)
 
 
+def model_name(text: str) -> str:
+    """--model: a user's name (full, piecewise, averaged), or a kind's (full_g, full_piecewise,
+    the names this command took before), as its kind."""
+    if text in USER_NAMES:
+        return USER_NAMES[text]
+    if text in FULL_MODELS:
+        return text
+    raise argparse.ArgumentTypeError(f"invalid choice {text!r} (choose from "
+                                     f"{', '.join(USER_NAMES)})")  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
-    if (args.order is None) == (args.model is None):
-        raise UsageError("give exactly one of --order N (averaged model) or --model NAME")
+    if args.model == "averaged":
+        if args.order is None:
+            raise UsageError("--model averaged needs its averaging order: --order N")
+        args.model = None  # the averaged model is named by its order
+    elif args.model is not None and args.order is not None:
+        raise UsageError(f"--order N is the averaged model's; --model "
+                         f"{user_name_of(args.model)} takes none")  # fmt: skip
+    elif args.model is None and args.order is None:
+        raise UsageError("give --model NAME (full, piecewise; averaged with --order N) or "
+                         "--order N (the averaged model)")  # fmt: skip
+    args.phi0 = attitude_from_args(args)
     from lieavg.runtime import validate
     from lieavg.symbolic.series_numeric import libration_action_limit
 
@@ -215,16 +241,16 @@ def run(args: argparse.Namespace) -> int:
     for flag in ("j", "phi0"):
         if getattr(args, flag) is not None:
             raise UsageError(f"--{flag} sets an FMU's start attitude: it needs --format fmu "
-                             "(the C bundle's example takes --J)")  # fmt: skip
+                             "(the C bundle's example takes --action)")  # fmt: skip
     if args.binary:
         raise UsageError("--binary needs --format fmu")
     if args.J is None:
-        args.J = 0.05
+        args.J = EXAMPLE_ACTION
     validate.out_folder(args.out, force=args.force, marker=MARKER)
     jmax = libration_action_limit(case.sail.alpha)
     if not 0 <= args.J < jmax:
-        raise UsageError(f"--J {args.J}: allowed 0 <= J < {jmax:.10g} (the libration domain of G "
-                         f"for alpha = {case.alpha_deg:g} deg)")  # fmt: skip
+        raise UsageError(f"--action {args.J}: allowed 0 <= J < {jmax:.10g} (the libration "
+                         f"domain of G for alpha = {case.alpha_deg:g} deg)")  # fmt: skip
     warn_slow_emission(args.eps_order)
     model = _model(args)
     setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
@@ -246,8 +272,8 @@ def _run_fmu(args: argparse.Namespace, case) -> int:
     from lieavg.runtime.api import make_task
 
     if args.J is not None:
-        raise UsageError("--J sets the C example's J: an FMU's start attitude is --j or --phi0 "
-                         "(its J parameter follows from it)")  # fmt: skip
+        raise UsageError("--action sets the C example's J: an FMU's start attitude is --j or "
+                         "--phi0 (its J parameter follows from it)")  # fmt: skip
     validate.out_file(args.out, suffix=".fmu",
                       ours=lambda path: args.force or fmu.is_lieavg_fmu(path))  # fmt: skip
     kind = "averaged" if args.order is not None else user_name_of(args.model)

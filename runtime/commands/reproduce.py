@@ -30,9 +30,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--ics",
         type=int,
         default=8,
-        help="initial conditions per aperture, spread over j = 0..479 (8; paper 480)",
+        help="initial conditions per aperture, spread over j = 0..479 (default: %(default)s; "
+        "the paper: 480)",
     )
-    p.add_argument("--years", type=finite_float, default=1.0, help="span in years (1)")
+    p.add_argument(
+        "--years",
+        type=finite_float,
+        default=1.0,
+        help="span [years of 365.25 d] (default: %(default)g)",
+    )
     p.add_argument("--tol", type=finite_float, default=ENSEMBLE_TOL,
                    help=f"tolerance (rtol = atol) of the Fig. 10 ensemble (default "
                         f"{ENSEMBLE_TOL:g}); Figs. 8 and 11 run at "
@@ -41,10 +47,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--alphas",
         type=alpha_list,
         default=[35.0, 40.0, 45.0, 60.0],
-        help="apertures in degrees (35,40,45,60)",
+        help="apertures [deg] (default: 35,40,45,60)",
     )
     p.add_argument("--scheduler", help="Dask scheduler address (default: local threads)")
-    p.add_argument("--force", action="store_true", help="write into a non-empty, non-lieavg dir")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty folder that holds no lieavg output",
+    )
     p.add_argument(
         "--integrator",
         choices=["auto", "dop853", "taylor"],

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from lieavg.runtime.commands._common import (
+    add_attitude_arguments,
     add_case_arguments,
+    add_span_arguments,
+    attitude_from_args,
     case_from_args,
-    finite_float,
+    duration,
+    duration_list,
     nonnegative_int,
     print_json,
 )
+from lieavg.runtime.errors import UsageError
+from lieavg.runtime.tables import FORMATS
 from lieavg.symbolic.registry import USER_NAMES
 
 NAME = "simulate"
@@ -27,11 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="averaging order of the series (and of the averaged model), default 8",
     )
     add_case_arguments(p, ("alpha", "eta", "d"))
-    ic = p.add_mutually_exclusive_group(required=True)
-    ic.add_argument("--j", type=int, help="Eq. 36 index 0..479: phi0 = 0.9 (j+1)/480 alpha")
-    ic.add_argument("--phi0", type=finite_float, help="initial phi [rad], Phi0 = 0")
-    p.add_argument("--years", type=finite_float, default=1.0, help="span in years (default 1)")
-    p.add_argument("--tol", type=finite_float, default=1e-12, help="rtol = atol (default 1e-12)")
+    add_attitude_arguments(p, required=True)
+    add_span_arguments(p, years=1.0)
     p.add_argument("--no-gravity-gradient", action="store_true", help="set c2 = 0")
     p.add_argument(
         "--gg", action="store_true", help="averaged model with the series' gravity-gradient terms"
@@ -46,15 +51,50 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="auto",
         help="auto (default): the faster one for this model, as the benchmarks show",
     )
+    times = p.add_mutually_exclusive_group()
+    times.add_argument("--t-eval", type=duration_list, metavar="T1,T2,...",
+                       help="output times from the start [s, or with a unit: 1h, 2d, 0.5yr]: "
+                       "the state there (dense output), in the samples table")  # fmt: skip
+    times.add_argument(
+        "--every",
+        type=duration,
+        metavar="DT",
+        help="output every DT [s, or with a unit] from 0 to the span's end",
+    )
     p.add_argument("--out", help="write the trajectory (.npz) and a manifest into this folder")
+    p.add_argument("--format", choices=FORMATS, action="append",
+                   help="with --out: also write the named tables (records and, with output "
+                   "times, samples) as csv, json or netcdf, in SI units (repeatable)")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="with --out: write into a non-empty folder that holds no lieavg run, or "
+                   "replace the run a folder holds")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def output_times(args: argparse.Namespace, years: float):
+    """The requested output times [s] (None: none), checked against the span."""
+    from lieavg.runtime import validate
+    from lieavg.symbolic.parameters import YEAR_S
+
+    span = years * YEAR_S
+    if args.every is not None:
+        if not args.every > 0:
+            raise UsageError(f"--every {args.every:g}: a positive time step")
+        n = int(span / args.every * (1 + 1e-12)) + 1
+        if n > validate.MAX_OUTPUT_TIMES:
+            raise UsageError(f"--every {args.every:g} s gives {n} output times over the span; "
+                             f"at most {validate.MAX_OUTPUT_TIMES}")  # fmt: skip
+        return validate.output_times(np.arange(n) * args.every, span, "--every")
+    if args.t_eval is not None:
+        return validate.output_times(args.t_eval, span, "--t-eval")
+    return None
 
 
 def task_from_args(args: argparse.Namespace):
     from lieavg.runtime.api import make_task
 
-    return make_task(case_from_args(args), args.model, order=args.order, phi0=args.phi0,
-                     j=args.j, years=args.years, tol=args.tol,
+    return make_task(case_from_args(args), args.model, order=args.order,
+                     phi0=attitude_from_args(args), j=args.j, years=args.years, tol=args.tol,
                      gravity_gradient=not args.no_gravity_gradient,
                      integrator=args.integrator, gg=args.gg,
                      eps_order=args.eps_order)  # fmt: skip
@@ -68,17 +108,34 @@ def run(args: argparse.Namespace) -> int:
     from lieavg.runtime.simulate import simulate, with_mean_action_drift
 
     task = task_from_args(args)
+    t_eval = output_times(args, task.years)
+    if args.format and args.out is None:
+        raise UsageError("--format writes the tables into the --out folder: give --out")
+    identity = {"command": "simulate", "task": task.as_dict()}
+    if t_eval is not None:
+        identity["t_eval"] = t_eval.tolist()
     if args.out is not None:
-        validate.out_folder(args.out, marker="manifest.json")
-    summary, arrays = with_mean_action_drift(task, *simulate(task))
-    if args.out is not None:
+        validate.out_folder(args.out, marker="manifest.json", force=args.force)
         from lieavg.runtime.rundir import RunDir
 
-        rd = RunDir(args.out, {"command": "simulate", "task": task.as_dict()})
+        rd = RunDir(args.out, identity, force=args.force)  # refused now, not after the run
+    summary, arrays = with_mean_action_drift(task, *simulate(task, t_eval=t_eval))
+    if args.out is not None:
         rd.save(task.key, arrays, summary)
+        if args.format:
+            from lieavg.runtime.run_tables import sail_tables
+            from lieavg.runtime.tables import SUFFIXES
+
+            for name, table in sail_tables(summary, arrays, task).items():
+                for fmt in dict.fromkeys(args.format):
+                    table.write(rd.path / f"{task.key}.{name}{SUFFIXES[fmt]}", fmt)
     if args.json:
         print_json(summary)
     else:
         for k, v in summary.items():
-            print(f"{k:<18} {v}")
+            if k == "A_eff_note":
+                continue
+            note = f"  ({summary['A_eff_note']})" if k == "A_eff" and "A_eff_note" in summary \
+                else ""  # fmt: skip
+            print(f"{k:<18} {v}{note}")
     return 0
