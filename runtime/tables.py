@@ -113,18 +113,18 @@ class Table:
                 "attrs": self.attrs}  # fmt: skip
 
     def encode(self, fmt: str) -> bytes:
-        """The table as a file's bytes: CSV (a ``#`` comment line per column with its unit and
-        description, then the header of names), JSON, or netCDF 3 (xarray's scipy engine)."""
+        """The table as a file's bytes: CSV (the header of names, then a ``#`` comment line per
+        column with its unit and description, then the rows), JSON, or netCDF 3 (xarray's scipy engine)."""
         if fmt == "csv":
             import csv
             import io
 
             buf = io.StringIO(newline="")
+            w = csv.writer(buf)
+            w.writerow(self.names)  # first: numpy's names=True and pandas' header read it
             buf.write(f"# {self.name}: {self.description}\n")
             for c in self.columns:
                 buf.write(f"# {c.name} [{c.unit}]: {c.description}\n")
-            w = csv.writer(buf)
-            w.writerow(self.names)
             w.writerows([repr(float(v)) for v in row] for row in self.data)
             return buf.getvalue().encode()
         if fmt == "json":

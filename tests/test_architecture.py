@@ -87,7 +87,7 @@ def test_no_import_cycle_through_functions_either():
 STAGES = [
     # exact data and its storage: symbols, parameters, Poisson series, caches, sources
     {"symbols", "parameters", "series", "trig", "files", "sources", "hashing", "cache_codec",
-     "derived_cache", "names"},
+     "derived_cache", "names", "progress"},
     {"derivation", "scaling"},  # physics: torque and force from first principles, constants
     {"model"},  # the model objects: what runs
     {"series_convert", "lie", "adiabatic", "averaged", "series_numeric", "inversion"},

@@ -34,7 +34,9 @@ CASES = [
     # silently accepted before
     (["area-factor", "--alpha", "45", "--order", "2", "--action", "0.1", "--eta", "0"], "--eta"),
     (["simulate", "--model", "averaged", "--j", "0", "--order", "0"], "--order"),
-    (["export", "--order", "1", "--J", "-5", "--out", "new"], "--J"),
+    (["export", "--order", "1", "--action", "-5", "--out", "new"], "--action"),
+    # the old name, a hidden alias, still parsed; the error names the documented flag
+    (["export", "--order", "1", "--J", "-5", "--out", "new"], "--action"),
     ([*FULL, "--out", ""], "--out"),
     (["reproduce", "table2", "--out", ""], "--out"),
     (["reproduce", "table2", "--out", "foreign"], "--out"),
@@ -53,7 +55,7 @@ CASES += [  # the FMU export
     ([*FMU, "--model", "full_g", "--out", "m.fmu", "--j", "1000"], "--j"),
     ([*FMU, "--model", "full_g", "--out", "m.fmu", "--phi0", "0.9"], "phi0"),  # not in G
     ([*FMU, "--order", "0", "--out", "m.fmu"], "--order"),
-    ([*FMU, "--model", "full_g", "--out", "m.fmu", "--J", "0.1"], "--J"),  # the C example's
+    ([*FMU, "--model", "full_g", "--out", "m.fmu", "--J", "0.1"], "--action"),  # the C example's
     (["export", "--order", "1", "--out", "new", "--j", "3"], "--j"),  # the C bundle
     (["export", "--order", "1", "--out", "new", "--binary"], "--binary"),
 ]

@@ -19,9 +19,10 @@ def _strict(text: str):
 def test_json_output_is_strict_json(capsys):
     from lieavg.runtime.cli import main
 
-    assert main(AVERAGED) == 0
+    assert main([*AVERAGED, "--gg"]) == 0
     out = _strict(capsys.readouterr().out)
     assert out["A_eff"] is None  # not defined for this run: null, not NaN
+    assert "varies along the orbit" in out["A_eff_note"]
     assert out["final_state"]["x"] == out["final_state"]["x"]
 
 

@@ -48,7 +48,7 @@ TAKES = {
     "area-factor": ["--alpha", "--eta", "--delta", "--action", "--case"],
     "simulate": ["--alpha", "--eta", "--d", "--years", "--tol", "--order", "--j", "--case"],
     "compare": ["--alpha", "--eta", "--d", "--years", "--tol", "--ics", "--case"],
-    "export": ["--alpha", "--eta", "--d", "--order", "--J", "--case"],
+    "export": ["--alpha", "--eta", "--d", "--order", "--action", "--J", "--case"],
     "demo": ["--alpha", "--years", "--j", "--case"],
     "reproduce": ["--years", "--ics", "--tol"],
     "series": ["--order"],

@@ -115,7 +115,11 @@ def test_export_refuses_foreign_nonempty_dir(tmp_path, capsys) -> None:
 
 def test_export_bad_input(capsys) -> None:
     assert main(["export", "--out", "/tmp/x"]) == 2
-    assert "exactly one of" in capsys.readouterr().err
+    assert "give --model NAME" in capsys.readouterr().err
+    assert main(["export", "--model", "averaged", "--out", "/tmp/x"]) == 2
+    assert "--model averaged needs its averaging order" in capsys.readouterr().err
+    assert main(["export", "--model", "full", "--order", "2", "--out", "/tmp/x"]) == 2
+    assert "--model full takes none" in capsys.readouterr().err
     assert main(["export", "--order", "0", "--out", "/tmp/x"]) == 2
 
 

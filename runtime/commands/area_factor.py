@@ -33,7 +33,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_case_arguments(p, ("alpha", "eta"))
     p.add_argument("--order", type=nonnegative_int, required=True, help="averaging order N >= 0")
     p.add_argument("--action", type=finite_float, required=True, help="mean action J >= 0")
-    p.add_argument("--delta", type=finite_float, default=0.0, help="gravity-gradient delta >= 0")
+    p.add_argument(
+        "--delta",
+        type=finite_float,
+        default=0.0,
+        help="gravity-gradient delta >= 0 (default: %(default)g)",
+    )
     angle = p.add_mutually_exclusive_group()
     angle.add_argument(
         "--theta",
@@ -49,12 +54,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DEG",
         help="theta [deg] (with --delta)",
     )
-    p.add_argument("--delta-weight", default="1", help="grade weight of delta (default 1)")
+    p.add_argument(
+        "--delta-weight", default="1", help="grade weight of delta (default: %(default)s)"
+    )
     p.add_argument(
         "--eps-order",
         type=nonnegative_int,
         default=0,
-        help="slow-rate corrections to this order in eps (default 0)",
+        help="slow-rate corrections to this order in eps (default: %(default)s)",
     )
     p.add_argument(
         "--delta-rates",

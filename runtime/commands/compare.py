@@ -29,7 +29,12 @@ def order_list(text: str) -> list[int]:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_case_arguments(p, ("alpha", "eta", "d"))
-    p.add_argument("--orders", type=order_list, default=[1, 2, 4, 8], help="e.g. 1,2,4,8")
+    p.add_argument(
+        "--orders",
+        type=order_list,
+        default=[1, 2, 4, 8],
+        help="averaging orders 1..40 (default: 1,2,4,8)",
+    )
     p.add_argument(
         "--ics",
         type=int,
@@ -42,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--eps-order", type=nonnegative_int, default=0,
                    help="with --gg: add the rows of the slow-rate corrections to each eps order "
-                   "1..K next to the frozen-orbit ones (default 0)")  # fmt: skip
+                   "1..K next to the frozen-orbit ones (default: %(default)s)")  # fmt: skip
     p.add_argument("--no-gravity-gradient", action="store_true", help="c2 = 0 everywhere")
     p.add_argument("--out", default="lieavg-compare", help="output folder (default: %(default)s)")
     p.add_argument("--force", action="store_true",
@@ -53,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--integrator",
         choices=["auto", "dop853", "taylor"],
         default="auto",
-        help="auto (default): Taylor lanes for ensembles, as the benchmarks show",
+        help="auto: Taylor lanes for ensembles, as the benchmarks show (default: %(default)s)",
     )
     p.add_argument("--json", action="store_true", help="print the JSON result")
 

@@ -50,15 +50,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--eps-order",
         type=nonnegative_int,
         default=0,
-        help="with --gg: their slow-rate corrections to this order in eps (default 0)",
+        help="with --gg: their slow-rate corrections to this order in eps (default: %(default)s)",
     )
     p.add_argument("--model", type=model_name, metavar="{" + ",".join(USER_NAMES) + "}",
                    help="the model, by the names simulate takes (averaged: with --order N; "
                    "--order N alone means averaged)")  # fmt: skip
     p.add_argument("--format", choices=FORMATS, default="c",
-                   help="c (default): a C bundle folder; fmu: a source FMU (FMI 3.0 or 2.0, "
-                   "Model Exchange and Co-Simulation) written to --out PATH.fmu")  # fmt: skip
-    p.add_argument("--fmi", type=int, choices=(3, 2), default=3, help="FMI version (fmu)")
+                   help="c: a C bundle folder; fmu: a source FMU (FMI 3.0 or 2.0, "
+                   "Model Exchange and Co-Simulation) written to --out PATH.fmu "
+                   "(default: %(default)s)")  # fmt: skip
+    p.add_argument(
+        "--fmi", type=int, choices=(3, 2), default=3, help="FMI version (fmu; default: %(default)s)"
+    )
     p.add_argument("--out", type=Path, required=True, help="bundle folder, or PATH.fmu")
     add_case_arguments(p, ("alpha", "eta", "d"))
     p.add_argument("--action", type=finite_float, default=None, dest="J", metavar="J",

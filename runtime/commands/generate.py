@@ -55,9 +55,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--eps-order",
         type=int,
         default=0,
-        help="with --gg: their slow-rate corrections to this order in eps (default 0)",
+        help="with --gg: their slow-rate corrections to this order in eps (default: %(default)s)",
     )
-    p.add_argument("--backend", choices=BACKENDS, default="all", help="what to emit (default all)")
+    p.add_argument(
+        "--backend", choices=BACKENDS, default="all", help="what to emit (default: %(default)s)"
+    )
     p.add_argument(
         "--out", type=Path, default=None, help="output folder (required; --check: generated/)"
     )

@@ -40,7 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="span [years of 365.25 d] (default: %(default)g)",
     )
     p.add_argument("--tol", type=finite_float, default=ENSEMBLE_TOL,
-                   help=f"tolerance (rtol = atol) of the Fig. 10 ensemble (default "
+                   help=f"tolerance (rtol = atol) of the Fig. 10 ensemble (default: "
                         f"{ENSEMBLE_TOL:g}); Figs. 8 and 11 run at "
                         f"min(tol, {TIGHT_TOL:g})")  # fmt: skip
     p.add_argument(
@@ -59,7 +59,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--integrator",
         choices=["auto", "dop853", "taylor"],
         default="auto",
-        help="auto (default): Taylor lanes for ensembles, as the benchmarks show",
+        help="auto: Taylor lanes for ensembles, as the benchmarks show (default: %(default)s)",
     )
 
 

@@ -34,11 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--delta-weight", default="1",
-        help="grade weight of delta, a rational > 1/2 (default 1: delta counts as one power of J)",
+        help="grade weight of delta, a rational > 1/2 (default: %(default)s: delta counts as "
+        "one power of J)",
     )  # fmt: skip
     p.add_argument(
         "--eps-order", type=nonnegative_int, default=0,
-        help="with --gg: slow-rate corrections of delta, theta to this order in eps (default 0)",
+        help="with --gg: slow-rate corrections of delta, theta to this order in eps "
+        "(default: %(default)s)",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
 

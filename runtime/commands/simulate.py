@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--order",
         type=nonnegative_int,
         default=8,
-        help="averaging order of the series (and of the averaged model), default 8",
+        help="averaging order of the series (and of the averaged model) (default: %(default)s)",
     )
     add_case_arguments(p, ("alpha", "eta", "d"))
     add_attitude_arguments(p, required=True)
@@ -43,13 +43,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--eps-order", type=nonnegative_int, default=0,
                    help="slow-rate corrections of the gravity-gradient terms to this order in "
-                   "eps (0: frozen orbit, default); for a full run, the order of the mean-action "
-                   "map of J_mean_drift")  # fmt: skip
+                   "eps (default: %(default)s, the frozen orbit); for a full run, the order "
+                   "of the mean-action map of J_mean_drift")  # fmt: skip
     p.add_argument(
         "--integrator",
         choices=["auto", "dop853", "taylor"],
         default="auto",
-        help="auto (default): the faster one for this model, as the benchmarks show",
+        help="auto: the faster one for this model, as the benchmarks show (default: %(default)s)",
     )
     times = p.add_mutually_exclusive_group()
     times.add_argument("--t-eval", type=duration_list, metavar="T1,T2,...",
