@@ -113,8 +113,9 @@ class Table:
                 "attrs": self.attrs}  # fmt: skip
 
     def encode(self, fmt: str) -> bytes:
-        """The table as a file's bytes: CSV (the header of names, then a ``#`` comment line per
-        column with its unit and description, then the rows), JSON, or netCDF 3 (xarray's scipy engine)."""
+        """The table as a file's bytes: CSV (the header of names, a ``#`` comment line per
+        column with its unit and description, the rows), JSON, or netCDF 3 (xarray's scipy
+        engine)."""
         if fmt == "csv":
             import csv
             import io

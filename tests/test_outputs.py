@@ -148,9 +148,8 @@ def test_format_needs_out(capsys):
 def test_averaged_area_factor_is_reported():
     """The averaged run's A_eff is the order-N series at its J (the value its rhs flies with);
     the gg model's varies along the orbit, and the output says so instead of a bare nan."""
-    from lieavg.symbolic.series_numeric import area_factors_numeric
-
     from lieavg.runtime.case import paper
+    from lieavg.symbolic.series_numeric import area_factors_numeric
 
     case = paper()
     run = lieavg.simulate(model="averaged", order=4, j=300, years=1e-4)
