@@ -98,7 +98,7 @@ class RunDir:
                     f"{self.path} holds a different run (its manifest differs); "
                     "choose another --out or remove it"
                 )
-        elif self.path.exists() and any(self.path.iterdir()):
+        elif self.path.exists() and any(self.path.iterdir()) and not force:
             raise UsageError(f"{self.path} exists, is not empty and is not a lieavg run")
         else:
             body = {"identity": self.identity, "versions": versions(), **(extra or {})}

@@ -39,6 +39,57 @@ class SystemResult:
     states: np.ndarray  # (len(t_eval), n_states)
     records: dict[str, np.ndarray] = field(default_factory=dict)  # crossing -> (t, states...)
     eps_order: int = 0  # the averaged model's order in the small parameter
+    units: dict[str, str] = field(default_factory=dict)  # the System's declared units
+
+    @property
+    def tables(self) -> dict:
+        """Named tables (`tables.Table`): ``samples`` (the states at t_eval, when given) and
+        one per declared crossing, by its name; columns t and the states, with the System's
+        units (``System(units=...)``; psi in rad)."""
+        from lieavg.runtime.columns import Column
+        from lieavg.runtime.tables import Table
+
+        def col(name: str) -> Column:
+            unit = "rad" if name == "psi" and self.model == "averaged" else \
+                self.units.get(name, "")  # fmt: skip
+            what = "time" if name == "t" else f"state {name}"
+            return Column(name, unit, what, "1")
+
+        cols = tuple(col(n) for n in ("t", *self.state_names))
+        attrs = {"system": self.system, "model": self.model, "integrator": self.integrator,
+                 "averaging_order": self.averaging_order, "eps_order": self.eps_order,
+                 "stop_reason": self.stop_reason}  # fmt: skip
+        attrs = {k: v for k, v in attrs.items() if v is not None}
+        out = {}
+        if len(self.t_eval):
+            out["samples"] = Table(
+                "samples",
+                "the states at the requested times (t_eval)",
+                cols,
+                np.column_stack([self.t_eval, self.states]),
+                attrs,
+            )
+        for name, rows in self.records.items():
+            out[name] = Table(name, f"one row per crossing {name}", cols, rows, attrs)
+        return out
+
+    def _table(self, table: str | None):
+        tables = self.tables
+        if table is None:
+            if not tables:
+                raise ValueError("this run has no tables: give t_eval or declare a crossing")
+            table = next(iter(tables))
+        if table not in tables:
+            raise ValueError(f"no table {table!r}; tables: {', '.join(tables)}")
+        return tables[table]
+
+    def to_dataframe(self, table: str | None = None):
+        """One table as a pandas DataFrame (default: samples, else the first crossing's)."""
+        return self._table(table).to_dataframe()
+
+    def to_xarray(self, table: str | None = None):
+        """One table as an xarray Dataset along t, with the System's units as attributes."""
+        return self._table(table).to_xarray()
 
     def to_dict(self) -> dict:
         """JSON-able: every field, arrays as lists."""
@@ -189,6 +240,7 @@ def simulate(
         t_end=float(traj.t_end), stop_reason=traj.stop_reason, steps=traj.steps,
         rejected=traj.rejected, integrator=integrator, t_eval=ts,
         states=np.asarray(traj.samples)[:, :ns], records=records, eps_order=eps_order,
+        units=dict(getattr(system, "units", {})),
     )  # fmt: skip
 
 

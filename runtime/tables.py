@@ -90,17 +90,14 @@ class Table:
         """An xarray Dataset along the time ``t`` (coordinate, seconds); each variable has
         ``units`` and ``long_name``; the run's case and settings are the Dataset's attributes."""
         xr = _need("xarray")
+
+        def meta(c: Column) -> dict:  # no units attribute where none is stated
+            out = {"long_name": c.description}
+            return {"units": c.unit, **out} if c.unit else out
+
         t_col = self.columns[0]
-        coords = {
-            t_col.name: (
-                t_col.name,
-                self[t_col.name],
-                {"units": t_col.unit, "long_name": t_col.description},
-            )
-        }
-        data_vars = {c.name: (t_col.name, self[c.name],
-                              {"units": c.unit, "long_name": c.description})
-                     for c in self.columns[1:]}  # fmt: skip
+        coords = {t_col.name: (t_col.name, self[t_col.name], meta(t_col))}
+        data_vars = {c.name: (t_col.name, self[c.name], meta(c)) for c in self.columns[1:]}
         attrs = {"table": self.name, "description": self.description, **flat_attrs(self.attrs)}
         return xr.Dataset(data_vars, coords=coords, attrs=attrs)
 

@@ -210,6 +210,10 @@ class System:
             variables (a shifted equilibrium, a changed frequency) are normalized with the
             rest, each power counting its weight in the grade.
 
+        units: {symbol or name: unit string} of the states, the parameters, the time "t" and
+            the action "J" (default: none stated), carried into the result tables (CF/UDUNITS
+            strings such as "m s-1"); psi is in rad.
+
     J, psi and time are the user's: see the module's docstring.
     """
 
@@ -229,6 +233,7 @@ class System:
         small: sp.Symbol | None = None,
         perturbation: Mapping[sp.Symbol, object] | sp.Symbol | None = None,
         drift: Sequence[object] | None = None,
+        units: Mapping[sp.Symbol | str, str] | None = None,
     ) -> None:
         fast = tuple(fast)
         if len(fast) != 2:
@@ -281,6 +286,7 @@ class System:
         for e in (self.q0, self.p0):
             self._check_symbols("equilibrium", e, set(self.slow) | set(self.parameters))
         self.crossings, self.guard, self.period = tuple(crossings), guard, period
+        self.units = self._check_units(units, names)
         self.small = self._check_small(small)
         self.drift = self._check_drift(drift, known)
         self.perturbation = self._check_perturbation(perturbation)
@@ -480,6 +486,20 @@ class System:
             period=self.period,
             header_note=f"time: the system's own time t; states {', '.join(map(str, self.states))}",
         )
+
+    @staticmethod
+    def _check_units(units, names: list[str]) -> dict[str, str]:
+        out: dict[str, str] = {}
+        for k, v in dict(units or {}).items():
+            name = getattr(k, "name", k)
+            if name not in {*names, "t", "J"}:
+                raise SystemDefinitionError(
+                    f"units: {name!r} is not a state, a parameter, 't' or 'J' of this system"
+                )
+            if not isinstance(v, str):
+                raise SystemDefinitionError(f"units: {name!r} needs a unit string, not {v!r}")
+            out[str(name)] = v
+        return out
 
     def averaged(
         self, order: int, parameters: Mapping[object, float] | None = None, eps_order: int = 0
