@@ -72,7 +72,11 @@ def cached_source(m, kind: str = "dop853", build=None):
     path = _source_path(key)
     src = _read_source(path)
     if src is None:
+        from lieavg.symbolic.progress import report
+
+        report(f"emitting C ({kind})", 0, 1)
         src = (build or emit_integrator.integrator_source)(m)
+        report(f"emitting C ({kind})", 1, 1)
         _write_source(path, src)
     return src
 

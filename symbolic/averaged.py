@@ -36,6 +36,7 @@ from . import adiabatic, model
 from .cache_codec import RawJSON, tree
 from .derived_cache import disk_cached
 from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
+from .progress import report
 from .series import PoissonSeries
 from .series_convert import SeriesCombination, to_rational_series, to_series
 from .series_numeric import (  # noqa: F401  (evaluated without SymPy; re-exported here)
@@ -212,8 +213,11 @@ def _area_factors(
 ) -> tuple[sp.Expr, sp.Expr]:
     a_u, a_perp = model.srp_factors_g()
     w = Fraction(delta_weight)
+    report("area factors", 0, 2)
     A_eff = _negate_coefficients(averaged_observable(a_u, order, gg, w, eps_order))
+    report("area factors", 1, 2)
     A_perp = averaged_observable(a_perp, order, gg, w, eps_order)
+    report("area factors", 2, 2)
     return A_eff, A_perp
 
 
@@ -259,9 +263,13 @@ def _maps(order: int, gg: bool, delta_weight: str, generator: str, eps_order: in
     nf = _nf(order, gg, delta_weight, generator, eps_order)
     z = nf.ring.z()
     half = Fraction(1, 2)
+    report("coordinate maps", 0, 3)
     zmap = _eps_truncated(nf.to_mean(z, nf.order + half), eps_order)  # z_old(y)
+    report("coordinate maps", 1, 3)
     zinv = _eps_truncated(nf.to_osculating(z, nf.order + half), eps_order)  # z_new(x)
+    report("coordinate maps", 2, 3)
     imap = _eps_truncated(nf.to_osculating(nf.ring.action(), nf.order + 1), eps_order)  # I_new(x)
+    report("coordinate maps", 3, 3)
     return zmap, zinv, imap
 
 
