@@ -47,6 +47,7 @@ def _run(eps_value: float, orders=(0, 1, 2)):
     return out
 
 
+@pytest.mark.slow  # a convergence study (two eps, three K); the quick eps tests stay below
 def test_the_mean_action_is_invariant_to_eps_order_k_plus_one():
     coarse, fine = _run(2e-3), _run(1e-3)
     for K in (0, 1, 2):
