@@ -52,6 +52,7 @@ def test_the_pendulum_frequency_is_the_elliptic_integrals():
         assert A.frequency(Jm) == pytest.approx(exact, rel=1e-10)
 
 
+@pytest.mark.slow  # the order-20 derivation, the suite's longest test (28 s); order 10 below
 def test_order_20_frequency_and_averages_match_quadratures_over_the_orbit():
     S, H = off_origin()
     A = S.averaged(20)
