@@ -98,9 +98,16 @@ class FallbackIntegrator:
             model=self.model, state_names=self.state_names, quad_names=self.quad_names,
             t0=t0, t_end=float(sol.t[-1]), y_end=sol.y[:, -1].copy(), records=records,
             event_records=others,
-            samples=sol.y.T.copy() if t_out is not None else np.zeros((0, ny)),
+            samples=_padded(sol.y.T, 0 if t_out is None else len(t_out)),
             stop_reason=stop if sol.status >= 0 else "rhs_error", steps=int(len(sol.t) - 1),
             rejected=0, nfev=int(sol.nfev), phi_upcrossings=int(len(ups)),
             t_first_up=float(ups[0]) if len(ups) else float("nan"),
             t_last_up=float(ups[-1]) if len(ups) else float("nan"), extra=extra,
         )  # fmt: skip
+
+
+def _padded(rows: np.ndarray, n: int) -> np.ndarray:
+    """The first n sample rows, NaN where a run that stopped early did not reach them."""
+    out = np.full((n, rows.shape[1]), np.nan)
+    out[: min(n, len(rows))] = rows[:n]
+    return out

@@ -72,7 +72,8 @@ class Integrator:
             max_records = (64 + int(abs(t1 - t0))) * len(self.crossings)
         records = np.zeros((max_records, record_width(self.ns, self.nq, self.crossings)))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
-        samples = np.zeros((max(len(t_out), 1), self.ns + self.nq))
+        # NaN where the run never reached a requested time (a stop), not a false zero state
+        samples = np.full((max(len(t_out), 1), self.ns + self.nq), np.nan)
         counts = np.zeros(len(COUNTS), dtype=np.int64)
         times = np.full(n_times(self.nq), np.nan)
         opts = np.array(options(t0=t0, t1=t1, rtol=rtol, atol=atol, h0=h0, hmax=hmax,

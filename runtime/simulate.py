@@ -160,14 +160,15 @@ def simulate(task, t_eval=None) -> tuple[dict, dict[str, np.ndarray]]:
     the integrator's dense output gives the state (the arrays' ``samples``)."""
     kind, integ = integrator_for(task, batch=False)
     prep = prepare(task)
-    t_out = None if t_eval is None else np.asarray(t_eval, dtype=float) / prep["time_unit"]
+    t_out = None
+    if t_eval is not None:  # in the model's time; the span's end as t1 (a unit change's ulp)
+        t_out = np.minimum(np.asarray(t_eval, dtype=float) / prep["time_unit"], prep["t1"])
     start = time.perf_counter()
     traj = integ.run(prep["y0"], prep["pars"], prep["t1"], rtol=task.tol, atol=task.tol,
                      t_out=t_out)  # fmt: skip
     summary, arrays = summarize(task, traj, prep, time.perf_counter() - start, kind)
     if t_out is not None:
-        samples = np.array(traj.samples, dtype=float)
-        samples[t_out > traj.t_end * (1 + 1e-15)] = np.nan  # after a stop: not reached
+        samples = np.array(traj.samples, dtype=float)  # NaN after a stop: not reached
         arrays |= {"t_eval": np.asarray(t_eval, dtype=float), "samples": samples}
         summary["sample_columns"] = [
             "t",

@@ -174,7 +174,8 @@ class TaylorIntegrator:
         nrec = record_width(self.ns, self.nq, self.crossings)
         records = np.zeros((n, max_records, nrec))
         t_out = np.ascontiguousarray([] if t_out is None else t_out, dtype=np.float64)
-        samples = np.zeros((n, max(len(t_out), 1), self.ns + self.nq))
+        # NaN where a lane never reached a requested time (a stop), not a false zero state
+        samples = np.full((n, max(len(t_out), 1), self.ns + self.nq), np.nan)
         counts = np.zeros((n, len(COUNTS)), dtype=np.int64)
         times = np.full((n, n_times(self.nq)), np.nan)
         opts = np.array(options(t0=t0, t1=t1, rtol=rtol, atol=atol, hmax=hmax, max_steps=max_steps,

@@ -84,6 +84,20 @@ def test_tables_are_named_and_in_si_units(full_run):
     np.testing.assert_allclose(first["phi"][0], full_run.phi0, rtol=0)  # the start, exact
 
 
+@pytest.mark.parametrize("integrator", ["dop853", "taylor"])
+def test_an_output_time_at_the_span_end_is_the_final_state(integrator):
+    """A time at the end of the span (its conversion to the model's time unit may land an
+    ulp past t1) gives the final state, not an unwritten row: to rounding (the Taylor step's
+    polynomial at its end against the step's own sum: a few roundings, 8 ulp of 1 + |y|)."""
+    for years in (1e-4, 0.0123):
+        ts = np.linspace(0.0, years * YEAR_S, 3)
+        run = lieavg.simulate(model="full", j=300, years=years, tol=TOL, integrator=integrator,
+                              t_eval=ts)  # fmt: skip
+        y = np.array(list(run.final_state.values()))
+        last = run.arrays["samples"][-1, : len(y)]
+        np.testing.assert_array_less(np.abs(last - y), 8 * np.finfo(float).eps * (1 + np.abs(y)))
+
+
 def test_every_model_names_all_its_columns():
     """The records of each model (full, piecewise, averaged with and without gg) name only
     columns of the table, so every output column has a unit and a description."""
