@@ -44,14 +44,10 @@ class Result:
         return self._tables
 
     def _table(self, table: str | None):
+        from lieavg.runtime.tables import pick
+
         tables = self.tables
-        if not tables:
-            raise ValueError("this result has no tables (a run's result has them)")
-        if table is None:
-            table = "samples" if "samples" in tables else "records"
-        if table not in tables:
-            raise ValueError(f"no table {table!r}; tables: {', '.join(tables)}")
-        return tables[table]
+        return pick(tables, table, "samples" if "samples" in tables else "records")
 
     def to_dataframe(self, table: str | None = None):
         """One table as a pandas DataFrame (default: ``samples`` if t_eval was given, else

@@ -49,13 +49,12 @@ TABLES = {
 }
 
 
-def model_scales(constants, sail, slow_time: bool) -> dict[str, float]:
-    """Factors from the model's adimensional values to SI: the full models run in the fast
-    time (unit T eps), the averaged ones in the slow time (unit T); velocities are d/dtau."""
-    T = constants.T_s
-    unit = T if slow_time else constants.time_unit_s
-    return {"1": 1.0, "time": unit, "rate": 1.0 / constants.time_unit_s,
-            "length": sail.L, "velocity": sail.L / T}  # fmt: skip
+def model_scales(constants, sail, time_unit: float) -> dict[str, float]:
+    """Factors from the model's adimensional values to SI. ``time_unit`` [s] is the model's:
+    the full models run in the fast time (unit T eps), the averaged ones in the slow time
+    (unit T); velocities are d/dtau, tau = t / T, in both."""
+    return {"1": 1.0, "time": time_unit, "rate": 1.0 / constants.time_unit_s,
+            "length": sail.L, "velocity": sail.L / constants.T_s}  # fmt: skip
 
 
 def quadrature_column(name: str) -> str:

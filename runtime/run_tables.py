@@ -14,17 +14,16 @@ ATTRS = ("model", "alpha_deg", "phi0", "gravity_gradient", "order", "eps_order",
          "A_eff", "integrator", "stop_reason", "tol", "case")  # fmt: skip
 
 
-def _si(names: list[str], raw: np.ndarray, time_unit: float, T: float, scales: dict) -> tuple:
+def _si(names: list[str], raw: np.ndarray, T: float, scales: dict) -> tuple:
     """(columns, data): the raw model-unit columns ``names`` in SI, with tau after t."""
     cols, data = [], []
     for k, name in enumerate(names):
         col = COLUMNS[name]
-        factor = time_unit if col.scale == "time" else scales[col.scale]
         cols.append(col)
-        data.append(raw[:, k] * factor)
+        data.append(raw[:, k] * scales[col.scale])
         if name == "t":
             cols.append(COLUMNS["tau"])
-            data.append(raw[:, k] * time_unit / T)
+            data.append(data[-1] / T)
     return cols, data
 
 
@@ -35,31 +34,24 @@ def sail_tables(summary: dict, arrays: dict, task=None) -> dict[str, Table]:
     case = Case.from_dict(summary["case"])
     c, p = case.constants(), case.sail
     time_unit = summary["time_unit_s"]
-    scales = model_scales(c, p, slow_time=time_unit != c.time_unit_s)
+    scales = model_scales(c, p, time_unit)
     attrs = {k: summary[k] for k in ATTRS if k in summary}
     if task is not None:
         attrs |= {"order": task.order, "tol": task.tol, "years": task.years}
     attrs = {k: v for k, v in attrs.items() if v is not None}
     records = np.asarray(arrays["records"], dtype=float).reshape(-1, len(summary["record_columns"]))
-    cols, data = _si(summary["record_columns"], records, time_unit, c.T_s, scales)
+    cols, data = _si(summary["record_columns"], records, c.T_s, scales)
     elements = np.asarray(arrays["elements"], dtype=float).reshape(-1, 3)
     for k, name in enumerate(("a", "e", "gamma")):
         col: Column = COLUMNS[name]
         cols.append(col)
         data.append(elements[:, k] * scales[col.scale])
-    out = {
-        "records": Table(
-            "records",
-            TABLES["records"],
-            tuple(cols),
-            np.column_stack(data) if data else np.zeros((0, len(cols))),
-            attrs,
-        )
-    }
+    out = {"records": Table("records", TABLES["records"], tuple(cols), np.column_stack(data),
+                            attrs)}  # fmt: skip
     if "samples" in arrays:
         t = np.asarray(arrays["t_eval"], dtype=float) / time_unit
         raw = np.column_stack([t, arrays["samples"]])
-        cols, data = _si(summary["sample_columns"], raw, time_unit, c.T_s, scales)
+        cols, data = _si(summary["sample_columns"], raw, c.T_s, scales)
         data[0] = np.asarray(arrays["t_eval"], dtype=float)  # the times as asked, not rescaled
         out["samples"] = Table("samples", TABLES["samples"], tuple(cols),
                                np.column_stack(data), attrs)  # fmt: skip

@@ -69,40 +69,44 @@ class RunDir:
         run's files (its manifest, trajectories and tables) and started again."""
         self.path = Path(path)
         self.identity = {**identity, "lieavg": code_identity()}
-        manifest = self.path / MANIFEST
-        if manifest.exists() and force:
-            try:
-                same = json.loads(manifest.read_text()).get("identity") == json.loads(
-                    json.dumps(self.identity)
-                )
-            except (OSError, ValueError, AttributeError):
-                same = False
-            if not same:
-                self._remove_run()
-        if manifest.exists():
-            try:
-                old = json.loads(manifest.read_text()).get("identity", {})
-            except (OSError, ValueError, AttributeError):
-                raise UsageError(f"{manifest} is damaged: choose another --out or remove it") \
-                    from None  # fmt: skip
-            new = json.loads(json.dumps(self.identity))
-            if isinstance(old, dict) and old.get("lieavg") != new["lieavg"] and \
-                    {k: v for k, v in old.items() if k != "lieavg"} == identity:  # fmt: skip
-                raise UsageError(
-                    f"{self.path} holds results of lieavg {old.get('lieavg')}, this is "
-                    f"{new['lieavg']}: a resume would mix the two; choose another --out or "
-                    "remove it"
-                )
-            if old != new:
-                raise UsageError(
-                    f"{self.path} holds a different run (its manifest differs); "
-                    "choose another --out or remove it"
-                )
-        elif self.path.exists() and any(self.path.iterdir()) and not force:
-            raise UsageError(f"{self.path} exists, is not empty and is not a lieavg run")
-        else:
+        verdict = self.check(self.path, identity, force)
+        if verdict == "replace":
+            self._remove_run()
+        if verdict != "resume":
             body = {"identity": self.identity, "versions": versions(), **(extra or {})}
-            write_atomic(manifest, json.dumps(body, indent=2, sort_keys=True).encode())
+            write_atomic(self.path / MANIFEST, json.dumps(body, indent=2, sort_keys=True).encode())
+
+    @staticmethod
+    def check(path: str | Path, identity: dict, force: bool = False) -> str:
+        """What opening ``path`` for ``identity`` would do, writing nothing: "resume" (the same
+        run), "new" (an empty or absent folder; with ``force``, one with other files) or
+        "replace" (``force``, another run there); otherwise the UsageError it would raise."""
+        path = Path(path)
+        manifest = path / MANIFEST
+        new = json.loads(json.dumps({**identity, "lieavg": code_identity()}))
+        if not manifest.exists():
+            if path.exists() and any(path.iterdir()) and not force:
+                raise UsageError(f"{path} exists, is not empty and is not a lieavg run")
+            return "new"
+        try:
+            old = json.loads(manifest.read_text()).get("identity", {})
+        except (OSError, ValueError, AttributeError):
+            if force:
+                return "replace"
+            raise UsageError(f"{manifest} is damaged: choose another --out or remove it") \
+                from None  # fmt: skip
+        if old == new:
+            return "resume"
+        if force:
+            return "replace"
+        if isinstance(old, dict) and old.get("lieavg") != new["lieavg"] and \
+                {k: v for k, v in old.items() if k != "lieavg"} == identity:  # fmt: skip
+            raise UsageError(
+                f"{path} holds results of lieavg {old.get('lieavg')}, this is "
+                f"{new['lieavg']}: a resume would mix the two; choose another --out or remove it"
+            )
+        raise UsageError(f"{path} holds a different run (its manifest differs); choose another "
+                         "--out or remove it")  # fmt: skip
 
     def _remove_run(self) -> None:
         """The files of the run this folder holds (what this class writes), nothing else."""

@@ -74,14 +74,10 @@ class SystemResult:
         return out
 
     def _table(self, table: str | None):
+        from lieavg.runtime.tables import pick
+
         tables = self.tables
-        if table is None:
-            if not tables:
-                raise ValueError("this run has no tables: give t_eval or declare a crossing")
-            table = next(iter(tables))
-        if table not in tables:
-            raise ValueError(f"no table {table!r}; tables: {', '.join(tables)}")
-        return tables[table]
+        return pick(tables, table, next(iter(tables), None))
 
     def to_dataframe(self, table: str | None = None):
         """One table as a pandas DataFrame (default: samples, else the first crossing's)."""
@@ -216,14 +212,12 @@ def simulate(
             f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}"
         )
     _check_t_end(t_end)
+    ts = _output_times(t_eval, t_end)  # refused before the derivation
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
         raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
     m, av = _model(system, model, order, values, eps_order)
     y0 = _initial(system, m, av, initial, values)
-    ts = np.asarray([] if t_eval is None else t_eval, dtype=float)
-    if ts.size and (np.any(np.diff(ts) < 0) or ts[0] < 0 or ts[-1] > t_end):
-        raise SystemDefinitionError("t_eval must be increasing times within [0, t_end]")
     integ = _compiled(m, integrator)
     pars = {n: values[n] for n in m.param_names}
     traj = integ.run(list(y0.values()), pars, float(t_end), rtol=tol, atol=tol, t_out=ts)
@@ -319,6 +313,19 @@ def _default_t_end(system: _symbolic.System, values: dict, t_end: float | None) 
     if t_end is not None:
         return _check_t_end(t_end)
     return 100 * 2 * math.pi / max(_omega0(system, values), 1e-300)
+
+
+def _output_times(t_eval, t_end: float) -> np.ndarray:
+    """t_eval as `validate.output_times` checks it (none: an empty array)."""
+    from lieavg.runtime import validate
+    from lieavg.runtime.errors import UsageError
+
+    if t_eval is None or np.size(t_eval) == 0:
+        return np.zeros(0)
+    try:
+        return validate.output_times(t_eval, float(t_end), "t_eval", unit=" (the system's time)")
+    except UsageError as exc:
+        raise SystemDefinitionError(str(exc)) from None
 
 
 def _check_t_end(t_end: object) -> float:

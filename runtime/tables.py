@@ -43,8 +43,18 @@ def flat_attrs(fields: dict) -> dict:
         elif isinstance(v, dict | list | tuple):
             from lieavg.runtime.commands._common import json_text
 
-            out[k] = json_text(v).replace("\n", "").replace("  ", "")
+            out[k] = json_text(v, indent=None)
     return out
+
+
+def pick(tables: dict, table: str | None, default: str | None) -> Table:
+    """``tables[table]``, or the default table when ``table`` is None, with a clear error."""
+    name = default if table is None else table
+    if name is None or not tables:
+        raise ValueError("this result has no tables (a run with output times or crossings has)")
+    if name not in tables:
+        raise ValueError(f"no table {name!r}; tables: {', '.join(tables)}")
+    return tables[name]
 
 
 @dataclass

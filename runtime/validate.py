@@ -79,8 +79,9 @@ def years(value, name: str = "--years", maximum: float = MAX_YEARS) -> float:
 MAX_OUTPUT_TIMES = 10_000_000  # 10^7 rows of states: about a GB of samples
 
 
-def output_times(values, span: float, name: str = "t_eval") -> np.ndarray:
-    """Output times from the start, as an array: finite, nondecreasing, within [0, span]."""
+def output_times(values, span: float, name: str = "t_eval", unit: str = " s") -> np.ndarray:
+    """Output times from the start, as an array: finite, nondecreasing, within [0, span]
+    (``unit``: how the message writes the times' unit)."""
     try:
         ts = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -96,8 +97,8 @@ def output_times(values, span: float, name: str = "t_eval") -> np.ndarray:
     if np.any(np.diff(ts) < 0):
         raise UsageError(f"{name}: times must be nondecreasing")
     if ts[0] < 0 or ts[-1] > span * (1 + 1e-15):
-        raise UsageError(f"{name}: times from {ts[0]:g} to {ts[-1]:g} s; allowed [0, {span:g}] "
-                         "s, the run's span")  # fmt: skip
+        raise UsageError(f"{name}: times from {ts[0]:g} to {ts[-1]:g}{unit}; allowed "
+                         f"[0, {span:g}]{unit}, the run's span")  # fmt: skip
     return np.minimum(ts, span)
 
 

@@ -114,17 +114,32 @@ def test_force_replaces_another_run_and_keeps_other_files(tmp_path):
     assert RunDir(tmp_path, {"case": "two"}, force=True).path == tmp_path  # its own: kept
 
 
-def test_compare_takes_force(tmp_path, capsys):
-    (tmp_path / "notes.txt").write_text("x")
-    assert main(["compare", "--out", str(tmp_path), "--ics", "0"]) == 2  # --ics: before work
-    capsys.readouterr()
-    args = _commands()["compare"].parse_args(["--out", str(tmp_path), "--force"])
-    assert args.force
+def test_compare_takes_force(tmp_path):
     from lieavg.runtime import validate
+    from lieavg.runtime.errors import UsageError
 
-    with pytest.raises(Exception, match="--force"):
+    (tmp_path / "notes.txt").write_text("x")
+    assert _commands()["compare"].parse_args(["--out", str(tmp_path), "--force"]).force
+    with pytest.raises(UsageError, match="pass --force"):
         validate.out_folder(tmp_path, marker="runs-*/manifest.json", force=False)
     assert validate.out_folder(tmp_path, marker="runs-*/manifest.json", force=True) == tmp_path
+
+
+def test_a_refused_out_folder_is_refused_before_the_run_and_untouched(tmp_path, capsys):
+    """simulate --out into another run's folder: refused by `RunDir.check` before the run,
+    which writes nothing; with --force the run replaces it."""
+    from lieavg.runtime.rundir import RunDir
+
+    RunDir(tmp_path, {"other": "run"})
+    before = (tmp_path / "manifest.json").read_bytes()
+    argv = ["simulate", "--model", "full", "--j", "1", "--years", "1e-4", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "holds a different run" in capsys.readouterr().err
+    assert (tmp_path / "manifest.json").read_bytes() == before
+    assert main([*argv, "--force", "--json"]) == 0
+    capsys.readouterr()
+    assert RunDir.check(tmp_path, {"other": "run"}, force=True) == "replace"
+    assert len(list(tmp_path.glob("*.npz"))) == 1
 
 
 def test_progress_reaches_a_callback_and_a_terminal_only():

@@ -97,9 +97,10 @@ def _strict(obj: object) -> object:
     return obj
 
 
-def json_text(obj: object) -> str:
-    """The JSON every command prints or writes for other tools: strict (non-finite -> null)."""
-    return json.dumps(_strict(obj), indent=2, allow_nan=False)
+def json_text(obj: object, indent: int | None = 2) -> str:
+    """The JSON every command prints or writes for other tools: strict (non-finite -> null);
+    ``indent`` None: on one line."""
+    return json.dumps(_strict(obj), indent=indent, allow_nan=False)
 
 
 def print_json(obj: object) -> None:

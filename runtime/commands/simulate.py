@@ -80,11 +80,13 @@ def output_times(args: argparse.Namespace, years: float):
     if args.every is not None:
         if not args.every > 0:
             raise UsageError(f"--every {args.every:g}: a positive time step")
+        # the last step at the span's end even where span / DT rounds just below an integer
         n = int(span / args.every * (1 + 1e-12)) + 1
         if n > validate.MAX_OUTPUT_TIMES:
             raise UsageError(f"--every {args.every:g} s gives {n} output times over the span; "
                              f"at most {validate.MAX_OUTPUT_TIMES}")  # fmt: skip
-        return validate.output_times(np.arange(n) * args.every, span, "--every")
+        ts = np.minimum(np.arange(n) * args.every, span)
+        return validate.output_times(ts, span, "--every")
     if args.t_eval is not None:
         return validate.output_times(args.t_eval, span, "--t-eval")
     return None
@@ -114,13 +116,14 @@ def run(args: argparse.Namespace) -> int:
     identity = {"command": "simulate", "task": task.as_dict()}
     if t_eval is not None:
         identity["t_eval"] = t_eval.tolist()
-    if args.out is not None:
-        validate.out_folder(args.out, marker="manifest.json", force=args.force)
+    if args.out is not None:  # refused now, not after the run; written only after it
         from lieavg.runtime.rundir import RunDir
 
-        rd = RunDir(args.out, identity, force=args.force)  # refused now, not after the run
+        validate.out_folder(args.out, marker="manifest.json", force=args.force)
+        RunDir.check(args.out, identity, force=args.force)
     summary, arrays = with_mean_action_drift(task, *simulate(task, t_eval=t_eval))
     if args.out is not None:
+        rd = RunDir(args.out, identity, force=args.force)
         rd.save(task.key, arrays, summary)
         if args.format:
             from lieavg.runtime.run_tables import sail_tables
