@@ -12,12 +12,14 @@ instruction set recorded) and prints a table.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import write_report  # noqa: E402
 
 WHOLE = r"""
 import sys
@@ -40,14 +42,12 @@ def timed(cmd: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lieavg.runtime import isa
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", default="12:3,8:4", help="order:eps_order pairs")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     args = ap.parse_args(argv)
-    result: dict = {"cpu": isa.cpu_model(), "isa": sorted(isa.features()), "runs": []}
+    result: dict = {"runs": []}
     for case in args.cases.split(","):
         N, K = (int(v) for v in case.split(":"))
         for _ in range(args.repeat):
@@ -60,8 +60,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"order {N} K {K}: normal form {nf['wall_s']:.1f} s ({nf['peak_mb']:.0f} MB), "
                 f"whole model {whole['wall_s']:.1f} s ({whole['peak_mb']:.0f} MB)"
             )
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "series_engine.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_report("series_engine", args.out, result)  # with the date, CPU and instruction set
     return 0
 
 

@@ -51,13 +51,13 @@ def duration_list(text: str) -> list[float]:
     return comma_list(text, duration, "times (seconds, or with a unit: 1h, 2d)")
 
 
-def radians(limit: float = 2 * 3.141592653589793, degree_flag: str | None = None):
+def radians(degree_flag: str | None = None):
     """An angle flag in radians: a finite number of magnitude at most 2 pi; a larger one is
     most likely degrees, and the error names the degree flag."""
 
     def parse(text: str) -> float:
         value = finite_float(text)
-        if abs(value) > limit:
+        if abs(value) > math.tau:
             hint = f"; for degrees use {degree_flag}" if degree_flag else ""
             raise argparse.ArgumentTypeError(
                 f"{value:g} rad is more than 2 pi: an angle in radians{hint}"
