@@ -40,6 +40,8 @@ class SystemResult:
     records: dict[str, np.ndarray] = field(default_factory=dict)  # crossing -> (t, states...)
     eps_order: int = 0  # the averaged model's order in the small parameter
     units: dict[str, str] = field(default_factory=dict)  # the System's declared units
+    # a forced system's averaged model: "nonresonant" or "resonant K:L" (else None)
+    normal_form: str | None = None
 
     @property
     def tables(self) -> dict:
@@ -50,7 +52,7 @@ class SystemResult:
         from lieavg.runtime.tables import Table
 
         def col(name: str) -> Column:
-            unit = "rad" if name == "psi" and self.model == "averaged" else \
+            unit = "rad" if name in ("psi", "phi") and self.model == "averaged" else \
                 self.units.get(name, "")  # fmt: skip
             what = "time" if name == "t" else f"state {name}"
             return Column(name, unit, what, "1")
@@ -58,7 +60,7 @@ class SystemResult:
         cols = tuple(col(n) for n in ("t", *self.state_names))
         attrs = {"system": self.system, "model": self.model, "integrator": self.integrator,
                  "averaging_order": self.averaging_order, "eps_order": self.eps_order,
-                 "stop_reason": self.stop_reason}  # fmt: skip
+                 "stop_reason": self.stop_reason, "normal_form": self.normal_form}  # fmt: skip
         attrs = {k: v for k, v in attrs.items() if v is not None}
         out = {}
         if len(self.t_eval):
@@ -99,17 +101,23 @@ class SystemResult:
             "states": self.states.tolist(),
             "records": {k: v.tolist() for k, v in self.records.items()},
             "record_columns": ["t", *self.state_names],
+            **({"normal_form": self.normal_form} if self.normal_form else {}),
         }  # fmt: skip
 
 
 def _model(system: _symbolic.System, model: str, order: int | None, parameters: dict,
-           eps_order: int = 0):  # fmt: skip
+           eps_order: int = 0, resonance=None, fourier_order=None):  # fmt: skip
     if model not in MODELS:
         raise SystemDefinitionError(f"model must be one of {', '.join(MODELS)}, not {model!r}")
     if model == "full":
         if order is not None or eps_order:
             raise SystemDefinitionError(
                 "order and eps_order are the averaged model's; the full model takes neither"
+            )
+        if resonance is not None or fourier_order is not None:
+            raise SystemDefinitionError(
+                "resonance and fourier_order are the averaged model's; the full model takes "
+                "neither"
             )
         return system.full_model(), None
     if order is None:
@@ -118,6 +126,11 @@ def _model(system: _symbolic.System, model: str, order: int | None, parameters: 
         order,
         {k: v for k, v in parameters.items() if k in {p.name for p in system.parameters}},
         eps_order=eps_order,
+        **(
+            {"resonance": resonance, "fourier_order": fourier_order}
+            if system.forcing_angle is not None
+            else {}
+        ),
     )
     return av.model, av
 
@@ -163,7 +176,18 @@ def _initial(system: _symbolic.System, m, av, initial: dict, values: dict) -> di
     names = m.state_names
     given = {str(getattr(k, "name", k)): float(v) for k, v in initial.items()}
     fast = (system.q.name, system.p.name)
-    if av is not None and "J" not in given and set(fast) & set(given):
+    forced = getattr(av, "forced", False)
+    if system.forcing_angle is not None:  # the forcing angle starts at 0 unless given
+        given.setdefault(system.forcing_angle.name, 0.0)
+    if forced and "J" not in given and set(fast) & set(given):
+        missing = [n for n in fast if n not in given]
+        if missing:
+            raise SystemDefinitionError(f"initial lacks {', '.join(missing)}")
+        q, p = given.pop(fast[0]), given.pop(fast[1])
+        Mv = given.pop(system.forcing_angle.name)
+        unknown = set(given)
+        given = av.mean_state(q, p, Mv, **values)
+    elif av is not None and "J" not in given and set(fast) & set(given):
         missing = [n for n in (*fast, *(z.name for z in system.slow)) if n not in given]
         if missing:
             raise SystemDefinitionError(f"initial lacks {', '.join(missing)}")
@@ -173,7 +197,7 @@ def _initial(system: _symbolic.System, m, av, initial: dict, values: dict) -> di
         given = {**slow, "J": J, "psi": psi}
     else:
         if av is not None:
-            given.setdefault("psi", 0.0)
+            given.setdefault(av.angle.name if forced else "psi", 0.0)
         unknown = set(given) - set(names)
     if unknown:
         raise SystemDefinitionError(
@@ -201,12 +225,17 @@ def simulate(
     integrator: str = "dop853",
     t_eval=None,
     eps_order: int = 0,
+    resonance=None,
+    fourier_order: int | None = None,
 ) -> SystemResult:
     """Integrate the full or the averaged (averaging order ``order``) model of ``system`` from
     ``initial`` ({state name: value}; for the averaged model either its own state, slow states
     with J and psi, or the full state, mapped by `to_mean`) over [0, t_end], with rtol = atol =
     tol. ``parameters`` overrides the defaults; ``t_eval``: times to report the state at;
-    ``eps_order``: the averaged model's order in the small parameter (`System.averaged`)."""
+    ``eps_order``: the averaged model's order in the small parameter (`System.averaged`).
+    A forced system's averaged model takes ``resonance`` (None, (k, l) or "auto": the
+    resonance the initial state is in, `forced_system.choose_resonance`) and
+    ``fourier_order``; the result's ``normal_form`` says which form ran."""
     if integrator not in INTEGRATORS:
         raise SystemDefinitionError(
             f"integrator must be one of {', '.join(INTEGRATORS)}, not {integrator!r}"
@@ -216,7 +245,16 @@ def simulate(
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
         raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
-    m, av = _model(system, model, order, values, eps_order)
+    if isinstance(resonance, str):
+        if resonance != "auto" or system.forcing_angle is None or model != "averaged":
+            raise SystemDefinitionError(
+                f"resonance {resonance!r}: give (k, l), None, or 'auto' (a forced system's "
+                "averaged model)"
+            )
+        from lieavg.symbolic.forced_system import choose_resonance
+
+        resonance = choose_resonance(system, order, initial, values, fourier_order)
+    m, av = _model(system, model, order, values, eps_order, resonance, fourier_order)
     y0 = _initial(system, m, av, initial, values)
     integ = _compiled(m, integrator)
     pars = {n: values[n] for n in m.param_names}
@@ -235,6 +273,7 @@ def simulate(
         rejected=traj.rejected, integrator=integrator, t_eval=ts,
         states=np.asarray(traj.samples)[:, :ns], records=records, eps_order=eps_order,
         units=dict(getattr(system, "units", {})),
+        normal_form=getattr(av, "normal_form_label", None),
     )  # fmt: skip
 
 
@@ -302,6 +341,10 @@ def _rest_state(system: _symbolic.System, av, values: dict) -> dict:
 
     pt = system.resolve(values, need_slow=False) | {z: 0.0 for z in system.slow}
     initial = {z.name: 0.0 for z in system.slow}
+    if system.forcing_angle is not None:
+        initial[system.forcing_angle.name] = 0.0
+    if getattr(av, "forced", False):
+        return initial | {"J": 0.0, av.angle.name: 0.0}
     if av is not None:
         return initial | {"J": 0.0, "psi": 0.0}
     return initial | {system.q.name: float(sp.sympify(system.q0).evalf(subs=pt)),
@@ -365,8 +408,12 @@ def _export_fmu(system, m, y0: dict, values: dict, out: Path, *, t_end, fmi: int
             system.p.name: f"fast momentum {system.p.name}",
             "J": "mean action of the fast motion (constant in the averaged model)",
             "psi": "mean angle of the fast motion",
+            "phi": "resonant angle k psi - l M of the mean motion",
         }
-        | {z.name: f"slow state {z.name}" for z in system.slow},  # fmt: skip
+        | {z.name: f"slow state {z.name}" for z in system.slow}
+        | (
+            {system.forcing_angle.name: "forcing angle"} if system.forcing_angle is not None else {}
+        ),  # fmt: skip
     }
     return fmu.export_fmu(m, out, start, fmi=fmi, binary=binary)
 

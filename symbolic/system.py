@@ -46,69 +46,38 @@ from __future__ import annotations
 import cmath
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from functools import cached_property
 
 import numpy as np
 import sympy as sp
-from gmpy2 import mpq
 
-from .cache_codec import cacheable
-from .lie import Normalization, normalize
 from .model import Bound, Crossing, OdeModel
-from .series import PoissonSeries, SeriesRing, _fmpq
+from .series import PoissonSeries
 from .series_convert import (
-    _birkhoff_monomials,
-    _lc_add,
-    _lc_from_expr,
     _taylor_lc,
-    birkhoff_terms,
 )
-
-# the averaging orders a System takes (the series' cost grows fast beyond)
-MAX_AVERAGING_ORDER = 40
-# ring variables above which the parameters are given their values and the irrational numbers
-# become rationals before the normalization (the series' cost grows with the variables)
-MAX_SYMBOLIC_ATOMS = 4
-# names the models built from a System use for their own symbols
-RESERVED_NAMES = ("J", "psi", "t")
-# angles of the trapezoidal rule of `Averaged.average`
-AVERAGE_NODES = 512
-TIME = sp.Symbol("t", real=True)
-J = sp.Symbol("J", real=True)
-PSI = sp.Symbol("psi", real=True)
-_Q, _P = sp.symbols("_lieavg_Q _lieavg_P", real=True)
-# significant digits of the rational that stands for an irrational number (cos(2/5), sqrt 13)
-# where the series cannot carry it as a ring variable
-RATIONAL_DIGITS = 30
-
-
-class SystemDefinitionError(ValueError):
-    """A System that cannot be averaged as declared (a one-line message naming the problem)."""
-
-
-def _exact(expr: object) -> sp.Expr:
-    """sympify with floats read as the exact decimals they print as."""
-    e = sp.sympify(expr)
-    if e.has(sp.Float):
-        e = e.xreplace({f: sp.Rational(str(f)) for f in e.atoms(sp.Float)})
-    return e
-
-
-def _expandable(expr: sp.Expr) -> sp.Expr:
-    """expr with tan, the hyperbolic functions and sec/csc written in sin, cos and exp (what
-    the Taylor expansion of `series_convert` takes)."""
-    e = expr.replace(
-        lambda f: isinstance(f, sp.tan), lambda f: sp.sin(f.args[0]) / sp.cos(f.args[0])
-    )
-    e = e.replace(lambda f: isinstance(f, sp.cot), lambda f: sp.cos(f.args[0]) / sp.sin(f.args[0]))
-    e = e.replace(lambda f: isinstance(f, sp.sec), lambda f: 1 / sp.cos(f.args[0]))
-    e = e.replace(lambda f: isinstance(f, sp.csc), lambda f: 1 / sp.sin(f.args[0]))
-    hyper = (sp.sinh, sp.cosh, sp.tanh)
-    return e.replace(lambda f: isinstance(f, hyper), lambda f: f.rewrite(sp.exp))
-
+from .system_core import (  # noqa: F401  (the names System users import from here)
+    _P,
+    _Q,
+    AVERAGE_NODES,
+    MAX_AVERAGING_ORDER,
+    MAX_SYMBOLIC_ATOMS,
+    PSI,
+    RATIONAL_DIGITS,
+    RESERVED_NAMES,
+    TIME,
+    J,
+    SystemDefinitionError,
+    _Bases,
+    _casadi,
+    _Core,
+    _doubles,
+    _exact,
+    _expandable,
+    _rational,
+)
 
 # names the generated C gives its own variables: a state or parameter must not take them
 _C_WORDS = set(
@@ -213,6 +182,10 @@ class System:
         units: {symbol or name: unit string} of the states, the parameters, the time "t" and
             the action "J" (default: none stated), carried into the result tables (CF/UDUNITS
             strings such as "m s-1"); psi is in rad.
+        forcing: (M, Omega), a periodic forcing: H depends on the angle M (a new symbol) only
+            through cos and sin of integer multiples of it, M advances at the rate Omega (an
+            expression in the parameters, > 0), and M's terms carry the perturbation. The full
+            model's states gain M; `averaged` takes a resonance module (`forced`).
 
     J, psi and time are the user's: see the module's docstring.
     """
@@ -234,6 +207,7 @@ class System:
         perturbation: Mapping[sp.Symbol, object] | sp.Symbol | None = None,
         drift: Sequence[object] | None = None,
         units: Mapping[sp.Symbol | str, str] | None = None,
+        forcing: tuple[sp.Symbol, object] | None = None,
     ) -> None:
         fast = tuple(fast)
         if len(fast) != 2:
@@ -248,6 +222,9 @@ class System:
             ) from None
         names = [_name(s, "fast") for s in fast] + [_name(s, "slow") for s in self.slow]
         names += [_name(s, "parameters") for s in self.parameters]
+        self.forcing_angle, self.forcing_rate = self._check_forcing(forcing)
+        if self.forcing_angle is not None:
+            names.append(self.forcing_angle.name)
         both = set(fast) & set(self.slow)
         if both:
             raise SystemDefinitionError(
@@ -275,6 +252,9 @@ class System:
             )
         self.slow_rhs = tuple(_exact(e) for e in rhs)
         known = set(fast) | set(self.slow) | set(self.parameters)
+        if self.forcing_angle is not None:
+            self._check_symbols("forcing rate", self.forcing_rate, set(self.parameters))
+            known.add(self.forcing_angle)
         self._check_symbols("hamiltonian", self.hamiltonian, known)
         for z, e in zip(self.slow, self.slow_rhs, strict=True):
             self._check_symbols(f"slow_rhs of {z.name}", e, known)
@@ -290,6 +270,8 @@ class System:
         self.small = self._check_small(small)
         self.drift = self._check_drift(drift, known)
         self.perturbation = self._check_perturbation(perturbation)
+        if self.forcing_angle is not None:
+            self._check_forced_terms()
         self._check_equilibrium()
         try:  # the events' declaration, checked now
             m = self.full_model()
@@ -298,6 +280,41 @@ class System:
             raise SystemDefinitionError(f"events: {exc}") from None
 
     # --- validation ------------------------------------------------------------------------
+    @staticmethod
+    def _check_forcing(forcing: object) -> tuple[sp.Symbol | None, sp.Expr | None]:
+        if forcing is None:
+            return None, None
+        try:
+            M, rate = forcing  # type: ignore[misc]
+        except (TypeError, ValueError):
+            raise SystemDefinitionError(
+                f"forcing must be (angle symbol, its rate), not {forcing!r}"
+            ) from None
+        if not isinstance(M, sp.Symbol):
+            raise SystemDefinitionError(f"the forcing angle must be a SymPy symbol, not {M!r}")
+        _name(M, "forcing")
+        return M, _exact(rate)
+
+    def _check_forced_terms(self) -> None:
+        """M's terms carry the perturbation, and the forcing rate is positive."""
+        M = self.forcing_angle
+        if self.unperturbed(self.hamiltonian).has(M):
+            raise SystemDefinitionError(
+                f"the Hamiltonian at perturbation 0 depends on the forcing angle {M.name}: its "
+                "terms in the angle must carry the perturbation (perturbation={eps: weight})"
+            )
+        if any(sp.sympify(e).has(M) for e in self.slow_rhs):
+            raise SystemDefinitionError("slow_rhs must not depend on the forcing angle")
+        from .forced import fourier_in
+
+        try:  # refuses an H that is not periodic in M
+            fourier_in(self.hamiltonian, M)
+        except ValueError as exc:
+            raise SystemDefinitionError(str(exc)) from None
+        rate = self.forcing_rate
+        if rate.is_nonpositive or any(v.real <= 0 for v in self._numbers(rate)):
+            raise SystemDefinitionError(f"the forcing rate {rate} must be > 0")
+
     def _check_small(self, small: object) -> sp.Symbol | None:
         """The small parameter: a parameter at whose zero every slow rate vanishes."""
         if small is None:
@@ -463,8 +480,9 @@ class System:
     # --- the models --------------------------------------------------------------------------
     @property
     def states(self) -> tuple[sp.Symbol, ...]:
-        """The full model's states: (q, p, *slow)."""
-        return (self.q, self.p, *self.slow)
+        """The full model's states: (q, p, *slow), and the forcing angle M if declared."""
+        extra = () if self.forcing_angle is None else (self.forcing_angle,)
+        return (self.q, self.p, *self.slow, *extra)
 
     @property
     def param_symbols(self) -> tuple[sp.Symbol, ...]:
@@ -479,7 +497,12 @@ class System:
             time=TIME,
             states=self.states,
             params=self.param_symbols,
-            rhs=(sp.diff(H, self.p), -sp.diff(H, self.q), *self.slow_rhs),
+            rhs=(
+                sp.diff(H, self.p),
+                -sp.diff(H, self.q),
+                *self.slow_rhs,
+                *(() if self.forcing_angle is None else (self.forcing_rate,)),
+            ),  # fmt: skip
             observables={"H": H},
             crossings=self.crossings,
             guard=self.guard,
@@ -502,7 +525,13 @@ class System:
         return out
 
     def averaged(
-        self, order: int, parameters: Mapping[object, float] | None = None, eps_order: int = 0
+        self,
+        order: int,
+        parameters: Mapping[object, float] | None = None,
+        eps_order: int = 0,
+        *,
+        resonance: object = None,
+        fourier_order: int | None = None,
     ) -> Averaged:
         """The normalization to averaging order N (1 <= N <= MAX_AVERAGING_ORDER). Parameters
         stay symbolic where the engine can keep them (module docstring); otherwise the values
@@ -511,7 +540,12 @@ class System:
         ``eps_order`` K > 0 normalizes in the extended phase space with the slow states'
         time derivatives to order K (module docstring, "Slowly moving slow states"): the mean
         action is then conserved to that order in the small parameter. It needs ``small`` and
-        slow states that H depends on whose rates do not depend on q, p."""
+        slow states that H depends on whose rates do not depend on q, p.
+
+        With a forcing: ``resonance`` None (the non-resonant form, free of psi and M) or
+        (k, l), the module of the resonant angle phi = k psi - l M, and ``fourier_order`` F,
+        the highest harmonic of M kept (default: N + 1); returns a `forced_system.
+        ForcedAveraged`."""
         if (
             isinstance(order, bool)
             or not isinstance(order, int)
@@ -522,6 +556,14 @@ class System:
             )
         K = self._check_eps_order(eps_order, order)
         values = self.resolve(parameters or {}, need_slow=False)
+        if self.forcing_angle is not None:
+            from .forced_system import forced_averaged
+
+            return forced_averaged(self, order, values, K, resonance, fourier_order)
+        if resonance is not None or fourier_order is not None:
+            raise SystemDefinitionError(
+                "resonance and fourier_order are those of a forced system (forcing=(M, Omega))"
+            )
         return _averaged(self, order, tuple(sorted((k.name, v) for k, v in values.items())), K)
 
     def _check_eps_order(self, eps_order: object, order: int) -> int:
@@ -590,6 +632,8 @@ class System:
         )
         if self.perturbation:  # (a declaration without one keeps its earlier identity)
             decl += (tuple(sorted((k.name, str(w)) for k, w in self.perturbation.items())),)
+        if self.forcing_angle is not None:
+            decl += (("forcing", self.forcing_angle, self.forcing_rate),)
         return sha256_text(sp.srepr(decl))
 
     def __repr__(self) -> str:
@@ -609,406 +653,6 @@ def _averaged(system: System, order: int, values: tuple, eps_order: int = 0) -> 
         core = _Core(system, order, dict(values), eps_order)
         cores[(key, None) if not core.substituted else (key, values)] = core
     return Averaged(system, order, dict(values), core)
-
-
-# ---------------------------------------------------------------------------------------------
-# Non-rational coefficients as ring variables
-
-
-def _atoms(poly: dict, above: int = 2) -> list[sp.Expr]:
-    """The non-rational coefficient atoms of the terms of degree > ``above`` of a Taylor
-    polynomial."""
-    return [a for (i, j), lc in poly.items() if i + j > above for a in lc if a != 1]
-
-
-def _rational(x: sp.Expr) -> sp.Rational:
-    """The rational that stands for an irrational number, to RATIONAL_DIGITS digits."""
-    if x.is_Rational:
-        return x
-    v = sp.N(x, RATIONAL_DIGITS)
-    if not v.is_real:
-        raise SystemDefinitionError(f"the coefficient {x} is not real")
-    return sp.Rational(v)
-
-
-def _factors(atom: sp.Expr) -> list[tuple[sp.Expr, sp.Rational]]:
-    """atom as a product of powers base^e with rational e (a power with another exponent is
-    one base)."""
-    out = []
-    for b, e in atom.as_powers_dict().items():
-        e = sp.sympify(e)
-        if e.is_Rational:
-            out.append((b, sp.Rational(e)))
-        else:
-            out.append((b**e, sp.Integer(1)))
-    return out
-
-
-class _Bases:
-    """The ring variables of the non-rational coefficient atoms: one per base and sign, the
-    power base^(+-g) with g the largest rational of which every exponent of that base is a
-    multiple, so that every atom of the Hamiltonian is a monomial in them."""
-
-    def __init__(self, atoms: Iterable[sp.Expr]) -> None:
-        exps: dict[sp.Expr, list[sp.Rational]] = {}
-        for a in atoms:
-            for b, e in _factors(a):
-                exps.setdefault(b, []).append(e)
-        self.index: dict[tuple[sp.Expr, int], tuple[int, sp.Rational]] = {}
-        self.exprs: list[sp.Expr] = []  # the SymPy value of each ring variable
-        for b in sorted(exps, key=sp.default_sort_key):
-            es = exps[b]
-            g = sp.Rational(math.gcd(*[abs(e.p) for e in es]), math.lcm(*[e.q for e in es]))
-            for sign in (1, -1):
-                if any(e * sign > 0 for e in es):
-                    self.index[(b, sign)] = (len(self.exprs), g)
-                    self.exprs.append(b ** (sign * g))
-
-    def index_list(self) -> list:
-        """[(base, sign, slot, g)]: what `from_index` rebuilds the variables from."""
-        return [[b, sign, slot, g] for (b, sign), (slot, g) in self.index.items()]
-
-    @classmethod
-    def from_index(cls, rows: list) -> _Bases:
-        out = cls(())
-        for b, sign, slot, g in sorted(rows, key=lambda r: int(r[2])):
-            out.index[(b, int(sign))] = (int(slot), sp.Rational(g))
-            out.exprs.append(b ** (int(sign) * sp.Rational(g)))
-        return out
-
-    def split(self, atom: sp.Expr) -> tuple[tuple[int, ...], sp.Expr]:
-        """(exponents of the ring variables, the SymPy factor left over) of one atom."""
-        e = [0] * len(self.exprs)
-        rest = sp.Integer(1)
-        for b, x in _factors(atom):
-            slot = self.index.get((b, 1 if x > 0 else -1))
-            k = None if slot is None else abs(x) / slot[1]
-            if slot is not None and k.is_Integer:
-                e[slot[0]] += int(k)
-            else:
-                rest *= b**x
-        return tuple(e), rest
-
-
-# ---------------------------------------------------------------------------------------------
-# The averaged system
-
-
-@cacheable
-@dataclass
-class CoreData:
-    """What the disk cache keeps of a normalization: the series, the ring variables (as
-    `_Bases.index_list` rows), whether the numbers were made rationals and whether the
-    parameters were given their values."""
-
-    normalization: Normalization
-    index: list
-    rationalized: bool
-    substitute: bool = False
-
-
-class _Core:
-    """The normalization of a System to order N and what it is built on (the linear map,
-    the ring variables): built once, shared by the `Averaged` views."""
-
-    def __init__(
-        self, system: System, order: int, values: Mapping[str, float], eps_order: int = 0
-    ) -> None:
-        self.system = system
-        self.order = order
-        self.eps_order = eps_order
-        # d^k z / dtau^k (tau = omega0 t, the engine's time) of the slow states the fast
-        # motion depends on: ring variables of eps order k
-        self.Z = {(z, k): sp.Symbol(f"_lieavg_{z.name}_d{k}", real=True)
-                  for z in system.adiabatic_states() for k in range(1, eps_order + 1)}  # fmt: skip
-        self._values = dict(values)
-        self.substituted: dict[sp.Symbol, sp.Rational] = {}
-        self.memo: dict = {}
-        self._build()
-
-    # --- construction ------------------------------------------------------------------------
-    def _map(self) -> dict[sp.Symbol, sp.Expr]:
-        lam, beta = self.lam, self.beta
-        return {
-            self.system.q: self.q0 + lam * _Q,
-            self.system.p: self.p0 + _P / lam - beta * lam * _Q,
-        }
-
-    def _subs(self, expr: sp.Expr) -> sp.Expr:
-        return expr.xreplace(self.substituted) if self.substituted else expr
-
-    def _taylor(self, expr: sp.Expr, degree: int) -> dict:
-        e = _expandable(self._subs(expr)).xreplace(self._map())
-        poly = _taylor_lc(e, degree, _Q, _P)
-        if not self.rationalized:
-            return poly
-        out = {}
-        for k, lc in poly.items():  # numbers without symbols become rationals
-            new: dict = {}
-            for atom, r in lc.items():
-                if atom != 1 and not atom.free_symbols:
-                    x = _rational(atom)
-                    r = r * mpq(int(x.p), int(x.q))
-                    atom = sp.Integer(1)
-                new[atom] = new.get(atom, 0) + r
-            out[k] = {a: c for a, c in new.items() if c != 0}
-        return out
-
-    # the three ways to build, cheapest last: exact; the numbers (no symbol) as rationals; the
-    # parameters' values substituted too
-    MODES = ((False, False), (True, False), (True, True))
-
-    def _setup(self, rationalized: bool, substitute: bool = False) -> None:
-        """The linear map's constants; with ``rationalized`` the numbers among the constants
-        and coefficients become rationals, with ``substitute`` the parameters get their
-        values first."""
-        s = self.system
-        self.rationalized, self.substitute = rationalized, substitute
-        by_name = {p.name: p for p in s.parameters}
-        # a perturbation keeps its symbol: its powers count in the grade
-        self.substituted = {by_name[k]: sp.Rational(repr(v)) for k, v in self._values.items()
-                            if k in by_name and by_name[k] not in s.perturbation
-                            } if substitute else {}  # fmt: skip
-        lam, beta = s._linear
-        consts = [sp.simplify(self._subs(e)) for e in (s.omega0, lam, beta)]
-        if rationalized:
-            consts = [_rational(e) if not (e.free_symbols or e.is_Rational) else e for e in consts]
-        self.omega0, self.lam, self.beta = consts
-        self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
-        self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
-
-    def _moving_map_terms(self) -> sp.Expr:
-        """2 R / omega0 in (Q, P): what the slow states' motion adds to H_e through the
-        time-dependent linear map (q0, p0, lam, beta of z), R = -(q0'/lam) P + lam (p0' +
-        beta q0') Q - (lam'/lam) Q P - lam^2 beta' Q^2 / 2 with ' = d/dt = omega0 d/dtau."""
-        lam, beta = self.lam, self.beta
-        out = sp.S.Zero
-        for z in self.system.adiabatic_states():
-            dq0, dp0, dlam, dbeta = (sp.diff(e, z) for e in (self.q0, self.p0, lam, beta))
-            r = (-dq0 / lam * _P + lam * (dp0 + beta * dq0) * _Q - dlam / lam * _Q * _P
-                 - lam**2 * dbeta * _Q**2 / 2)  # fmt: skip
-            out += 2 * self.Z[(z, 1)] * r
-        return out
-
-    def _frozen_and_moving(self, degree: int) -> tuple[dict, dict]:
-        """Taylor polynomials of H_e (the frozen Hamiltonian, its perturbation's terms of
-        degree 1 and 2 left out) and of the terms of degree 1 and 2 that are small: those of
-        the perturbation and of the moving map."""
-        s = self.system
-        frozen = self._taylor(2 * s.hamiltonian / self.omega0, degree)
-        moving = self._taylor(self._moving_map_terms(), 2) if self.Z else {}
-        if s.perturbation:
-            quad = self._taylor(2 * s.unperturbed(s.hamiltonian) / self.omega0, 2)
-            for k in [k for k in frozen if 1 <= sum(k) <= 2]:
-                small = _lc_add(frozen.pop(k), quad.get(k, {}), -1)
-                moving[k] = _lc_add(moving.get(k, {}), small)
-            for k, v in quad.items():
-                if 1 <= sum(k) <= 2:
-                    frozen[k] = v
-        return frozen, {k: v for k, v in moving.items() if v}
-
-    def _cheap_enough(self, degree: int) -> tuple[bool, dict, dict]:
-        """Whether this mode's ring is small enough (at most MAX_SYMBOLIC_ATOMS variables
-        besides the slow derivatives, of which at most one a number: two independent roots
-        such as sqrt 10 and 71^(1/4), whose relations the ring does not know, made order 20
-        take 125 s instead of seconds), and the Taylor polynomials of `_frozen_and_moving`."""
-        poly, moving = self._frozen_and_moving(degree)
-        exprs = [e for e in _Bases(_atoms(poly) + _atoms(moving, 0)).exprs
-                 if not e.free_symbols & set(self.Z.values())]  # fmt: skip
-        numbers = sum(1 for e in exprs if not sp.sympify(e).free_symbols)
-        return len(exprs) <= MAX_SYMBOLIC_ATOMS and numbers <= 1, poly, moving
-
-    def _build(self) -> None:
-        from .derived_cache import cached_result
-
-        s, N = self.system, self.order
-        # the mode chosen on a short expansion: the long one is cheap in numbers and can be
-        # slow in symbols
-        for mode in self.MODES:
-            self._setup(*mode)
-            if self._cheap_enough(min(4, 2 * N + 2))[0]:
-                break
-        subst = tuple(sorted((k.name, str(v)) for k, v in self.substituted.items()))
-        key = (s.identity(), N, subst, self.rationalized)
-        if self.eps_order:  # the slow rates too (K = 0 keeps its earlier key)
-            key += (self.eps_order, tuple(map(sp.srepr, s.drift)))
-        self.cache_key = key
-        data = cached_result("system.core", key, self._compute)
-        self._setup(data.rationalized, data.substitute)
-        self.lattice = _Bases.from_index(data.index)
-        rates = self._rates()
-        # each ring variable's value (a slow derivative: along the slow rates)
-        self.var_exprs = [sp.sympify(e).xreplace(rates) for e in self.lattice.exprs]
-        self.normalization: Normalization = data.normalization
-        self.ring = self.normalization.ring
-
-    def _compute(self) -> CoreData:
-        N, K = self.order, self.eps_order
-        mode = (self.rationalized, self.substitute)
-        ok, poly, moving = self._cheap_enough(2 * N + 2)
-        for later in self.MODES[self.MODES.index(mode) + 1 :]:
-            if ok:
-                break
-            self._setup(*later)  # the long expansion needs more than the short one showed
-            ok, poly, moving = self._cheap_enough(2 * N + 2)
-        self._check_quadratic(poly)
-        bases = self._closed_bases(_atoms(poly) + _atoms(moving, 0))
-        self.lattice = bases
-        names = tuple(f"a{k}" for k in range(len(bases.exprs)))
-        degrees = tuple(self._eps_degree(e) for e in bases.exprs)
-        weights = self._weights(bases)
-        eps = {n: d for n, d in zip(names, degrees, strict=True) if d}
-        self.ring = SeriesRing(names, {n: w for n, w in zip(names, weights, strict=True) if w},
-                               eps, K if eps else None)  # fmt: skip
-        terms = {k: v for k, v in poly.items() if sum(k) > 2}
-        for k, v in moving.items():
-            terms[k] = {**terms.get(k, {})}
-            for atom, c in v.items():
-                terms[k][atom] = terms[k].get(atom, 0) + c
-        H = self.ring.action()
-        for c, series in self._series(terms):
-            if c != 1:
-                raise AssertionError("internal: a Hamiltonian atom outside the ring")
-            H = H + series
-        if K:
-            from .adiabatic import normalize_slow
-
-            images = self._images(bases)
-            nf = normalize_slow(H, N, K, images, degrees)
-        else:
-            nf = normalize(H, N)
-        return CoreData(nf, bases.index_list(), self.rationalized, self.substitute)
-
-    def _map_moves(self) -> bool:
-        moving = set(self.system.adiabatic_states())
-        return bool(self.Z) and any(sp.sympify(e).free_symbols & moving
-                                    for e in (self.q0, self.p0, self.lam, self.beta))  # fmt: skip
-
-    def _weights(self, bases: _Bases) -> list[Fraction]:
-        """Each ring variable's grade weight: a perturbation's power (its weight times the
-        power), a slow derivative's (that of the state it differentiates, plus k for
-        d^k z/dtau^k where the linear map moves: its terms of degree 1 and 2 in Q, P then
-        start above grade 1)."""
-        pert = self.system.perturbation
-        by_sym = {sym: (z, k) for (z, k), sym in self.Z.items()}
-        moves = self._map_moves()
-        out = []
-        for (b, sign), (_, g) in sorted(bases.index.items(), key=lambda kv: kv[1][0]):
-            if b in pert:
-                if sign < 0:
-                    raise SystemDefinitionError(
-                        f"H is not analytic in the perturbation {b.name} (a negative power)"
-                    )
-                out.append(Fraction(int(g.p), int(g.q)) * pert[b])
-            elif b in by_sym:
-                z, k = by_sym[b]
-                out.append(pert.get(z, Fraction(0)) + (k if moves else 0))
-            else:
-                out.append(Fraction(0))
-        return out
-
-    # --- slow derivatives (eps_order > 0) ------------------------------------------------------
-    def _eps_degree(self, e: sp.Expr) -> int:
-        for (_, k), sym in self.Z.items():
-            if e == sym:
-                return k
-        return 0
-
-    def _D(self, e: sp.Expr) -> sp.Expr:
-        """d/dtau of a ring variable's expression: d^k z/dtau^k -> the next one (none beyond
-        K), any other through its slow states."""
-        for (z, k), sym in self.Z.items():
-            if e == sym:
-                return self.Z.get((z, k + 1), sp.S.Zero)
-        return sp.Add(*[sp.diff(e, z) * self.Z[(z, 1)] for z in self.system.adiabatic_states()])
-
-    def _closed_bases(self, atoms: list) -> _Bases:
-        """The ring variables of ``atoms``, closed under d/dtau: every ring variable's
-        derivative a polynomial in them (new bases are added until it is)."""
-        if not self.Z:
-            return _Bases(atoms)
-        atoms = list(atoms) + list(self.Z.values())
-        for _ in range(16):
-            bases = _Bases(atoms)
-            new = [a for e in bases.exprs for a in _lc_from_expr(self._D(e))
-                   if a != 1 and bases.split(a)[1] != 1]  # fmt: skip
-            if not new:
-                return bases
-            atoms += new
-        raise SystemDefinitionError(
-            "the fast motion's dependence on the slow states does not close under d/dt in "
-            "powers of a few functions of them (eps_order > 0); use eps_order=0"
-        )
-
-    def _images(self, bases: _Bases) -> list:
-        """[(variable index, d/dtau of that ring variable as a polynomial)]."""
-        R = self.ring
-        n = len(bases.exprs)
-        out = []
-        for m, e in enumerate(bases.exprs):
-            terms: dict = {}
-            for atom, c in _lc_from_expr(self._D(e)).items():
-                exps, rest = ((0,) * n, sp.Integer(1)) if atom == 1 else bases.split(atom)
-                if rest != 1:
-                    raise AssertionError("internal: a slow derivative outside the ring")
-                key = (0, 0, *exps)
-                terms[key] = terms.get(key, 0) + c
-            if terms:
-                out.append((2 + m, R.ctx.from_dict({k: _fmpq(v) for k, v in terms.items() if v})))
-        return out
-
-    def _rates(self) -> dict[sp.Symbol, sp.Expr]:
-        """d^k z/dtau^k along the slow rates (which depend on the slow states alone)."""
-        s = self.system
-        if not self.Z:
-            return {}
-        rate = {z: self._subs(e) for z, e in zip(s.slow, s.drift, strict=True)}
-        moving = s.adiabatic_states()
-        out = {}
-        for z in moving:
-            e = rate[z] / self.omega0
-            for k in range(1, self.eps_order + 1):
-                out[self.Z[(z, k)]] = e
-                e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving]) / self.omega0
-        return out
-
-    def _check_quadratic(self, poly: dict) -> None:
-        """The map makes H_e = Q^2 + P^2 + (degree >= 3): checked, then taken as exact."""
-        want = {(2, 0): 1, (1, 1): 0, (0, 2): 1, (1, 0): 0, (0, 1): 0}
-        from .series_convert import _lc_to_expr
-
-        for k, target in want.items():
-            got = _lc_to_expr(poly.get(k, {}))
-            d = sp.simplify(got - target)
-            if d != 0 and any(abs(v) > 1e-20 for v in self._system_numbers(d)):
-                raise AssertionError(f"internal: the normalizing map leaves {d} at Q^i P^j {k}")
-
-    def _system_numbers(self, expr: sp.Expr) -> list[complex]:
-        return self.system._numbers(expr)
-
-    def _series(self, poly: dict) -> list[tuple[sp.Expr, PoissonSeries]]:
-        """sum over (i, j) of coefficient Q^i P^j, Q = (z - zb) / (2 i), P = (z + zb) / 2, as
-        [(SymPy coefficient, rational series in the ring)]: atoms in the ring's variables go
-        into the series, the rest stays in the coefficient."""
-        R, n = self.ring, len(self.lattice.exprs)
-        groups: dict[sp.Expr, dict[tuple[int, ...], object]] = {}
-        for (i, j), lc in poly.items():
-            for atom, r in lc.items():
-                e, rest = ((0,) * n, sp.Integer(1)) if atom == 1 else self.lattice.split(atom)
-                g = groups.setdefault(rest, {})
-                g[(i, j, *e)] = g.get((i, j, *e), 0) + r
-        if not groups:
-            return []
-        amax = max(k[0] for g in groups.values() for k in g)
-        bmax = max(k[1] for g in groups.values() for k in g)
-        up, vp = _birkhoff_monomials(R, amax, bmax)
-        out = []
-        for rest in sorted(groups, key=sp.default_sort_key):
-            d = birkhoff_terms(R, groups[rest], up, vp)
-            series = R.from_dict(d)
-            if not series.is_zero():
-                out.append((rest, series))
-        return out
 
 
 class Averaged:
@@ -1332,20 +976,3 @@ class Averaged:
             f"{len(self.lattice.exprs)}, symbolic parameters "
             f"{[p.name for p in self.symbolic_parameters]}>"
         )
-
-
-def _doubles(expr: sp.Expr) -> sp.Expr:
-    """expr with each rational whose numerator or denominator a double cannot hold exactly
-    (from substituted values: 0.0362 is 181071971339413/5000000000000000, and its eighth
-    power has 120 digits) as a 20-digit float: the generated C reads it as the nearest
-    double, where the emitter would otherwise split it into integers beyond its range."""
-    big = {r: sp.Float(r, 20) for r in expr.atoms(sp.Rational)
-           if max(abs(r.p), r.q) > 2**53}  # fmt: skip
-    return expr.xreplace(big) if big else expr
-
-
-def _casadi(m: OdeModel) -> dict:
-    from .emit_casadi import casadi_functions
-
-    fns = casadi_functions(m)
-    return {k[len(m.name) + 1 :]: v for k, v in fns.items()}

@@ -90,11 +90,13 @@ STAGES = [
      "derived_cache", "names", "progress"},
     {"derivation", "scaling"},  # physics: torque and force from first principles, constants
     {"model"},  # the model objects: what runs
-    {"series_convert", "lie", "adiabatic", "averaged", "series_numeric", "inversion"},
+    {"series_convert", "lie", "adiabatic", "averaged", "series_numeric", "inversion", "forced"},
     {"averaged_model", "baseline_model", "registry"},  # the averaged models and their names
     {"codegen_common", "emit_c", "emit_integrator", "taylor_decompose", "emit_taylor",
      "emit_casadi", "emit_fmu"},  # emitters
-    {"system"},  # a user's own fast-slow system: its models, normalization and emitted code
+    {"system_core"},  # a user's own fast-slow system: its ring and normalization, shared by
+    {"forced_system"},  # its forced form (a periodic forcing, the resonance module) and
+    {"system"},  # the System itself: its declaration, models, normalization and emitted code
 ]  # fmt: skip
 
 

@@ -1,0 +1,360 @@
+"""The averaged model of a System with a periodic forcing (``System(forcing=(M, Omega))``).
+
+H(q, p, M) is split into its harmonics in M (`fourier_in`), each Taylor-expanded about the
+equilibrium in the ring of `system._Core`; the forced series is normalized by
+`forced.normalize_forced` with nu = Omega / omega0 (in the engine's time omega0 t) and a
+resonance module.
+
+- Non-resonant (``resonance=None``): K(J) is free of psi and M; the averaged states are
+  (J, psi, M) with dJ/dt = 0, dpsi/dt = dK/dJ, dM/dt = Omega.
+- Resonant ``(k, l)``: K(J, phi) in the resonant angle phi = k psi - l M; the states are
+  (J, phi, M) with dJ/dt = -k dK/dphi, dphi/dt = k dK/dJ - l Omega, dM/dt = Omega, and the
+  mean angle psi = (phi + l M) / k (phi and M followed without wrapping).
+
+K is the user's Hamiltonian H(q0, p0) + omega0 K_e / 2 in the user's time. The divisors
+n + m nu are exact rationals, so the parameters are given their values before the
+normalization (the perturbation keeps its symbol: its powers count in the grade), and nu is
+the rational nearest Omega / omega0 with a denominator below 10^15.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from collections.abc import Mapping
+from fractions import Fraction
+from functools import cached_property
+
+import sympy as sp
+
+from .forced import (
+    ForcedNormalization,
+    ForcedSeries,
+    check_resonance,
+    fourier_in,
+    normalize_forced,
+)
+from .model import OdeModel
+from .system_core import (
+    PSI,
+    RATIONAL_DIGITS,
+    TIME,
+    J,
+    SystemDefinitionError,
+    _casadi,
+    _Core,
+    _doubles,
+)
+
+PHI = sp.Symbol("phi", real=True)
+
+
+def _nearest_rational(x: sp.Expr) -> Fraction:
+    if x.is_Rational:
+        return Fraction(int(x.p), int(x.q))
+    return Fraction(str(sp.N(x, 30))).limit_denominator(10**15)
+
+
+class _ForcedCore(_Core):
+    """`_Core` with the forcing's harmonics: the M-average through the sail's route, each
+    harmonic as more terms of the forced series."""
+
+    MODES = ((True, True),)
+
+    def __init__(self, system, order: int, values: Mapping[str, float],
+                 resonance, fourier_order: int) -> None:  # fmt: skip
+        self.resonance, self.fourier_order = resonance, fourier_order
+        self._parts = fourier_in(system.hamiltonian, system.forcing_angle)
+        super().__init__(system, order, values, 0)
+
+    def _fast_hamiltonian(self) -> sp.Expr:
+        return self._parts.get(0, (sp.S.Zero, sp.S.Zero))[0]
+
+    def _extra_polys(self, degree: int) -> dict:
+        out = {}
+        for j, pair in self._parts.items():
+            if j == 0 or j > self.fourier_order:
+                continue
+            for kind, f in zip("cs", pair, strict=True):
+                if f != 0:
+                    poly = {k: v for k, v in self._taylor(2 * f / self.omega0, degree).items()
+                            if sum(k) and v}  # fmt: skip
+                    if poly:
+                        out[(j, kind)] = poly
+        return out
+
+    @cached_property
+    def nu(self) -> Fraction:
+        return _nearest_rational(sp.simplify(self._subs(self.system.forcing_rate) / self.omega0))
+
+    def _key_extra(self) -> tuple:
+        return ("forced", self.resonance, self.fourier_order, str(self.nu))
+
+    def _normalize(self, H, bases, degrees, extra) -> ForcedNormalization:
+        F = self.fourier_order
+        comps = {0: H}
+        for (j, kind), poly in extra.items():
+            series = self.ring.zero()
+            for c, ser in self._series(poly):
+                if c != 1:
+                    raise AssertionError("internal: a forcing atom outside the ring")
+                series = series + ser
+            # A cos jM = (A/2)(w^j + w^-j); B sin jM = (B/2i)(w^j - w^-j)
+            up = series.scale(Fraction(1, 2)) if kind == "c" else series.scale((0, Fraction(-1, 2)))
+            down = (
+                series.scale(Fraction(1, 2)) if kind == "c" else series.scale((0, Fraction(1, 2)))
+            )
+            comps[j] = comps[j] + up if j in comps else up
+            comps[-j] = comps[-j] + down if -j in comps else down
+        try:
+            return normalize_forced(ForcedSeries(self.ring, F, comps), self.order, self.nu,
+                                    self.resonance)  # fmt: skip
+        except ValueError as exc:
+            raise SystemDefinitionError(str(exc)) from None
+
+
+def forced_averaged(system, order: int, values: Mapping, eps_order: int,
+                    resonance: object, fourier_order: object) -> ForcedAveraged:  # fmt: skip
+    if eps_order:
+        raise SystemDefinitionError("eps_order > 0 is not available with a forcing")
+    if system.slow:
+        raise SystemDefinitionError(
+            "a forced system with slow states is not averaged yet: declare the fast degree of "
+            "freedom and its forcing alone"
+        )
+    try:
+        res = check_resonance(resonance)
+    except ValueError as exc:
+        raise SystemDefinitionError(str(exc)) from None
+    F = order + 1 if fourier_order is None else fourier_order
+    if isinstance(F, bool) or not isinstance(F, int) or not 1 <= F <= 4 * order + 4:
+        raise SystemDefinitionError(
+            f"fourier_order must be an integer in 1..{4 * order + 4}, not {fourier_order!r}"
+        )
+    vals = {k.name: v for k, v in values.items()}
+    cores = system.__dict__.setdefault("_forced_cores", {})
+    key = (order, res, F, tuple(sorted(vals.items())))
+    if key not in cores:
+        cores[key] = _ForcedCore(system, order, vals, res, F)
+    return ForcedAveraged(system, order, vals, cores[key])
+
+
+class ForcedAveraged:
+    """The forced normalization of a System to averaging order N: the normal form K(J) or
+    K(J, phi), the maps between (q, p, M) and the mean state, and the averaged model."""
+
+    forced = True
+
+    def __init__(self, system, order: int, values: Mapping[str, float],
+                 core: _ForcedCore) -> None:  # fmt: skip
+        self.system, self.order, self.core = system, order, core
+        self.eps_order = 0
+        self._values = dict(values)
+        self.resonance = core.resonance
+        self.fourier_order = core.fourier_order
+        self.nu = core.nu
+        self.normalization: ForcedNormalization = core.normalization  # type: ignore[assignment]
+        self.ring, self.var_exprs, self.substituted = core.ring, core.var_exprs, core.substituted
+        self.omega0, self.lam, self.beta = core.omega0, core.lam, core.beta
+        self.q0, self.p0, self.H0 = core.q0, core.p0, core.H0
+        self._memo: dict = {}
+
+    @property
+    def angle(self) -> sp.Symbol:
+        """The averaged model's angle state: phi (resonant) or psi."""
+        return PHI if self.resonance else PSI
+
+    @property
+    def symbolic_parameters(self) -> tuple[sp.Symbol, ...]:
+        return tuple(p for p in self.system.parameters if p not in self.substituted)
+
+    @property
+    def normal_form_label(self) -> str:
+        if self.resonance is None:
+            return "nonresonant"
+        return f"resonant {self.resonance[0]}:{self.resonance[1]}"
+
+    # --- SymPy results -------------------------------------------------------------------
+    def _in_J_angle(self, fs: ForcedSeries) -> sp.Expr:
+        """A series in the module as a SymPy expression in J and the model's angle."""
+        terms = []
+        k, l = self.resonance or (1, 1)
+        for m, e, r, i in fs.terms():
+            n = e[0] - e[1]
+            s = 0 if (n == 0 and m == 0) else (n // k if k else 0)
+            if s < 0:
+                continue
+            pw = sp.Rational(e[0] + e[1], 2) - fs.comps[m].shift
+            mon = (2 * J) ** pw * sp.Mul(
+                *[a**x for a, x in zip(self.var_exprs, e[2:], strict=True)]
+            )
+            re = sp.Rational(r.numerator, r.denominator)
+            im = sp.Rational(i.numerator, i.denominator)
+            if s == 0:
+                terms.append(re * mon)
+            else:
+                terms.append(2 * mon * (re * sp.cos(s * self.angle) - im * sp.sin(s * self.angle)))
+        return sp.expand(sp.Add(*terms))
+
+    def normal_form(self) -> sp.Expr:
+        """K(J) (non-resonant) or K(J, phi): the Hamiltonian in the mean variables, to order N,
+        in the user's time (H(q0, p0) included)."""
+        if "K" not in self._memo:
+            Ke = self._in_J_angle(self.normalization.normal_form)
+            self._memo["K"] = sp.expand(self.H0 + self.omega0 / 2 * Ke)
+        return self._memo["K"]
+
+    @cached_property
+    def model(self) -> OdeModel:
+        s = self.system
+        K = self.normal_form()
+        rate = self.core._subs(s.forcing_rate)
+        M = s.forcing_angle
+        if self.resonance is None:
+            rhs = (sp.S.Zero, sp.diff(K, J), rate)
+        else:
+            k, l = self.resonance
+            rhs = (-k * sp.diff(K, PHI), k * sp.diff(K, J) - l * rate, rate)
+        label = self.normal_form_label.replace(" ", "_").replace(":", "_")
+        return OdeModel(
+            name=f"{s.name}_averaged_n{self.order}_{label}",
+            description=f"{s.name}: averaged to order {self.order}, {self.normal_form_label} "
+            f"(states: J, {self.angle.name}, {M.name})",
+            time=TIME,
+            states=(J, self.angle, M),
+            params=self.symbolic_parameters,
+            rhs=tuple(_doubles(sp.expand(e)) for e in rhs),
+            observables={"K": _doubles(K)},
+            crossings=(),
+            header_note=f"time: the system's own time t; J the mean action; "
+            f"{self.normal_form_label} normal form, averaging order {self.order}",
+        )
+
+    def casadi(self) -> dict:
+        return _casadi(self.model)
+
+    # --- numbers -------------------------------------------------------------------------
+    def _point(self, values: Mapping[object, float]) -> dict:
+        v = self.system.resolve({**self._values, **values}, need_slow=False)
+        for k, x in self.substituted.items():
+            if v.get(k) != float(x):
+                raise SystemDefinitionError(
+                    f"{k.name} was given its value {float(x)} before the forced normalization; "
+                    f"build system.averaged(order, parameters={{{k.name!r}: ...}}) for another"
+                )
+        return v
+
+    def _ring_values(self, pt: dict) -> dict[str, float]:
+        return {f"a{k}": complex(sp.sympify(a).evalf(RATIONAL_DIGITS, subs=pt)).real
+                for k, a in enumerate(self.var_exprs)}  # fmt: skip
+
+    def _linear_values(self, pt: dict) -> tuple[float, float, float, float]:
+        return tuple(
+            float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
+        )  # type: ignore[return-value]
+
+    def _map(self, which: int) -> ForcedSeries:
+        """0: z_old in the mean variables; 1: z_new in the old ones; 2: I_new in the old."""
+        from .derived_cache import cached_result
+
+        if which not in self._memo:
+            nf = self.normalization
+            z = nf.lift(self.ring.z())
+            top = nf.order + Fraction(1, 2)
+
+            def compute() -> ForcedSeries:
+                if which == 2:
+                    return nf.to_osculating(nf.lift(self.ring.action()), nf.order + 1)
+                return nf.to_mean(z, top) if which == 0 else nf.to_osculating(z, top)
+
+            self._memo[which] = cached_result("system.forced_map",
+                                              (*self.core.cache_key, which), compute)  # fmt: skip
+        return self._memo[which]
+
+    def to_mean(self, q: float, p: float, M: float = 0.0, **values: float):
+        """(J, angle) of the fast state (q, p) at the forcing angle M: angle = psi, or
+        phi = k psi - l M at a resonance (k, l)."""
+        pt = self._point(values)
+        q0, p0, lam, beta = self._linear_values(pt)
+        x, y = q - q0, p - p0
+        z_old = complex(lam * (y + beta * x), x / lam)
+        rv = self._ring_values(pt)
+        z_new = self._map(1).evaluate_z(z_old, M, rv)
+        Jm = self._map(2).evaluate_z(z_old, M, rv).real / 2
+        psi = cmath.phase(z_new)
+        if self.resonance is None:
+            return Jm, psi
+        k, l = self.resonance
+        return Jm, k * psi - l * M
+
+    def to_osculating(self, J_value: float, angle: float, M: float = 0.0, **values: float):
+        """(q, p) of the mean state (J, angle) at the forcing angle M."""
+        if J_value < 0:
+            raise SystemDefinitionError(f"the mean action must be >= 0, not {J_value}")
+        pt = self._point(values)
+        q0, p0, lam, beta = self._linear_values(pt)
+        psi = (
+            angle if self.resonance is None else (angle + self.resonance[1] * M) / self.resonance[0]
+        )
+        z_new = math.sqrt(2 * J_value) * cmath.exp(1j * psi)
+        z_old = self._map(0).evaluate_z(z_new, M, self._ring_values(pt))
+        Q, P = z_old.imag, z_old.real
+        return q0 + lam * Q, p0 + P / lam - beta * lam * Q
+
+    def mean_state(self, q: float, p: float, M: float = 0.0, **values: float) -> dict:
+        """The averaged model's state {J, angle, M} of a full state."""
+        Jm, a = self.to_mean(q, p, M, **values)
+        return {"J": Jm, self.angle.name: a, self.system.forcing_angle.name: M}
+
+    def __repr__(self) -> str:
+        return (
+            f"<ForcedAveraged {self.system.name} order {self.order}, "
+            f"{self.normal_form_label}, F {self.fourier_order}, nu {float(self.nu):.6g}>"
+        )
+
+
+# the candidates whose resonant form is built to measure their width (the nearest by |delta|)
+AUTO_CANDIDATES = 3
+
+
+def choose_resonance(system, order: int, initial: Mapping, values: Mapping,
+                     fourier_order: int | None = None) -> tuple[int, int] | None:  # fmt: skip
+    """The resonance (k, l) the initial state is in, or None.
+
+    From the initial full state (q, p, M): its unforced mean action J0 (the non-resonant map
+    with the perturbation at 0) and frequency omega(J0) give each (k, l)'s detuning
+    delta = k omega - l Omega (k <= N + 1, l <= F). For the nearest few, the resonant form
+    gives the amplitude A of cos phi in K at J0 and the twist K'' = domega/dJ; the separatrix
+    of K'' (J - Jr)^2 / 2 + A cos phi spans delta within +-W, W = 2 k sqrt(A |K''|). The
+    resonance is kept when |delta| <= 2 W: beyond, the removed term's series converges with a
+    ratio A |K''| k^2 / delta^2 = (W / 2 delta)^2 <= 1/16 per order (docs/averaging.md)."""
+    given = {str(getattr(k, "name", k)): float(v) for k, v in initial.items()}
+    q, p = system.q.name, system.p.name
+    if q not in given or p not in given:
+        raise SystemDefinitionError("resonance='auto' needs the initial full state (q, p, M)")
+    Mv = given.get(system.forcing_angle.name, 0.0)
+    av0 = system.averaged(order, values, resonance=None, fourier_order=fourier_order)
+    off = {k.name: 0.0 for k in system.perturbation}
+    J0, _ = av0.to_mean(given[q], given[p], Mv, **off)
+    num = {s: v for s, v in av0._point(off).items()}
+    K0 = av0.normal_form().xreplace(
+        {s: 0 for s in system.perturbation}).xreplace(num)  # fmt: skip
+    w = float(sp.diff(K0, J).subs(J, J0))
+    twist = float(sp.diff(K0, J, 2).subs(J, J0))
+    rate = float(av0.core._subs(system.forcing_rate).evalf(subs=num))
+    F = av0.fourier_order
+    cands = sorted((abs(k * w - l * rate), k, l) for k in range(1, order + 2)
+                    for l in range(1, F + 1) if math.gcd(k, l) == 1)[:AUTO_CANDIDATES]  # fmt: skip
+    point = {s: v for s, v in av0._point({}).items()}
+    best = None
+    for delta, k, l in cands:
+        avr = system.averaged(order, values, resonance=(k, l), fourier_order=fourier_order)
+        K = avr.normal_form().xreplace(point).subs(J, J0)
+        phis = [2 * math.pi * i / 64 for i in range(64)]
+        vals = [complex(K.subs(PHI, x)) for x in phis]
+        c1 = sum(v * cmath.exp(-1j * x) for v, x in zip(vals, phis, strict=True)) / 64
+        A = 2 * abs(c1)
+        W = 2 * k * math.sqrt(A * abs(twist))
+        if delta <= 2 * W and (best is None or delta / W < best[0]):
+            best = (delta / W, (k, l))
+    return None if best is None else best[1]

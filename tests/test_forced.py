@@ -1,0 +1,153 @@
+"""A System with a periodic forcing: the resonant normal form against the full integration.
+
+The pendulum forced near its 1:1 resonance, H = p^2/2 + (1 - cos q) + eps q cos M with
+M' = Omega = 0.95: its frequency falls with the amplitude (omega ~ 1 - J/8), so the forcing
+captures the motion in a resonance about omega(J) = Omega, and the mean action librates. The
+resonant form keeps the terms in phi = psi - M; its averaged model (J, phi, M) is integrated
+through the generated C and compared with the full integration over 1000 fast periods, mapped
+to the mean action by the same form's `to_mean`. The libration's amplitude and period must
+agree within 1 % (the issue's floor; the order-4 form measured 3e-4 and 1e-4, its truncation
+being of relative size eps J^(5/2) against the resonant term's eps J^(1/2)). The non-resonant
+form holds J constant and misses the libration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import lieavg
+from lieavg.symbolic.forced import ForcedSeries, check_resonance, normalize_forced
+from lieavg.symbolic.forced_system import PHI, choose_resonance
+from lieavg.symbolic.lie import normalize
+from lieavg.symbolic.series import SeriesRing
+from lieavg.symbolic.system import J, SystemDefinitionError
+
+q, p, M = sp.symbols("q p M", real=True)
+eps, Om = sp.symbols("eps Omega", positive=True)
+ORDER = 4
+T_END = 2 * np.pi * 1000  # 1000 linear periods
+TIMES = np.linspace(0, T_END, 2001)
+
+
+def forced_pendulum(omega: float = 0.95, amplitude: float = 1e-3):
+    H = p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M)
+    return lieavg.System(
+        fast=(q, p), hamiltonian=H, parameters={eps: amplitude, Om: omega},
+        forcing=(M, Om), perturbation={eps: 1}, name="forced_pendulum",
+    )  # fmt: skip
+
+
+def _libration(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
+    """(peak-to-peak amplitude, mean period between upward crossings of the mid level)."""
+    y = x - 0.5 * (x.max() + x.min())
+    up = np.where((y[:-1] < 0) & (y[1:] >= 0))[0]
+    tc = t[up] - y[up] * (t[up + 1] - t[up]) / (y[up + 1] - y[up])
+    return float(x.max() - x.min()), float(np.diff(tc).mean()) if len(tc) > 2 else np.nan
+
+
+@pytest.mark.parametrize("p_start", [0.8, 1.05])
+def test_resonant_form_follows_the_libration(p_start):
+    S = forced_pendulum()
+    start = {"q": 0.0, "p": p_start, "M": 0.0}
+    full = S.simulate("full", initial=start, t_end=T_END, t_eval=TIMES, tol=1e-11)
+    res = S.simulate("averaged", order=ORDER, resonance=(1, 1), initial=start, t_end=T_END,
+                     t_eval=TIMES, tol=1e-11)  # fmt: skip
+    assert res.normal_form == "resonant 1:1" and res.state_names == ("J", "phi", "M")
+    av = S.averaged(ORDER, resonance=(1, 1))
+    J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+    amp_full, per_full = _libration(TIMES, J_full)
+    amp_av, per_av = _libration(TIMES, res.states[:, 0])
+    assert amp_full > 0.02  # a real libration, several per run
+    assert abs(amp_av / amp_full - 1) < 0.01
+    assert abs(per_av / per_full - 1) < 0.01
+    assert T_END / per_full > 5
+    # the non-resonant form keeps J constant: no libration at all
+    non = S.simulate("averaged", order=ORDER, resonance=None, initial=start, t_end=T_END,
+                     t_eval=TIMES, tol=1e-11)  # fmt: skip
+    assert non.normal_form == "nonresonant"
+    assert np.ptp(non.states[:, 0]) < 0.01 * amp_full
+
+
+def test_maps_invert_each_other():
+    """to_osculating(to_mean(x)) = x to the form's truncation (order 6: measured 2e-8 at
+    |q| = 0.9; the bound used is the size of its next term, eps J^(7/2) ~ 1e-4 relative)."""
+    av = forced_pendulum().averaged(6, resonance=(1, 1))
+    for M_value in (0.0, 0.3, 2.0):
+        Jm, ph = av.to_mean(0.9, 0.1, M_value)
+        qq, pp = av.to_osculating(Jm, ph, M_value)
+        assert abs(qq - 0.9) < 1e-5 and abs(pp - 0.1) < 1e-5
+
+
+def test_unforced_limit_is_the_autonomous_normal_form():
+    """At eps = 0 the forced normal form (non-resonant and 1:1) is the unforced pendulum's,
+    coefficient by coefficient and exactly (its coefficients are rationals)."""
+    S = forced_pendulum()
+    plain = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)), name="pend")
+    K0 = sp.expand(plain.averaged(6).normal_form())
+    for res in (None, (1, 1)):
+        K = S.averaged(6, resonance=res).normal_form().subs(eps, 0)
+        assert sp.expand(K - K0) == 0
+
+
+def test_engine_without_forcing_is_the_lie_normal_form():
+    """A forced series with only its M-free harmonic normalizes as `lie.normalize` does."""
+    R = SeriesRing()
+    z, zb = R.z(), R.zb()
+    H = R.action() + (z + zb).mul(z + zb).mul(z + zb).scale(3) + (z * zb * z * zb).scale(-1)
+    ref = normalize(H, 4)
+    got = normalize_forced(ForcedSeries.constant_in_M(H, 3), 4, 0.7)
+    assert set(got.normal_form.comps) == {0}
+    assert got.normal_form.comps[0] == ref.normal_form
+
+
+def test_auto_picks_the_resonance_the_state_is_in():
+    S = forced_pendulum()
+    assert choose_resonance(S, ORDER, {"q": 0.0, "p": 1.05, "M": 0.0}, {}) == (1, 1)
+    far = forced_pendulum(omega=0.6)
+    assert choose_resonance(far, ORDER, {"q": 0.0, "p": 0.3, "M": 0.0}, {}) is None
+    run = S.simulate("averaged", order=ORDER, resonance="auto", initial={"q": 0.0, "p": 1.05},
+                     t_end=10.0)  # fmt: skip
+    assert run.normal_form == "resonant 1:1"
+
+
+def test_resonant_normal_form_depends_on_phi_only():
+    K = forced_pendulum().averaged(ORDER, resonance=(1, 1)).normal_form()
+    assert K.has(PHI) and K.free_symbols <= {J, PHI, eps}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"hamiltonian": p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M / 2)}, "periodic"),
+        ({"hamiltonian": p**2 / 2 + (1 - sp.cos(q)) + q * sp.cos(M)}, "carry the perturbation"),
+        ({"hamiltonian": p**2 / 2 + (1 - sp.cos(q)) + eps * q * M}, "other than through"),
+        ({"forcing": (M, -Om)}, "must be > 0"),
+        ({"forcing": ("M", Om)}, "SymPy symbol"),
+    ],
+)
+def test_bad_forcing_is_refused(kwargs, message):
+    decl = {"fast": (q, p), "hamiltonian": p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M),
+            "parameters": {eps: 1e-3, Om: 0.95}, "forcing": (M, Om),
+            "perturbation": {eps: 1}} | kwargs  # fmt: skip
+    with pytest.raises(SystemDefinitionError, match=message):
+        lieavg.System(**decl)
+
+
+def test_bad_resonance_is_refused():
+    S = forced_pendulum()
+    for bad in ((2, 2), (0, 1), "1:1", (1, 1, 1)):
+        with pytest.raises(SystemDefinitionError, match="resonance"):
+            S.averaged(ORDER, resonance=bad)
+    plain = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)))
+    with pytest.raises(SystemDefinitionError, match="forced system"):
+        plain.averaged(ORDER, resonance=(1, 1))
+    with pytest.raises(ValueError, match="coprime"):
+        check_resonance((2, 4))
+    # an exact commensurability outside the module has no divisor
+    R = SeriesRing(("e",), {"e": 1})
+    e = R.param("e")
+    H = ForcedSeries(R, 2, {0: R.action(), -1: e.mul(R.z()), 1: e.mul(R.zb())})
+    with pytest.raises(ValueError, match="commensurability"):
+        normalize_forced(H, 2, 1)
