@@ -116,8 +116,7 @@ def _model(system: _symbolic.System, model: str, order: int | None, parameters: 
             )
         if resonance is not None or fourier_order is not None:
             raise SystemDefinitionError(
-                "resonance and fourier_order are the averaged model's; the full model takes "
-                "neither"
+                "resonance and fourier_order are the averaged model's; the full model takes neither"
             )
         return system.full_model(), None
     if order is None:
@@ -180,13 +179,14 @@ def _initial(system: _symbolic.System, m, av, initial: dict, values: dict) -> di
     if system.forcing_angle is not None:  # the forcing angle starts at 0 unless given
         given.setdefault(system.forcing_angle.name, 0.0)
     if forced and "J" not in given and set(fast) & set(given):
-        missing = [n for n in fast if n not in given]
+        missing = [n for n in (*fast, *(z.name for z in system.slow)) if n not in given]
         if missing:
             raise SystemDefinitionError(f"initial lacks {', '.join(missing)}")
+        slow = {z.name: given.pop(z.name) for z in system.slow}
         q, p = given.pop(fast[0]), given.pop(fast[1])
         Mv = given.pop(system.forcing_angle.name)
         unknown = set(given)
-        given = av.mean_state(q, p, Mv, **values)
+        given = {**slow, **av.mean_state(q, p, Mv, **values)}
     elif av is not None and "J" not in given and set(fast) & set(given):
         missing = [n for n in (*fast, *(z.name for z in system.slow)) if n not in given]
         if missing:

@@ -117,10 +117,14 @@ def forced_averaged(system, order: int, values: Mapping, eps_order: int,
                     resonance: object, fourier_order: object) -> ForcedAveraged:  # fmt: skip
     if eps_order:
         raise SystemDefinitionError("eps_order > 0 is not available with a forcing")
-    if system.slow:
+    fast_deps = set().union(*(sp.sympify(e).free_symbols for e in
+                              (system.hamiltonian, system.q0, system.p0)))  # fmt: skip
+    inside = sorted(z.name for z in system.slow if z in fast_deps)
+    if inside:
         raise SystemDefinitionError(
-            "a forced system with slow states is not averaged yet: declare the fast degree of "
-            "freedom and its forcing alone"
+            f"a forced system's fast motion must not depend on its slow states "
+            f"({', '.join(inside)} in H or its equilibrium): the slow states it drives are "
+            "averaged, one the forcing's divisors would move with is not"
         )
     try:
         res = check_resonance(resonance)
@@ -204,24 +208,43 @@ class ForcedAveraged:
             self._memo["K"] = sp.expand(self.H0 + self.omega0 / 2 * Ke)
         return self._memo["K"]
 
+    def averaged_expr(self, expr: object) -> sp.Expr:
+        """<f>(J) or <f>(J, phi): the average of f(q, p, slow states, parameters) over the
+        fast motion at mean action J, over psi and M (non-resonant) or over them at fixed
+        phi (resonant: the part of f in the mean variables that is in the module)."""
+        from .system_core import _exact
+
+        f = _exact(expr)
+        s = self.system
+        s._check_symbols("the expression", f, {s.q, s.p, *s.slow, *s.parameters})
+        key = ("avg", f)
+        if key not in self._memo:
+            nf, total = self.normalization, sp.S.Zero
+            for rest, series in self.core._series(self.core._taylor(f, 2 * self.order)):
+                mean = nf.to_mean(nf.lift(series), self.order)
+                total += self.core._subs(rest) * self._in_J_angle(mean.split(self.resonance)[0])
+            self._memo[key] = sp.expand(total)
+        return self._memo[key]
+
     @cached_property
     def model(self) -> OdeModel:
         s = self.system
         K = self.normal_form()
         rate = self.core._subs(s.forcing_rate)
         M = s.forcing_angle
+        slow = tuple(_doubles(self.averaged_expr(e)) for e in s.slow_rhs)
         if self.resonance is None:
-            rhs = (sp.S.Zero, sp.diff(K, J), rate)
+            rhs = (*slow, sp.S.Zero, sp.diff(K, J), rate)
         else:
             k, l = self.resonance
-            rhs = (-k * sp.diff(K, PHI), k * sp.diff(K, J) - l * rate, rate)
+            rhs = (*slow, -k * sp.diff(K, PHI), k * sp.diff(K, J) - l * rate, rate)
         label = self.normal_form_label.replace(" ", "_").replace(":", "_")
         return OdeModel(
             name=f"{s.name}_averaged_n{self.order}_{label}",
             description=f"{s.name}: averaged to order {self.order}, {self.normal_form_label} "
-            f"(states: J, {self.angle.name}, {M.name})",
+            f"(states: {''.join(z.name + ', ' for z in s.slow)}J, {self.angle.name}, {M.name})",
             time=TIME,
-            states=(J, self.angle, M),
+            states=(*s.slow, J, self.angle, M),
             params=self.symbolic_parameters,
             rhs=tuple(_doubles(sp.expand(e)) for e in rhs),
             observables={"K": _doubles(K)},
@@ -284,7 +307,7 @@ class ForcedAveraged:
         psi = cmath.phase(z_new)
         if self.resonance is None:
             return Jm, psi
-        k, l = self.resonance
+        k, l = self.resonance  # phi = k psi - l M
         return Jm, k * psi - l * M
 
     def to_osculating(self, J_value: float, angle: float, M: float = 0.0, **values: float):
@@ -302,7 +325,8 @@ class ForcedAveraged:
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
 
     def mean_state(self, q: float, p: float, M: float = 0.0, **values: float) -> dict:
-        """The averaged model's state {J, angle, M} of a full state."""
+        """{J, angle, M} of the averaged model for the full state (q, p) at M (the slow
+        states are not transformed: the fast motion does not depend on them)."""
         Jm, a = self.to_mean(q, p, M, **values)
         return {"J": Jm, self.angle.name: a, self.system.forcing_angle.name: M}
 

@@ -151,3 +151,43 @@ def test_bad_resonance_is_refused():
     H = ForcedSeries(R, 2, {0: R.action(), -1: e.mul(R.z()), 1: e.mul(R.zb())})
     with pytest.raises(ValueError, match="commensurability"):
         normalize_forced(H, 2, 1)
+
+
+def test_a_driven_slow_state_is_averaged_at_fixed_phi():
+    """z' = mu (p^2 - z), driven by the captured pendulum. The averaged model's z follows the
+    full one within the first-order bound: z - z_mean = mu (G(psi) - G(psi0)) / omega, G the
+    antiderivative of the oscillating part of p^2 over psi at fixed phi, so |dz| <= 2 mu
+    max|G| / omega, evaluated at the run's largest mean action (G from the form's own map,
+    omega the unforced pendulum's frequency there). The non-resonant form, which misses the
+    libration of J and so of <p^2>, leaves that bound."""
+    z = sp.Symbol("z", real=True)
+    mu = sp.Symbol("mu", positive=True)
+    mu_value = 1e-3
+    S = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M), slow=(z,),
+        slow_rhs=(mu * p**2 - mu * z,), parameters={eps: 1e-3, Om: 0.95, mu: mu_value},
+        forcing=(M, Om), perturbation={eps: 1}, name="driven",
+    )  # fmt: skip
+    start = {"q": 0.0, "p": 1.05, "M": 0.0, "z": 0.0}
+    full = S.simulate("full", initial=start, t_end=T_END, t_eval=TIMES, tol=1e-11)
+    assert full.state_names == ("q", "p", "z", "M")
+    runs = {
+        res: S.simulate("averaged", order=ORDER, resonance=res, initial=start, t_end=T_END,
+                        t_eval=TIMES, tol=1e-11)
+        for res in ((1, 1), None)
+    }  # fmt: skip
+    res = runs[(1, 1)]
+    assert res.state_names == ("z", "J", "phi", "M")
+    J_max = float(res.states[:, 1].max())
+    av = S.averaged(ORDER, resonance=(1, 1))
+    psi = 2 * np.pi * np.arange(512) / 512
+    p_osc = np.array([av.to_osculating(J_max, x, 0.0)[1] for x in psi])  # phi = psi at M = 0
+    g = p_osc**2 - np.mean(p_osc**2)
+    G = np.cumsum(g) * (2 * np.pi / 512)
+    plain = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)))
+    omega = plain.averaged(8).frequency(J_max)
+    bound = 2 * mu_value * np.abs(G - G.mean()).max() / omega
+    dz = np.abs(full.states[:, 2] - res.states[:, 0]).max()
+    assert dz <= bound
+    assert np.ptp(full.states[:, 2]) > 100 * bound  # z moves far more than the bound
+    assert np.abs(full.states[:, 2] - runs[None].states[:, 0]).max() > bound
