@@ -292,19 +292,22 @@ def export(
     binary: bool = False,
     tol: float | None = None,
     eps_order: int = 0,
+    resonance=None,
+    fourier_order: int | None = None,
 ) -> list[str]:
     """Write the C bundle (``format="c"``: model C, DOP853 and Taylor integrators, drivers,
     CasADi Functions, Makefile) or the CasADi Functions (``"casadi"``) of a System's model
     into the folder ``out``, or its FMU (``"fmu"``: FMI ``fmi`` 3 or 2, Model Exchange and
     Co-Simulation, ``binary`` adds one for this platform) to the file ``out`` (PATH.fmu);
     returns the file names. The events are the model's declaration; ``initial`` and
-    ``parameters`` are the start values, ``tol`` the FMU's Co-Simulation tolerance."""
+    ``parameters`` are the start values, ``tol`` the FMU's Co-Simulation tolerance; a forced
+    system's averaged model takes ``resonance`` ((k, l) or None) and ``fourier_order``."""
     if format not in EXPORT_FORMATS:
         raise SystemDefinitionError(
             f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}"
         )
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
-    m, av = _model(system, model, order, values, eps_order)
+    m, av = _model(system, model, order, values, eps_order, resonance, fourier_order)
     if format == "fmu":
         y0 = _initial(system, m, av, _rest_state(system, av, values) if initial is None
                       else initial, values)  # fmt: skip

@@ -191,3 +191,40 @@ def test_a_driven_slow_state_is_averaged_at_fixed_phi():
     assert dz <= bound
     assert np.ptp(full.states[:, 2]) > 100 * bound  # z moves far more than the bound
     assert np.abs(full.states[:, 2] - runs[None].states[:, 0]).max() > bound
+
+
+@pytest.mark.usefixtures("cmake_on_path")
+def test_the_resonant_model_exports_a_valid_fmu(tmp_path):
+    """FMPy validates the resonant model's FMU; it starts from the mean state of the full
+    start and its Co-Simulation ends where simulate ends, within DOP853's error at 1e-12
+    (against 1e-14), twice (the FMU restarts at each output point), as tests/test_system_fmu.py
+    bounds it."""
+    pytest.importorskip("fmpy")
+    import zipfile
+
+    from bounds import U, agree
+    from fmpy import read_model_description, simulate_fmu
+    from fmpy.build import build_platform_binary
+    from fmpy.validation import validate_fmu
+
+    S = forced_pendulum()
+    start = {"q": 0.0, "p": 1.05, "M": 0.0}
+    t_end = 600.0
+    path = tmp_path / "res.fmu"
+    S.export("fmu", path, model="averaged", order=ORDER, resonance=(1, 1), initial=start,
+             t_end=t_end)  # fmt: skip
+    assert validate_fmu(str(path)) == []
+    names = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    mean = S.averaged(ORDER, resonance=(1, 1)).mean_state(0.0, 1.05, 0.0)
+    assert {n: float(names[n].start) for n in ("J", "phi", "M")} == mean
+    folder = tmp_path / "res"
+    zipfile.ZipFile(path).extractall(folder)
+    build_platform_binary(str(folder))
+    res = simulate_fmu(str(folder), fmi_type="CoSimulation", stop_time=t_end,
+                       output_interval=t_end / 20, output=["J", "phi"])  # fmt: skip
+    run = {tol: S.simulate("averaged", order=ORDER, resonance=(1, 1), initial=start,
+                           t_end=t_end, tol=tol) for tol in (1e-12, 1e-14)}  # fmt: skip
+    ref, tight = run[1e-12].final_state["J"], run[1e-14].final_state["J"]
+    bound = 2 * abs(ref - tight) + 10 * run[1e-12].steps * U * abs(tight)
+    agree(abs(res["J"][-1] - ref), 100 * bound, bound=bound, label="forced fmu cs",
+          why="DOP853 at 1e-12 against 1e-14, twice")  # fmt: skip
