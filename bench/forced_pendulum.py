@@ -4,9 +4,12 @@ H = p^2/2 + (1 - cos q) + eps q cos M, M' = Omega = 0.95, eps = 1e-3, over 1000 
 from (q, p) = (0, P) for each P: the full run through the generated C, mapped to the mean
 action by each form's `to_mean`, against the averaged run of the resonant (1:1) and the
 non-resonant form at each order. Reports the libration's amplitude and period errors and the
-cost of each form (derivation, maps and run, in this process, from a cold cache).
+cost of each form (derivation, maps and run, in this process, from a cold cache). Then, from
+(0, 0.8), a sweep of Omega: what `resonance="auto"` picks, and each form's largest mean-action
+difference from the full run over the same span.
 
-    python bench/forced_pendulum.py [--orders 4,6,8] [--starts 0.8,0.95,1.05] [--out DIR]
+    python bench/forced_pendulum.py [--orders 4,6,8] [--starts 0.8,0.95,1.05]
+                                    [--sweep 0.6,...,1.6] [--sweep-order 4] [--out DIR]
 
 Writes ``<out>/forced_pendulum.json`` (CPU and instruction set recorded).
 """
@@ -32,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--orders", default="4,6,8")
     ap.add_argument("--starts", default="0.8,0.95,1.05")
+    ap.add_argument("--sweep", default="0.6,0.8,0.88,0.95,0.99,1.02,1.1,1.3,1.6")
+    ap.add_argument("--sweep-order", type=int, default=4)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     args = ap.parse_args(argv)
     os.environ["XDG_CACHE_HOME"] = tempfile.mkdtemp()  # a cold cache
@@ -61,7 +66,26 @@ def main(argv: list[str] | None = None) -> int:
                        "max_J_difference": float(np.abs(J_full - run.states[:, 0]).max()),
                        "derive_and_run_s": seconds}  # fmt: skip
                 rows.append(row)
-    write_report("forced_pendulum", args.out, {"t_end": T_END, "runs": rows})
+    sweep = []
+    from lieavg.symbolic.forced_system import choose_resonance
+
+    start = {"q": 0.0, "p": 0.8, "M": 0.0}
+    span = np.linspace(0, T_END, 2001)
+    for omega in (float(x) for x in args.sweep.split(",")):
+        Sw = forced_pendulum(omega=omega)
+        full = Sw.simulate("full", initial=start, t_end=T_END, t_eval=span, tol=1e-11)
+        row = {"Omega": omega, "auto": choose_resonance(Sw, args.sweep_order, start, {})}
+        for res in ((1, 1), None):
+            av = Sw.averaged(args.sweep_order, resonance=res)
+            run = Sw.simulate("averaged", order=args.sweep_order, resonance=res,
+                              initial=start, t_end=T_END, t_eval=span, tol=1e-11)  # fmt: skip
+            J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+            row[f"max_J_difference_{run.normal_form.replace(' ', '_').replace(':', '_')}"] = (
+                float(np.abs(J_full - run.states[:, 0]).max()))  # fmt: skip
+        sweep.append(row)
+        print(row, flush=True)
+    write_report("forced_pendulum", args.out, {"t_end": T_END, "runs": rows,
+                                              "auto_sweep": sweep})  # fmt: skip
     return 0
 
 

@@ -337,21 +337,52 @@ class ForcedAveraged:
         )
 
 
-# the candidates whose resonant form is built to measure their width (the nearest by |delta|)
-AUTO_CANDIDATES = 3
+def _size(fs: ForcedSeries, I0: float, rv: Mapping[str, float], vectors) -> float:
+    """sum |c| I0^p over the terms of fs whose angle vector (n, m) is in ``vectors`` (None:
+    every term), ring variables at their values: a series' size at the action I0."""
+    total = 0.0
+    for m, e, r, i in fs.terms():
+        if vectors is not None and (e[0] - e[1], m) not in vectors:
+            continue
+        c = abs(complex(float(r), float(i)))
+        for name, x in zip(fs.ring.params, e[2:], strict=True):
+            c *= abs(rv[name]) ** x
+        total += c * I0 ** ((e[0] + e[1]) / 2 - fs.comps[m].shift)
+    return total
+
+
+def resonance_sizes(av: ForcedAveraged, J0: float) -> tuple[dict, float]:
+    """({(k, l): E}, T): E the non-resonant form's first neglected term in the angle k psi - l M
+    at the action J0, extrapolated from its generators' last two orders (g_last^2 / g_prev; the
+    last one alone where it has one), and T the size of the normal form's top grade there
+    (what the order-N form itself neglects, to its own ratio). Candidates k <= N + 1, l <= F."""
+    nf = av.normalization
+    rv = av._ring_values(av._point({}))
+    I0 = 2 * J0
+    top = nf.normal_form.part(max(nf.normal_form.grades))
+    T = _size(top, I0, rv, None)
+    out = {}
+    for k in range(1, av.order + 2):
+        for l in range(1, nf.fourier_order + 1):
+            if math.gcd(k, l) != 1:
+                continue
+            vectors = {(k, -l), (-k, l)}
+            pieces = [g for g in (_size(chi, I0, rv, vectors) for _, chi in nf.generators) if g]
+            if pieces:
+                out[(k, l)] = pieces[-1] ** 2 / pieces[-2] if len(pieces) > 1 else pieces[-1]
+    return out, T
 
 
 def choose_resonance(system, order: int, initial: Mapping, values: Mapping,
                      fourier_order: int | None = None) -> tuple[int, int] | None:  # fmt: skip
-    """The resonance (k, l) the initial state is in, or None.
+    """The resonance (k, l) the initial state needs, or None.
 
-    From the initial full state (q, p, M): its unforced mean action J0 (the non-resonant map
-    with the perturbation at 0) and frequency omega(J0) give each (k, l)'s detuning
-    delta = k omega - l Omega (k <= N + 1, l <= F). For the nearest few, the resonant form
-    gives the amplitude A of cos phi in K at J0 and the twist K'' = domega/dJ; the separatrix
-    of K'' (J - Jr)^2 / 2 + A cos phi spans delta within +-W, W = 2 k sqrt(A |K''|). The
-    resonance is kept when |delta| <= 2 W: beyond, the removed term's series converges with a
-    ratio A |K''| k^2 / delta^2 = (W / 2 delta)^2 <= 1/16 per order (docs/averaging.md)."""
+    The non-resonant form removes every term in k psi - l M, dividing by k - l nu. Near a
+    commensurability, of the linear frequency or of the amplitude-dependent one, its
+    generator's pieces in that angle stop falling from order to order. At the initial state's mean action (that of
+    the unforced map), `resonance_sizes` extrapolates each angle's next piece, E, and the
+    size T of the normal form's top grade. The resonance with the largest E / T is kept where
+    E > T: there removing it neglects more than the order-N form neglects anyway."""
     given = {str(getattr(k, "name", k)): float(v) for k, v in initial.items()}
     q, p = system.q.name, system.p.name
     if q not in given or p not in given:
@@ -360,25 +391,6 @@ def choose_resonance(system, order: int, initial: Mapping, values: Mapping,
     av0 = system.averaged(order, values, resonance=None, fourier_order=fourier_order)
     off = {k.name: 0.0 for k in system.perturbation}
     J0, _ = av0.to_mean(given[q], given[p], Mv, **off)
-    num = {s: v for s, v in av0._point(off).items()}
-    K0 = av0.normal_form().xreplace(
-        {s: 0 for s in system.perturbation}).xreplace(num)  # fmt: skip
-    w = float(sp.diff(K0, J).subs(J, J0))
-    twist = float(sp.diff(K0, J, 2).subs(J, J0))
-    rate = float(av0.core._subs(system.forcing_rate).evalf(subs=num))
-    F = av0.fourier_order
-    cands = sorted((abs(k * w - l * rate), k, l) for k in range(1, order + 2)
-                    for l in range(1, F + 1) if math.gcd(k, l) == 1)[:AUTO_CANDIDATES]  # fmt: skip
-    point = {s: v for s, v in av0._point({}).items()}
-    best = None
-    for delta, k, l in cands:
-        avr = system.averaged(order, values, resonance=(k, l), fourier_order=fourier_order)
-        K = avr.normal_form().xreplace(point).subs(J, J0)
-        phis = [2 * math.pi * i / 64 for i in range(64)]
-        vals = [complex(K.subs(PHI, x)) for x in phis]
-        c1 = sum(v * cmath.exp(-1j * x) for v, x in zip(vals, phis, strict=True)) / 64
-        A = 2 * abs(c1)
-        W = 2 * k * math.sqrt(A * abs(twist))
-        if delta <= 2 * W and (best is None or delta / W < best[0]):
-            best = (delta / W, (k, l))
-    return None if best is None else best[1]
+    sizes, T = resonance_sizes(av0, J0)
+    best = max(sizes, key=lambda kl: sizes[kl], default=None)
+    return best if best is not None and sizes[best] > T else None

@@ -105,8 +105,8 @@ def test_engine_without_forcing_is_the_lie_normal_form():
 def test_auto_picks_the_resonance_the_state_is_in():
     S = forced_pendulum()
     assert choose_resonance(S, ORDER, {"q": 0.0, "p": 1.05, "M": 0.0}, {}) == (1, 1)
-    far = forced_pendulum(omega=0.6)
-    assert choose_resonance(far, ORDER, {"q": 0.0, "p": 0.3, "M": 0.0}, {}) is None
+    far = forced_pendulum(omega=1.6)
+    assert choose_resonance(far, ORDER, {"q": 0.0, "p": 0.8, "M": 0.0}, {}) is None
     run = S.simulate("averaged", order=ORDER, resonance="auto", initial={"q": 0.0, "p": 1.05},
                      t_end=10.0)  # fmt: skip
     assert run.normal_form == "resonant 1:1"
