@@ -127,11 +127,27 @@ def _model(system: _symbolic.System, model: str, order: int | None, parameters: 
         eps_order=eps_order,
         **(
             {"resonance": resonance, "fourier_order": fourier_order}
-            if system.forcing_angle is not None
+            if resonance is not None or fourier_order is not None
             else {}
         ),
     )
     return av.model, av
+
+
+def _resolve_resonance(system, model: str, order, initial, values: dict, resonance,
+                       fourier_order):  # fmt: skip
+    """resonance as `System.averaged` takes it: "auto" becomes the one the initial full state
+    needs (`forced_system.choose_resonance`)."""
+    if not isinstance(resonance, str):
+        return resonance
+    if resonance != "auto" or system.forcing_angle is None or model != "averaged":
+        raise SystemDefinitionError(
+            f"resonance {resonance!r}: give (k, l), None, or 'auto' (a forced system's "
+            "averaged model)"
+        )
+    from lieavg.symbolic.forced_system import choose_resonance
+
+    return choose_resonance(system, order, initial or {}, values, fourier_order)
 
 
 _COMPILED: dict = {}  # (model fingerprint, integrator) -> its integrator, in this process
@@ -245,15 +261,8 @@ def simulate(
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
         raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
-    if isinstance(resonance, str):
-        if resonance != "auto" or system.forcing_angle is None or model != "averaged":
-            raise SystemDefinitionError(
-                f"resonance {resonance!r}: give (k, l), None, or 'auto' (a forced system's "
-                "averaged model)"
-            )
-        from lieavg.symbolic.forced_system import choose_resonance
-
-        resonance = choose_resonance(system, order, initial, values, fourier_order)
+    resonance = _resolve_resonance(system, model, order, initial, values, resonance,
+                                   fourier_order)  # fmt: skip
     m, av = _model(system, model, order, values, eps_order, resonance, fourier_order)
     y0 = _initial(system, m, av, initial, values)
     integ = _compiled(m, integrator)
@@ -307,6 +316,8 @@ def export(
             f"format must be one of {', '.join(EXPORT_FORMATS)}, not {format!r}"
         )
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
+    resonance = _resolve_resonance(system, model, order, initial, values, resonance,
+                                   fourier_order)  # fmt: skip
     m, av = _model(system, model, order, values, eps_order, resonance, fourier_order)
     if format == "fmu":
         y0 = _initial(system, m, av, _rest_state(system, av, values) if initial is None

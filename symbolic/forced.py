@@ -13,7 +13,8 @@ brackets form no harmonic above F and no term above the grade kept.
 
 The resonance module is the lattice of angle vectors (a - b, m) kept in the normal form:
 ``None`` keeps (0, 0) only (the non-resonant form, free of both angles), ``(k, l)`` keeps the
-multiples of (k, -l), the terms in the resonant angle phi = k psi - l M (k omega near l nu).
+multiples of (k, -l), the terms in the resonant angle phi = k psi - l M (k near l nu in the
+engine's time: k omega0 near l Omega).
 Every other term is removed by the homological equation, dividing by i ((a - b) + m nu).
 """
 
@@ -34,11 +35,25 @@ from .series import PoissonSeries, SeriesRing
 Resonance = tuple[int, int] | None
 
 
+class CommensurabilityError(ValueError):
+    """An exact commensurability n + m nu = 0 outside the module: the angle vector (n, m) has
+    no divisor, so its resonance must be kept."""
+
+    def __init__(self, n: int, m: int) -> None:
+        super().__init__(
+            f"exact commensurability at the angle vector ({n}, {m}): put it in the resonance module"
+        )
+        g = math.gcd(n, m)
+        self.resonance = (abs(n) // g, abs(m) // g)
+
+
 def check_resonance(resonance: object) -> Resonance:
     """(k, l) with k >= 1, l >= 1 coprime, or None."""
     if resonance is None:
         return None
     try:
+        if any(isinstance(x, bool) for x in resonance):  # type: ignore[union-attr]
+            raise TypeError
         k, l = (int(x) for x in resonance)  # type: ignore[union-attr]
     except (TypeError, ValueError):
         raise ValueError(f"resonance must be (k, l) or None, not {resonance!r}") from None
@@ -184,10 +199,7 @@ def invert_forced(h: ForcedSeries, nu: Fraction) -> ForcedSeries:
         for e, r, i in s.terms():
             d = (e[0] - e[1]) + m * nu
             if d == 0:
-                raise ValueError(
-                    f"exact commensurability at the angle vector ({e[0] - e[1]}, {m}): put it "
-                    "in the resonance module"
-                )
+                raise CommensurabilityError(e[0] - e[1], m)
             terms[e] = (i / d, -r / d)  # (r + i i) / (i d)
         out[m] = h.ring.from_dict(terms, s.shift)
     return h._new(out)

@@ -28,6 +28,7 @@ from functools import cached_property
 import sympy as sp
 
 from .forced import (
+    CommensurabilityError,
     ForcedNormalization,
     ForcedSeries,
     check_resonance,
@@ -47,6 +48,15 @@ from .system_core import (
 )
 
 PHI = sp.Symbol("phi", real=True)
+
+
+class ResonanceNeededError(SystemDefinitionError):
+    """The forcing is exactly commensurate with the linear frequency at a resonance that the
+    module does not hold (``resonance``: that (k, l))."""
+
+    def __init__(self, message: str, resonance: tuple[int, int]) -> None:
+        super().__init__(message)
+        self.resonance = resonance
 
 
 def _nearest_rational(x: sp.Expr) -> Fraction:
@@ -73,7 +83,7 @@ class _ForcedCore(_Core):
     def _extra_polys(self, degree: int) -> dict:
         out = {}
         for j, pair in self._parts.items():
-            if j == 0 or j > self.fourier_order:
+            if j == 0:
                 continue
             for kind, f in zip("cs", pair, strict=True):
                 if f != 0:
@@ -109,6 +119,10 @@ class _ForcedCore(_Core):
         try:
             return normalize_forced(ForcedSeries(self.ring, F, comps), self.order, self.nu,
                                     self.resonance)  # fmt: skip
+        except CommensurabilityError as exc:
+            raise ResonanceNeededError(
+                f"{exc} (resonance={exc.resonance})", exc.resonance
+            ) from None
         except ValueError as exc:
             raise SystemDefinitionError(str(exc)) from None
 
@@ -130,10 +144,21 @@ def forced_averaged(system, order: int, values: Mapping, eps_order: int,
         res = check_resonance(resonance)
     except ValueError as exc:
         raise SystemDefinitionError(str(exc)) from None
-    F = order + 1 if fourier_order is None else fourier_order
-    if isinstance(F, bool) or not isinstance(F, int) or not 1 <= F <= 4 * order + 4:
+    jmax = max(fourier_in(system.hamiltonian, system.forcing_angle))
+    # a term of grade <= N + 1 holds at most (N + 1) / w forcing factors (w the least
+    # perturbation weight), each of harmonic <= jmax: the default truncates nothing in M
+    w = min(system.perturbation.values())
+    full = math.floor(jmax * (order + 1) / w)
+    F = full if fourier_order is None else fourier_order
+    if isinstance(F, bool) or not isinstance(F, int) or not jmax <= F <= max(full, 4 * order + 4):
         raise SystemDefinitionError(
-            f"fourier_order must be an integer in 1..{4 * order + 4}, not {fourier_order!r}"
+            f"fourier_order must be an integer in {jmax}..{max(full, 4 * order + 4)} (from the "
+            f"forcing's highest harmonic {jmax}; default {full}), not {fourier_order!r}"
+        )
+    if res is not None and res[1] > F:
+        raise SystemDefinitionError(
+            f"resonance {res[0]}:{res[1]} needs the harmonic {res[1]} of the forcing angle: "
+            f"fourier_order {F} is below it"
         )
     vals = {k.name: v for k, v in values.items()}
     cores = system.__dict__.setdefault("_forced_cores", {})
@@ -353,8 +378,9 @@ def _size(fs: ForcedSeries, I0: float, rv: Mapping[str, float], vectors) -> floa
 
 def resonance_sizes(av: ForcedAveraged, J0: float) -> tuple[dict, float]:
     """({(k, l): E}, T): E the non-resonant form's first neglected term in the angle k psi - l M
-    at the action J0, extrapolated from its generators' last two orders (g_last^2 / g_prev; the
-    last one alone where it has one), and T the size of the normal form's top grade there
+    at the action J0, extrapolated from the last two orders at which its generators hold the
+    angle's first multiple, e^(+-i (k psi - l M)) (g_last^2 / g_prev; the last one alone where
+    it appears once), and T the size of the normal form's top grade there
     (what the order-N form itself neglects, to its own ratio). Candidates k <= N + 1, l <= F."""
     nf = av.normalization
     rv = av._ring_values(av._point({}))
@@ -379,16 +405,21 @@ def choose_resonance(system, order: int, initial: Mapping, values: Mapping,
 
     The non-resonant form removes every term in k psi - l M, dividing by k - l nu. Near a
     commensurability, of the linear frequency or of the amplitude-dependent one, its
-    generator's pieces in that angle stop falling from order to order. At the initial state's mean action (that of
-    the unforced map), `resonance_sizes` extrapolates each angle's next piece, E, and the
-    size T of the normal form's top grade. The resonance with the largest E / T is kept where
-    E > T: there removing it neglects more than the order-N form neglects anyway."""
+    generator's pieces in that angle stop falling from order to order. At the initial
+    state's mean action (that of the unforced map), `resonance_sizes` extrapolates each
+    angle's next piece, E, and the size T of the normal form's top grade. The resonance with
+    the largest E / T is kept where E > T: there removing it neglects more than the order-N
+    form neglects anyway. At an exact commensurability of the linear frequency, the
+    resonance named there is kept."""
     given = {str(getattr(k, "name", k)): float(v) for k, v in initial.items()}
     q, p = system.q.name, system.p.name
     if q not in given or p not in given:
         raise SystemDefinitionError("resonance='auto' needs the initial full state (q, p, M)")
     Mv = given.get(system.forcing_angle.name, 0.0)
-    av0 = system.averaged(order, values, resonance=None, fourier_order=fourier_order)
+    try:
+        av0 = system.averaged(order, values, resonance=None, fourier_order=fourier_order)
+    except ResonanceNeededError as exc:  # an exact commensurability: that resonance is needed
+        return exc.resonance
     off = {k.name: 0.0 for k in system.perturbation}
     J0, _ = av0.to_mean(given[q], given[p], Mv, **off)
     sizes, T = resonance_sizes(av0, J0)

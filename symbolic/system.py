@@ -298,6 +298,10 @@ class System:
     def _check_forced_terms(self) -> None:
         """M's terms carry the perturbation, and the forcing rate is positive."""
         M = self.forcing_angle
+        if not self.hamiltonian.has(M):
+            raise SystemDefinitionError(
+                f"the Hamiltonian does not depend on the forcing angle {M.name}"
+            )
         if self.unperturbed(self.hamiltonian).has(M):
             raise SystemDefinitionError(
                 f"the Hamiltonian at perturbation 0 depends on the forcing angle {M.name}: its "
@@ -312,6 +316,10 @@ class System:
         except ValueError as exc:
             raise SystemDefinitionError(str(exc)) from None
         rate = self.forcing_rate
+        if rate.has(*self.perturbation):
+            raise SystemDefinitionError(
+                f"the forcing rate {rate} depends on the perturbation: the divisors must not"
+            )
         if rate.is_nonpositive or any(v.real <= 0 for v in self._numbers(rate)):
             raise SystemDefinitionError(f"the forcing rate {rate} must be > 0")
 

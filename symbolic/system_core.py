@@ -230,7 +230,7 @@ class _Core:
             consts = [_rational(e) if not (e.free_symbols or e.is_Rational) else e for e in consts]
         self.omega0, self.lam, self.beta = consts
         self.q0, self.p0 = self._subs(s.q0), self._subs(s.p0)
-        self.H0 = sp.simplify(self._subs(s._at_equilibrium(s.hamiltonian)))
+        self.H0 = sp.simplify(self._subs(s._at_equilibrium(self._fast_hamiltonian())))
 
     def _moving_map_terms(self) -> sp.Expr:
         """2 R / omega0 in (Q, P): what the slow states' motion adds to H_e through the

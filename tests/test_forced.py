@@ -6,7 +6,7 @@ captures the motion in a resonance about omega(J) = Omega, and the mean action l
 resonant form keeps the terms in phi = psi - M; its averaged model (J, phi, M) is integrated
 through the generated C and compared with the full integration over 1000 fast periods, mapped
 to the mean action by the same form's `to_mean`. The libration's amplitude and period must
-agree within 1 % (the issue's floor; the order-4 form measured 3e-4 and 1e-4, its truncation
+agree within 1 % (the issue's floor; the order-4 form measured at most 3e-4 and 6e-4, its truncation
 being of relative size eps J^(5/2) against the resonant term's eps J^(1/2)). The non-resonant
 form holds J constant and misses the libration.
 """
@@ -63,21 +63,49 @@ def test_resonant_form_follows_the_libration(p_start):
     assert abs(amp_av / amp_full - 1) < 0.01
     assert abs(per_av / per_full - 1) < 0.01
     assert T_END / per_full > 5
-    # the non-resonant form keeps J constant: no libration at all
+    # the non-resonant form holds J constant, and the full run in its own mean action moves
+    # away from it: it misses the libration by far more than the resonant form's whole error
     non = S.simulate("averaged", order=ORDER, resonance=None, initial=start, t_end=T_END,
                      t_eval=TIMES, tol=1e-11)  # fmt: skip
     assert non.normal_form == "nonresonant"
-    assert np.ptp(non.states[:, 0]) < 0.01 * amp_full
+    av_non = S.averaged(ORDER, resonance=None)
+    J_full_non = np.array([av_non.to_mean(*x)[0] for x in full.states])
+    miss = np.abs(J_full_non - non.states[:, 0]).max()
+    assert miss > 0.5 * amp_full
+    assert miss > 20 * np.abs(J_full - res.states[:, 0]).max()
+
+
+def test_the_libration_error_falls_with_the_order():
+    """From (0, 0.8): the libration's amplitude error at order 6 is below that at order 4
+    (measured 3.5e-6 against 1.6e-4): the terms the orders add are the right ones."""
+    S = forced_pendulum()
+    start = {"q": 0.0, "p": 0.8, "M": 0.0}
+    full = S.simulate("full", initial=start, t_end=T_END, t_eval=TIMES, tol=1e-11)
+    errors = []
+    for order in (4, 6):
+        av = S.averaged(order, resonance=(1, 1))
+        run = S.simulate("averaged", order=order, resonance=(1, 1), initial=start,
+                         t_end=T_END, t_eval=TIMES, tol=1e-11)  # fmt: skip
+        J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+        errors.append(np.abs(J_full - run.states[:, 0]).max())
+    assert errors[1] < errors[0] / 4
 
 
 def test_maps_invert_each_other():
-    """to_osculating(to_mean(x)) = x to the form's truncation (order 6: measured 2e-8 at
-    |q| = 0.9; the bound used is the size of its next term, eps J^(7/2) ~ 1e-4 relative)."""
-    av = forced_pendulum().averaged(6, resonance=(1, 1))
-    for M_value in (0.0, 0.3, 2.0):
-        Jm, ph = av.to_mean(0.9, 0.1, M_value)
-        qq, pp = av.to_osculating(Jm, ph, M_value)
-        assert abs(qq - 0.9) < 1e-5 and abs(pp - 0.1) < 1e-5
+    """to_osculating(to_mean(x)) is x up to the maps' truncation: terms of grade N + 3/2 in z,
+    so the round trip's error falls with the order (at |q| = 0.9 by more than 4x per two
+    orders; measured 3e-6, 2e-8, 2e-10 at orders 4, 6, 8)."""
+    S = forced_pendulum()
+    errors = []
+    for order in (4, 6, 8):
+        av = S.averaged(order, resonance=(1, 1))
+        err = 0.0
+        for M_value in (0.0, 0.3, 2.0):
+            Jm, ph = av.to_mean(0.9, 0.1, M_value)
+            qq, pp = av.to_osculating(Jm, ph, M_value)
+            err = max(err, abs(qq - 0.9), abs(pp - 0.1))
+        errors.append(err)
+    assert errors[0] > 4 * errors[1] > 16 * errors[2]
 
 
 def test_unforced_limit_is_the_autonomous_normal_form():
@@ -115,6 +143,15 @@ def test_auto_picks_the_resonance_the_state_is_in():
 def test_resonant_normal_form_depends_on_phi_only():
     K = forced_pendulum().averaged(ORDER, resonance=(1, 1)).normal_form()
     assert K.has(PHI) and K.free_symbols <= {J, PHI, eps}
+    # off the origin the forcing has a term of degree 0 in the fast variables, eps q0 cos M: a
+    # function of time alone, which the normal form leaves out
+    off = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q - 1)) + eps * q * sp.cos(M),
+        equilibrium={q: 1, p: 0}, parameters={eps: 1e-3, Om: 0.95}, forcing=(M, Om),
+        perturbation={eps: 1}, name="off",
+    )  # fmt: skip
+    K_off = off.averaged(ORDER, resonance=(1, 1)).normal_form()
+    assert K_off.free_symbols <= {J, PHI, eps} and sp.expand(K_off - K) == 0
 
 
 @pytest.mark.parametrize(
@@ -125,6 +162,8 @@ def test_resonant_normal_form_depends_on_phi_only():
         ({"hamiltonian": p**2 / 2 + (1 - sp.cos(q)) + eps * q * M}, "other than through"),
         ({"forcing": (M, -Om)}, "must be > 0"),
         ({"forcing": ("M", Om)}, "SymPy symbol"),
+        ({"forcing": (M, Om + eps)}, "depends on the perturbation"),
+        ({"hamiltonian": p**2 / 2 + (1 - sp.cos(q))}, "does not depend on the forcing angle"),
     ],
 )
 def test_bad_forcing_is_refused(kwargs, message):
@@ -228,3 +267,68 @@ def test_the_resonant_model_exports_a_valid_fmu(tmp_path):
     bound = 2 * abs(ref - tight) + 10 * run[1e-12].steps * U * abs(tight)
     agree(abs(res["J"][-1] - ref), 100 * bound, bound=bound, label="forced fmu cs",
           why="DOP853 at 1e-12 against 1e-14, twice")  # fmt: skip
+
+
+def test_a_sine_forcing_is_the_cosine_forcing_a_quarter_period_on():
+    """eps q sin M = eps q cos(M - pi/2): with phi = psi - M, the sine's normal form is the
+    cosine's at phi + pi/2, exactly (the harmonic split and the module's phase)."""
+    S_sin = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.sin(M),
+        parameters={eps: 1e-3, Om: 0.95}, forcing=(M, Om), perturbation={eps: 1}, name="fs",
+    )  # fmt: skip
+    K_cos = forced_pendulum().averaged(ORDER, resonance=(1, 1)).normal_form()
+    K_sin = S_sin.averaged(ORDER, resonance=(1, 1)).normal_form()
+    assert sp.expand(sp.expand_trig(K_sin - K_cos.subs(PHI, PHI + sp.pi / 2))) == 0
+
+
+@pytest.mark.parametrize(("forcing", "omega", "resonance"), [
+    (eps * q * sp.cos(M), 0.48, (1, 2)),  # the forcing at twice the frequency
+    (eps * q**2 * sp.cos(M), 1.9, (2, 1)),  # parametric: q^2 at half the period
+])  # fmt: skip
+def test_other_resonances_follow_the_full_run(forcing, omega, resonance):
+    """Over 100 time units from (0, 0.8), the full run's mean action (mapped by the form) and
+    the averaged run's differ less at order 6 than at order 4, and by less than 1e-3 of J."""
+    S = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + forcing,
+        parameters={eps: 1e-2, Om: omega}, forcing=(M, Om), perturbation={eps: 1}, name="fo",
+    )  # fmt: skip
+    start = {"q": 0.0, "p": 0.8, "M": 0.0}
+    ts = np.linspace(0, 100.0, 201)
+    full = S.simulate("full", initial=start, t_end=100.0, t_eval=ts, tol=1e-12)
+    errors = []
+    for order in (4, 6):
+        av = S.averaged(order, resonance=resonance)
+        run = S.simulate("averaged", order=order, resonance=resonance, initial=start,
+                         t_end=100.0, t_eval=ts, tol=1e-12)  # fmt: skip
+        assert run.normal_form == f"resonant {resonance[0]}:{resonance[1]}"
+        J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+        errors.append(np.abs(J_full - run.states[:, 0]).max() / J_full.mean())
+    assert errors[1] < errors[0] and errors[1] < 1e-3
+
+
+def test_auto_keeps_an_exact_commensurability():
+    """At Omega = omega0 the non-resonant form has no divisor for psi - M: auto keeps 1:1."""
+    S = forced_pendulum(omega=1.0)
+    with pytest.raises(SystemDefinitionError, match="exact commensurability"):
+        S.averaged(ORDER)
+    run = S.simulate("averaged", order=ORDER, resonance="auto", initial={"q": 0.0, "p": 0.8},
+                     t_end=10.0)  # fmt: skip
+    assert run.normal_form == "resonant 1:1"
+
+
+def test_the_fourier_order_is_checked():
+    S = forced_pendulum()
+    assert S.averaged(ORDER).fourier_order == ORDER + 1  # weight 1, harmonic 1: nothing cut
+    with pytest.raises(SystemDefinitionError, match="fourier_order 2 is below it"):
+        S.averaged(ORDER, resonance=(1, 3), fourier_order=2)
+    fifth = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(5 * M),
+        parameters={eps: 1e-3, Om: 0.23}, forcing=(M, Om), perturbation={eps: 1},
+    )  # fmt: skip
+    assert fifth.averaged(2).fourier_order == 15
+    with pytest.raises(SystemDefinitionError, match="highest harmonic 5"):
+        fifth.averaged(2, fourier_order=3)
+    plain = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)))
+    with pytest.raises(SystemDefinitionError, match="forced system"):
+        plain.simulate("averaged", order=2, resonance=(1, 1), initial={"q": 0.1, "p": 0.0},
+                       t_end=1.0)  # fmt: skip
