@@ -202,7 +202,7 @@ def _initial(system: _symbolic.System, m, av, initial: dict, values: dict) -> di
         q, p = given.pop(fast[0]), given.pop(fast[1])
         Mv = given.pop(system.forcing_angle.name)
         unknown = set(given)
-        given = {**slow, **av.mean_state(q, p, Mv, **values)}
+        given = {**slow, **av.mean_state(q, p, Mv, **values, **slow)}
     elif av is not None and "J" not in given and set(fast) & set(given):
         missing = [n for n in (*fast, *(z.name for z in system.slow)) if n not in given]
         if missing:

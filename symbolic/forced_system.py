@@ -127,19 +127,33 @@ class _ForcedCore(_Core):
             raise SystemDefinitionError(str(exc)) from None
 
 
+def _check_slow_states(system) -> None:
+    """Slow states may enter H, but not its linear part (omega0 and the linear map, so the
+    divisors and the map stay constant), and those that enter it move on their own."""
+    slow = set(system.slow)
+    linear = set().union(*(sp.sympify(e).free_symbols for e in
+                           (system.q0, system.p0, system.omega0, *system._linear)))  # fmt: skip
+    moving = sorted(z.name for z in slow & linear)
+    if moving:
+        raise SystemDefinitionError(
+            f"a forced system's frequency and linear map must not depend on its slow states "
+            f"({', '.join(moving)}): the forcing's divisors would move with them"
+        )
+    inside = system.hamiltonian.free_symbols & slow
+    for z, rate in zip(system.slow, system.slow_rhs, strict=True):
+        if z in inside and rate.has(system.q, system.p):
+            raise SystemDefinitionError(
+                f"the slow state {z.name} enters H and its rate depends on "
+                f"{system.q.name}, {system.p.name}: a forced system's slow states in H must "
+                "move on their own (the mean action is then their adiabatic invariant)"
+            )
+
+
 def forced_averaged(system, order: int, values: Mapping, eps_order: int,
                     resonance: object, fourier_order: object) -> ForcedAveraged:  # fmt: skip
     if eps_order:
         raise SystemDefinitionError("eps_order > 0 is not available with a forcing")
-    fast_deps = set().union(*(sp.sympify(e).free_symbols for e in
-                              (system.hamiltonian, system.q0, system.p0)))  # fmt: skip
-    inside = sorted(z.name for z in system.slow if z in fast_deps)
-    if inside:
-        raise SystemDefinitionError(
-            f"a forced system's fast motion must not depend on its slow states "
-            f"({', '.join(inside)} in H or its equilibrium): the slow states it drives are "
-            "averaged, one the forcing's divisors would move with is not"
-        )
+    _check_slow_states(system)
     try:
         res = check_resonance(resonance)
     except ValueError as exc:
@@ -376,14 +390,16 @@ def _size(fs: ForcedSeries, I0: float, rv: Mapping[str, float], vectors) -> floa
     return total
 
 
-def resonance_sizes(av: ForcedAveraged, J0: float) -> tuple[dict, float]:
+def resonance_sizes(av: ForcedAveraged, J0: float, slow: Mapping | None = None
+                    ) -> tuple[dict, float]:  # fmt: skip
     """({(k, l): E}, T): E the non-resonant form's first neglected term in the angle k psi - l M
     at the action J0, extrapolated from the last two orders at which its generators hold the
     angle's first multiple, e^(+-i (k psi - l M)) (g_last^2 / g_prev; the last one alone where
     it appears once), and T the size of the normal form's top grade there
-    (what the order-N form itself neglects, to its own ratio). Candidates k <= N + 1, l <= F."""
+    (what the order-N form itself neglects, to its own ratio). Candidates k <= N + 1, l <= F;
+    ``slow``: the slow states' values, where H depends on them."""
     nf = av.normalization
-    rv = av._ring_values(av._point({}))
+    rv = av._ring_values(av._point(slow or {}))
     I0 = 2 * J0
     top = nf.normal_form.part(max(nf.normal_form.grades))
     T = _size(top, I0, rv, None)
@@ -421,7 +437,8 @@ def choose_resonance(system, order: int, initial: Mapping, values: Mapping,
     except ResonanceNeededError as exc:  # an exact commensurability: that resonance is needed
         return exc.resonance
     off = {k.name: 0.0 for k in system.perturbation}
-    J0, _ = av0.to_mean(given[q], given[p], Mv, **off)
-    sizes, T = resonance_sizes(av0, J0)
+    slow = {z.name: given[z.name] for z in system.slow if z.name in given}
+    J0, _ = av0.to_mean(given[q], given[p], Mv, **off, **slow)
+    sizes, T = resonance_sizes(av0, J0, slow)
     best = max(sizes, key=lambda kl: sizes[kl], default=None)
     return best if best is not None and sizes[best] > T else None

@@ -332,3 +332,54 @@ def test_the_fourier_order_is_checked():
     with pytest.raises(SystemDefinitionError, match="forced system"):
         plain.simulate("averaged", order=2, resonance=(1, 1), initial={"q": 0.1, "p": 0.0},
                        t_end=1.0)  # fmt: skip
+
+
+def test_a_slow_state_in_the_forcing_moves_the_resonance():
+    """The forcing's amplitude as a slow state that grows on its own, A' = mu A (A doubles in
+    1.1e4 time units): the resonant form's K(J, phi; A) keeps A symbolic, so the libration
+    widens along the run as the full one does (by 1.9x). The mean action of the full run
+    (mapped at each sample's A) and of the averaged run agree sample by sample within 1 % of the
+    libration's amplitude at order 6 (measured 0.17 %), 4x better than at order 4 (4.9 %: the
+    truncation, which grows with A, sets it; mu = 0 gives 4.7 % and 0.16 %); A itself is
+    exact in both (its rate has no fast part)."""
+    A = sp.Symbol("amp", positive=True)
+    mu = sp.Symbol("mu", positive=True)
+    S = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * A * q * sp.cos(M),
+        slow=(A,), slow_rhs=(mu * A,), parameters={eps: 1e-3, Om: 0.95, mu: 1e-4},
+        forcing=(M, Om), perturbation={eps: 1}, name="growing",
+    )  # fmt: skip
+    start = {"q": 0.0, "p": 1.05, "M": 0.0, "amp": 1.0}
+    full = S.simulate("full", initial=start, t_end=T_END, t_eval=TIMES, tol=1e-11)
+    errors = []
+    for order in (4, 6):
+        av = S.averaged(order, resonance=(1, 1))
+        assert av.normal_form().has(A)
+        run = S.simulate("averaged", order=order, resonance=(1, 1), initial=start,
+                         t_end=T_END, t_eval=TIMES, tol=1e-11)  # fmt: skip
+        assert run.state_names == ("amp", "J", "phi", "M")
+        assert np.allclose(run.states[:, 0], full.states[:, 2], rtol=1e-8)
+        J_full = np.array([av.to_mean(x[0], x[1], x[3], amp=x[2])[0] for x in full.states])
+        amp = np.ptp(J_full)
+        errors.append(np.abs(J_full - run.states[:, 1]).max() / amp)
+    assert errors[1] < 0.01 and errors[1] < errors[0] / 4
+    with pytest.raises(SystemDefinitionError, match="move on their own"):
+        lieavg.System(
+            fast=(q, p),
+            hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * A * q * sp.cos(M),
+            slow=(A,),
+            slow_rhs=(mu * p**2,),
+            parameters={eps: 1e-3, Om: 0.95, mu: 1e-4},
+            forcing=(M, Om),
+            perturbation={eps: 1},
+        ).averaged(4)
+    with pytest.raises(SystemDefinitionError, match="frequency and linear map"):
+        lieavg.System(
+            fast=(q, p),
+            hamiltonian=p**2 / 2 + A * (1 - sp.cos(q)) + eps * q * sp.cos(M),
+            slow=(A,),
+            slow_rhs=(mu * A,),
+            parameters={eps: 1e-3, Om: 0.95, mu: 1e-4},
+            forcing=(M, Om),
+            perturbation={eps: 1},
+        ).averaged(4)
