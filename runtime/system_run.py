@@ -134,6 +134,31 @@ def _model(system: _symbolic.System, model: str, order: int | None, parameters: 
     return av.model, av
 
 
+def _refuse_a_resonance_reached(system, av, names, traj, ts) -> None:
+    """A run that `auto` started in the non-resonant form, whose slow states carried it where
+    that form needs a resonance (checked at the end and at up to 20 of the output times), is
+    refused: its averaged model stopped describing it there."""
+    from lieavg.symbolic.forced_system import needed_resonance
+
+    inside = [z for z in system.slow if z in system.hamiltonian.free_symbols]
+    if not inside:
+        return  # J and the sizes are constant along a non-resonant run
+    rows = np.asarray(traj.samples)[:, : len(names)] if len(ts) else np.zeros((0, len(names)))
+    picks = list(range(0, len(rows), max(1, len(rows) // 20)))
+    checks = [(float(ts[i]), rows[i]) for i in picks] + [(float(traj.t_end), traj.y_end)]
+    for t, row in checks:
+        state = dict(zip(names, (float(v) for v in row), strict=False))
+        if not all(math.isfinite(v) for v in state.values()):
+            continue
+        kl = needed_resonance(av, state["J"], {z.name: state[z.name] for z in inside})
+        if kl is not None:
+            raise SystemDefinitionError(
+                f"the run started outside any resonance but its slow states reached the "
+                f"{kl[0]}:{kl[1]} resonance by t = {t:.6g}, where the non-resonant form no "
+                f"longer holds: run it with resonance={kl}"
+            )
+
+
 def _resolve_resonance(system, model: str, order, initial, values: dict, resonance,
                        fourier_order):  # fmt: skip
     """resonance as `System.averaged` takes it: "auto" becomes the one the initial full state
@@ -261,6 +286,7 @@ def simulate(
     if not (isinstance(tol, (int, float)) and 0 < tol <= 1e-3):
         raise SystemDefinitionError(f"tol must be in (0, 1e-3], not {tol!r}")
     values = {k.name: v for k, v in system.resolve(parameters or {}, need_slow=False).items()}
+    auto = resonance == "auto"
     resonance = _resolve_resonance(system, model, order, initial, values, resonance,
                                    fourier_order)  # fmt: skip
     m, av = _model(system, model, order, values, eps_order, resonance, fourier_order)
@@ -269,6 +295,8 @@ def simulate(
     pars = {n: values[n] for n in m.param_names}
     traj = integ.run(list(y0.values()), pars, float(t_end), rtol=tol, atol=tol, t_out=ts)
     ns = len(m.state_names)
+    if auto and resonance is None:
+        _refuse_a_resonance_reached(system, av, m.state_names, traj, ts)
     records = {}
     if m.crossings:
         records[m.crossings[0].name] = traj.records[:, : 1 + ns]

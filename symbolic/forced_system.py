@@ -439,6 +439,12 @@ def choose_resonance(system, order: int, initial: Mapping, values: Mapping,
     off = {k.name: 0.0 for k in system.perturbation}
     slow = {z.name: given[z.name] for z in system.slow if z.name in given}
     J0, _ = av0.to_mean(given[q], given[p], Mv, **off, **slow)
-    sizes, T = resonance_sizes(av0, J0, slow)
+    return needed_resonance(av0, J0, slow)
+
+
+def needed_resonance(av: ForcedAveraged, J0: float, slow: Mapping | None = None):
+    """The resonance `resonance_sizes` says the non-resonant form ``av`` needs at the mean
+    action J0 (and the slow states' values), or None."""
+    sizes, T = resonance_sizes(av, J0, slow)
     best = max(sizes, key=lambda kl: sizes[kl], default=None)
     return best if best is not None and sizes[best] > T else None

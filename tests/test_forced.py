@@ -383,3 +383,22 @@ def test_a_slow_state_in_the_forcing_moves_the_resonance():
             forcing=(M, Om),
             perturbation={eps: 1},
         ).averaged(4)
+
+
+def test_a_run_carried_into_a_resonance_is_refused():
+    """Omega = 1.3 from (0, 0.8): at forcing amplitude A = 1 `auto` takes the non-resonant form
+    (E / T = 0.5), but A grows (A' = mu A, mu = 1e-3) and passes E / T = 1 near A = 2: a run
+    that gets there is refused with the resonance it needs; a shorter one runs."""
+    A = sp.Symbol("amp", positive=True)
+    mu = sp.Symbol("mu", positive=True)
+    S = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * A * q * sp.cos(M),
+        slow=(A,), slow_rhs=(mu * A,), parameters={eps: 1e-3, Om: 1.3, mu: 1e-3},
+        forcing=(M, Om), perturbation={eps: 1}, name="reach",
+    )  # fmt: skip
+    start = {"q": 0.0, "p": 0.8, "M": 0.0, "amp": 1.0}
+    short = S.simulate("averaged", order=ORDER, resonance="auto", initial=start, t_end=100.0)
+    assert short.normal_form == "nonresonant"
+    with pytest.raises(SystemDefinitionError, match=r"reached the 1:1 resonance by t = .*\(1, 1\)"):
+        S.simulate("averaged", order=ORDER, resonance="auto", initial=start, t_end=1500.0,
+                   t_eval=np.linspace(0, 1500.0, 31))  # fmt: skip
