@@ -47,7 +47,8 @@ def _libration(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
     return float(x.max() - x.min()), float(np.diff(tc).mean()) if len(tc) > 2 else np.nan
 
 
-@pytest.mark.parametrize("p_start", [0.8, 1.05])
+# 1.05: 26 librations in the run; 0.8 (6 wider ones) in the slow suite, which CI runs
+@pytest.mark.parametrize("p_start", [pytest.param(0.8, marks=pytest.mark.slow), 1.05])
 def test_resonant_form_follows_the_libration(p_start):
     S = forced_pendulum()
     start = {"q": 0.0, "p": p_start, "M": 0.0}
@@ -75,6 +76,7 @@ def test_resonant_form_follows_the_libration(p_start):
     assert miss > 20 * np.abs(J_full - res.states[:, 0]).max()
 
 
+@pytest.mark.slow
 def test_the_libration_error_falls_with_the_order():
     """From (0, 0.8): the libration's amplitude error at order 6 is below that at order 4
     (measured 3.5e-6 against 1.6e-4): the terms the orders add are the right ones."""
@@ -334,6 +336,7 @@ def test_the_fourier_order_is_checked():
                        t_end=1.0)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_a_slow_state_in_the_forcing_moves_the_resonance():
     """The forcing's amplitude as a slow state that grows on its own, A' = mu A (A doubles in
     1.1e4 time units): the resonant form's K(J, phi; A) keeps A symbolic, so the libration
