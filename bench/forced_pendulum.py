@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
                 run = S.simulate("averaged", order=order, resonance=res, initial=start,
                                  t_end=T_END, t_eval=times, tol=1e-11)  # fmt: skip
                 seconds = time.perf_counter() - t0
-                J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+                J_full = av.to_mean(*full.states.T)[0]
                 amp_f, per_f = _libration(times, J_full)
                 amp_a, per_a = _libration(times, run.states[:, 0])
                 row = {"p_start": p_start, "order": order, "normal_form": run.normal_form,
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             av = Sw.averaged(args.sweep_order, resonance=res)
             run = Sw.simulate("averaged", order=args.sweep_order, resonance=res,
                               initial=start, t_end=T_END, t_eval=span, tol=1e-11)  # fmt: skip
-            J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+            J_full = av.to_mean(*full.states.T)[0]
             row[f"max_J_difference_{run.normal_form.replace(' ', '_').replace(':', '_')}"] = (
                 float(np.abs(J_full - run.states[:, 0]).max()))  # fmt: skip
         sweep.append(row)

@@ -126,26 +126,23 @@ class ForcedSeries:
         gs = self.grades
         return gs[0] if gs else None
 
-    def mul(self, other: ForcedSeries, max_grade: object = None) -> ForcedSeries:
+    def _convolve(self, other: ForcedSeries, product) -> ForcedSeries:
+        """sum over m1, m2 of product(f_m1, g_m2) e^(i (m1 + m2) M), no harmonic above F."""
         out: dict = {}
         for m1, s1 in self.comps.items():
             for m2, s2 in other.comps.items():
                 m = m1 + m2
                 if abs(m) <= self.fourier_order:
-                    p = s1.mul(s2, max_grade)
+                    p = product(s1, s2)
                     out[m] = out[m] + p if m in out else p
         return self._new(out)
 
+    def mul(self, other: ForcedSeries, max_grade: object = None) -> ForcedSeries:
+        return self._convolve(other, lambda a, b: a.mul(b, max_grade))
+
     def bracket(self, other: ForcedSeries, max_grade: object = None) -> ForcedSeries:
         """The (psi, I) bracket, harmonic by harmonic (neither side carries T)."""
-        out: dict = {}
-        for m1, s1 in self.comps.items():
-            for m2, s2 in other.comps.items():
-                m = m1 + m2
-                if abs(m) <= self.fourier_order:
-                    p = s1.bracket(s2, max_grade)
-                    out[m] = out[m] + p if m in out else p
-        return self._new(out)
+        return self._convolve(other, lambda a, b: a.bracket(b, max_grade))
 
     def exp_lie(self, W: ForcedSeries, max_grade: object, sign: int = 1) -> ForcedSeries:
         """exp(sign L_W) self, truncated at max_grade (W of grade > 1, no T)."""

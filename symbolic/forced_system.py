@@ -19,12 +19,12 @@ the rational nearest Omega / omega0 with a denominator below 10^15.
 
 from __future__ import annotations
 
-import cmath
 import math
 from collections.abc import Mapping
 from fractions import Fraction
 from functools import cached_property
 
+import numpy as np
 import sympy as sp
 
 from .forced import (
@@ -333,35 +333,62 @@ class ForcedAveraged:
                                               (*self.core.cache_key, which), compute)  # fmt: skip
         return self._memo[which]
 
-    def to_mean(self, q: float, p: float, M: float = 0.0, **values: float):
-        """(J, angle) of the fast state (q, p) at the forcing angle M: angle = psi, or
-        phi = k psi - l M at a resonance (k, l)."""
-        pt = self._point(values)
-        q0, p0, lam, beta = self._linear_values(pt)
-        x, y = q - q0, p - p0
-        z_old = complex(lam * (y + beta * x), x / lam)
-        rv = self._ring_values(pt)
-        z_new = self._map(1).evaluate_z(z_old, M, rv)
-        Jm = self._map(2).evaluate_z(z_old, M, rv).real / 2
-        psi = cmath.phase(z_new)
-        if self.resonance is None:
-            return Jm, psi
-        k, l = self.resonance  # phi = k psi - l M
-        return Jm, k * psi - l * M
+    def _evaluate(self, which: int, z, M, rv: dict):
+        """The map series ``which`` (`_map`) at the Birkhoff points z and angles M (arrays of
+        one shape, or numbers): the terms as arrays, summed for every point at once."""
+        key = ("terms", which, tuple(sorted(rv.items())))
+        if key not in self._memo:
+            fs = self._map(which)
+            rows = []
+            for m, e, r, i in fs.terms():
+                c = complex(float(r), float(i))
+                for name, x in zip(fs.ring.params, e[2:], strict=True):
+                    c *= rv[name] ** x
+                rows.append((e[0] - e[1], (e[0] + e[1]) / 2 - fs.comps[m].shift, m, c))
+            n, pw, mm, c = (np.array(v) for v in zip(*rows, strict=True))
+            self._memo[key] = (n, pw, mm, c)
+        n, pw, mm, c = self._memo[key]
+        z, M = np.asarray(z, dtype=complex), np.asarray(M, dtype=float)
+        action = np.abs(z)[..., None] ** 2
+        angle = np.angle(z)[..., None] * n + M[..., None] * mm
+        return np.sum(c * action**pw * np.exp(1j * angle), axis=-1)
 
-    def to_osculating(self, J_value: float, angle: float, M: float = 0.0, **values: float):
-        """(q, p) of the mean state (J, angle) at the forcing angle M."""
-        if J_value < 0:
-            raise SystemDefinitionError(f"the mean action must be >= 0, not {J_value}")
+    def to_mean(self, q, p, M=0.0, **values: float):
+        """(J, angle) of the fast state (q, p) at the forcing angle M: angle = psi, or
+        phi = k psi - l M at a resonance (k, l). q, p, M may be arrays of one shape (a
+        trajectory), mapped at once."""
         pt = self._point(values)
         q0, p0, lam, beta = self._linear_values(pt)
-        psi = (
-            angle if self.resonance is None else (angle + self.resonance[1] * M) / self.resonance[0]
-        )
-        z_new = math.sqrt(2 * J_value) * cmath.exp(1j * psi)
-        z_old = self._map(0).evaluate_z(z_new, M, self._ring_values(pt))
+        x, y = np.asarray(q, dtype=float) - q0, np.asarray(p, dtype=float) - p0
+        z_old = lam * (y + beta * x) + 1j * (x / lam)
+        rv = self._ring_values(pt)
+        Mv = np.broadcast_to(np.asarray(M, dtype=float), z_old.shape)
+        z_new = self._evaluate(1, z_old, Mv, rv)
+        Jm = self._evaluate(2, z_old, Mv, rv).real / 2
+        psi = np.angle(z_new)
+        angle = psi if self.resonance is None else self.resonance[0] * psi - self.resonance[1] * Mv
+        if np.ndim(Jm) == 0:
+            return float(Jm), float(angle)
+        return Jm, angle
+
+    def to_osculating(self, J_value, angle, M=0.0, **values: float):
+        """(q, p) of the mean state (J, angle) at the forcing angle M (arrays of one shape, or
+        numbers)."""
+        Jv = np.asarray(J_value, dtype=float)
+        if np.any(Jv < 0):
+            raise SystemDefinitionError(f"the mean action must be >= 0, not {np.min(Jv)}")
+        pt = self._point(values)
+        q0, p0, lam, beta = self._linear_values(pt)
+        Mv = np.broadcast_to(np.asarray(M, dtype=float), np.broadcast(Jv, angle).shape)
+        a = np.asarray(angle, dtype=float)
+        psi = a if self.resonance is None else (a + self.resonance[1] * Mv) / self.resonance[0]
+        z_new = np.sqrt(2 * Jv) * np.exp(1j * psi)
+        z_old = self._evaluate(0, z_new, Mv, self._ring_values(pt))
         Q, P = z_old.imag, z_old.real
-        return q0 + lam * Q, p0 + P / lam - beta * lam * Q
+        qq, pp = q0 + lam * Q, p0 + P / lam - beta * lam * Q
+        if np.ndim(qq) == 0:
+            return float(qq), float(pp)
+        return qq, pp
 
     def mean_state(self, q: float, p: float, M: float = 0.0, **values: float) -> dict:
         """{J, angle, M} of the averaged model for the full state (q, p) at M (the slow

@@ -57,7 +57,7 @@ def test_resonant_form_follows_the_libration(p_start):
                      t_eval=TIMES, tol=1e-11)  # fmt: skip
     assert res.normal_form == "resonant 1:1" and res.state_names == ("J", "phi", "M")
     av = S.averaged(ORDER, resonance=(1, 1))
-    J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+    J_full = av.to_mean(*full.states.T)[0]
     amp_full, per_full = _libration(TIMES, J_full)
     amp_av, per_av = _libration(TIMES, res.states[:, 0])
     assert amp_full > 0.02  # a real libration, several per run
@@ -70,7 +70,7 @@ def test_resonant_form_follows_the_libration(p_start):
                      t_eval=TIMES, tol=1e-11)  # fmt: skip
     assert non.normal_form == "nonresonant"
     av_non = S.averaged(ORDER, resonance=None)
-    J_full_non = np.array([av_non.to_mean(*x)[0] for x in full.states])
+    J_full_non = av_non.to_mean(*full.states.T)[0]
     miss = np.abs(J_full_non - non.states[:, 0]).max()
     assert miss > 0.5 * amp_full
     assert miss > 20 * np.abs(J_full - res.states[:, 0]).max()
@@ -88,7 +88,7 @@ def test_the_libration_error_falls_with_the_order():
         av = S.averaged(order, resonance=(1, 1))
         run = S.simulate("averaged", order=order, resonance=(1, 1), initial=start,
                          t_end=T_END, t_eval=TIMES, tol=1e-11)  # fmt: skip
-        J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+        J_full = av.to_mean(*full.states.T)[0]
         errors.append(np.abs(J_full - run.states[:, 0]).max())
     assert errors[1] < errors[0] / 4
 
@@ -222,7 +222,7 @@ def test_a_driven_slow_state_is_averaged_at_fixed_phi():
     J_max = float(res.states[:, 1].max())
     av = S.averaged(ORDER, resonance=(1, 1))
     psi = 2 * np.pi * np.arange(512) / 512
-    p_osc = np.array([av.to_osculating(J_max, x, 0.0)[1] for x in psi])  # phi = psi at M = 0
+    p_osc = av.to_osculating(J_max, psi, 0.0)[1]  # phi = psi at M = 0
     g = p_osc**2 - np.mean(p_osc**2)
     G = np.cumsum(g) * (2 * np.pi / 512)
     plain = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)))
@@ -289,7 +289,8 @@ def test_a_sine_forcing_is_the_cosine_forcing_a_quarter_period_on():
 ])  # fmt: skip
 def test_other_resonances_follow_the_full_run(forcing, omega, resonance):
     """Over 100 time units from (0, 0.8), the full run's mean action (mapped by the form) and
-    the averaged run's differ less at order 6 than at order 4, and by less than 1e-3 of J."""
+    the averaged run's differ less at order 4 than at order 2, and at order 4 by less than 1e-3
+    of J."""
     S = lieavg.System(
         fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + forcing,
         parameters={eps: 1e-2, Om: omega}, forcing=(M, Om), perturbation={eps: 1}, name="fo",
@@ -298,12 +299,12 @@ def test_other_resonances_follow_the_full_run(forcing, omega, resonance):
     ts = np.linspace(0, 100.0, 201)
     full = S.simulate("full", initial=start, t_end=100.0, t_eval=ts, tol=1e-12)
     errors = []
-    for order in (4, 6):
+    for order in (2, 4):
         av = S.averaged(order, resonance=resonance)
         run = S.simulate("averaged", order=order, resonance=resonance, initial=start,
                          t_end=100.0, t_eval=ts, tol=1e-12)  # fmt: skip
         assert run.normal_form == f"resonant {resonance[0]}:{resonance[1]}"
-        J_full = np.array([av.to_mean(*x)[0] for x in full.states])
+        J_full = av.to_mean(*full.states.T)[0]
         errors.append(np.abs(J_full - run.states[:, 0]).max() / J_full.mean())
     assert errors[1] < errors[0] and errors[1] < 1e-3
 
