@@ -284,8 +284,8 @@ def test_a_sine_forcing_is_the_cosine_forcing_a_quarter_period_on():
 
 
 @pytest.mark.parametrize(("forcing", "omega", "resonance"), [
-    (eps * q * sp.cos(M), 0.48, (1, 2)),  # the forcing at twice the frequency
-    (eps * q**2 * sp.cos(M), 1.9, (2, 1)),  # parametric: q^2 at half the period
+    (eps * q * sp.cos(M), 0.48, (1, 2)),  # the forcing at half the frequency: omega = 2 Omega
+    (eps * q**2 * sp.cos(M), 1.9, (2, 1)),  # parametric: Omega = 2 omega
 ])  # fmt: skip
 def test_other_resonances_follow_the_full_run(forcing, omega, resonance):
     """Over 100 time units from (0, 0.8), the full run's mean action (mapped by the form) and
