@@ -233,6 +233,9 @@ def test_my_case_matches_an_independent_integration(my_case, capsys):
     assert measured.max() <= 1e-10  # the floor
 
 
+# three orders derived for a new case (15.8 s of one worker): in the slow suite, which CI runs;
+# test_my_case_matches_an_independent_integration keeps the case's path in the default one
+@pytest.mark.slow
 def test_compare_on_my_case_falls_with_the_order(my_case, tmp_path, capsys):
     out = tmp_path / "cmp"
     argv = ["compare", "--case", str(my_case), "--orders", "1,4,8", "--no-gravity-gradient",
