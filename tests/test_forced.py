@@ -406,3 +406,35 @@ def test_a_run_carried_into_a_resonance_is_refused():
     with pytest.raises(SystemDefinitionError, match=r"reached the 1:1 resonance by t = .*\(1, 1\)"):
         S.simulate("averaged", order=ORDER, resonance="auto", initial=start, t_end=1500.0,
                    t_eval=np.linspace(0, 1500.0, 31))  # fmt: skip
+
+
+def test_the_forced_linear_oscillator_is_exact():
+    """q'' + w^2 q = -eps cos(Omega t) (H = p^2/2 + w^2 q^2/2 + eps q cos M): the non-resonant
+    form is exact at every order. Its mean state J = 0 is the forced periodic orbit
+    q_p = -eps cos M / (w^2 - Omega^2), its normal form is w J - eps^2 / (4 (w^2 - Omega^2))
+    exactly, and along the exact solution A cos(w t) + q_p the mean action is the free
+    oscillation's, w A^2 / 2 (the generator is linear in z, so each Lie series ends after one
+    bracket; the agreement is to rounding, and to the 30-digit rationals that stand for the
+    linear map's irrational constants)."""
+    w = sp.Symbol("w", positive=True)
+    eps_v, om_v, w_v, amp = 1e-2, 0.7, 1.3, 0.4
+    S = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + w**2 * q**2 / 2 + eps * q * sp.cos(M),
+        parameters={eps: eps_v, Om: om_v, w: w_v}, forcing=(M, Om), perturbation={eps: 1},
+        name="linear",
+    )  # fmt: skip
+    d = w_v**2 - om_v**2
+    for order in (1, 3):
+        av = S.averaged(order)
+        # the linear map's lam = (1/w)^(1/2) enters as a 30-digit rational (RATIONAL_DIGITS)
+        K = sp.Poly(av.normal_form(), J, eps)
+        assert K.coeff_monomial(J) == sp.Rational(13, 10)
+        assert abs(K.coeff_monomial(eps**2) + sp.Rational(5, 24)) < 1e-28  # 1 / (4 (w^2 - Omega^2))
+        assert set(K.monoms()) == {(1, 0), (0, 2)}
+        t = np.linspace(0.0, 20.0, 9)
+        M_t = om_v * t
+        q_p, p_p = -eps_v * np.cos(M_t) / d, eps_v * om_v * np.sin(M_t) / d
+        qq, pp = av.to_osculating(np.zeros_like(t), np.zeros_like(t), M_t)
+        assert np.abs(qq - q_p).max() < 1e-15 and np.abs(pp - p_p).max() < 1e-15
+        J_t, _ = av.to_mean(amp * np.cos(w_v * t) + q_p, -amp * w_v * np.sin(w_v * t) + p_p, M_t)
+        assert np.abs(J_t - w_v * amp**2 / 2).max() < 1e-15
