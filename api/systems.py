@@ -5,6 +5,9 @@
 - `variable_inertia`: a rotor whose inertia grows with its angle, H = p^2 / (2 I0 (1 + kappa
   q^2)) + kspring q^2 / 2 (the kinetic energy depends on q), driving a slow heat-like variable
   E' = eps p^2 / I0 (a dissipated power proportional to the fast kinetic energy).
+- `forced_pendulum`: the pendulum driven near its frequency, H = p^2/2 + (1 - cos q) +
+  eps q cos M with M' = Omega (a periodic forcing): the forcing captures it into the 1:1
+  resonance, where its mean action librates (the resonant normal form, docs/averaging.md).
 """
 
 from __future__ import annotations
@@ -34,6 +37,16 @@ def variable_inertia(I0: float = 1.0, kappa: float = 0.5, kspring: float = 1.0,
     return System(fast=(q, p), hamiltonian=H, slow=(E,), slow_rhs=(epss * p**2 / I0s,),
                   parameters={I0s: I0, kappas: kappa, ks: kspring, epss: eps},
                   name="variable_inertia")  # fmt: skip
+
+
+def forced_pendulum(eps: float = 1e-3, omega: float = 0.95) -> System:
+    """The unit pendulum forced at Omega: H = p^2/2 + (1 - cos q) + eps q cos M, M' = Omega,
+    eps the perturbation (weight 1)."""
+    q, p, M = sp.symbols("q p M", real=True)
+    epss, Om = sp.symbols("eps Omega", positive=True)
+    H = p**2 / 2 + (1 - sp.cos(q)) + epss * q * sp.cos(M)
+    return System(fast=(q, p), hamiltonian=H, parameters={epss: eps, Om: omega},
+                  forcing=(M, Om), perturbation={epss: 1}, name="forced_pendulum")  # fmt: skip
 
 
 def sail_attitude(alpha_deg: float = 45.0, eta: float = 0.9, gravity_gradient: bool = False,

@@ -34,3 +34,14 @@ def test_the_variable_inertia_example_within_its_bound(tmp_path):
     margin = r["full_steps"] * 1e-11 * abs(r["E_full_end"])
     assert r["max_difference"] <= r["first_order_bound"] + margin
     assert r["E_full_end"] > 1e3 * r["first_order_bound"]
+
+
+def test_the_forced_pendulum_example_follows_the_full_run():
+    """The example's resonant model (auto picks 1:1) gives the libration of the full run's mean
+    action within 1 % in amplitude and period (order 4, 300 periods); the non-resonant model
+    has none."""
+    result = _example("forced_pendulum")["run"](order=4, periods=300)
+    res, non = result["runs"]["resonant 1:1"], result["runs"]["nonresonant"]
+    assert res["libration_averaged"] == pytest.approx(res["libration_full"], rel=0.01)
+    assert res["period_averaged"] == pytest.approx(res["period_full"], rel=0.01)
+    assert non["libration_averaged"] == 0.0 and non["libration_full"] > 0.1
