@@ -337,6 +337,18 @@ def test_the_fourier_order_is_checked():
                        t_end=1.0)  # fmt: skip
 
 
+A, mu = sp.Symbol("amp", positive=True), sp.Symbol("mu", positive=True)
+
+
+def growing_forcing(omega: float, mu_value: float):
+    """The forced pendulum whose forcing amplitude grows on its own: A' = mu A."""
+    return lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * A * q * sp.cos(M),
+        slow=(A,), slow_rhs=(mu * A,), parameters={eps: 1e-3, Om: omega, mu: mu_value},
+        forcing=(M, Om), perturbation={eps: 1}, name="growing",
+    )  # fmt: skip
+
+
 @pytest.mark.slow
 def test_a_slow_state_in_the_forcing_moves_the_resonance():
     """The forcing's amplitude as a slow state that grows on its own, A' = mu A (A doubles in
@@ -346,13 +358,7 @@ def test_a_slow_state_in_the_forcing_moves_the_resonance():
     libration's amplitude at order 6 (measured 0.17 %), 4x better than at order 4 (4.9 %: the
     truncation, which grows with A, sets it; mu = 0 gives 4.7 % and 0.16 %); A itself is
     exact in both (its rate has no fast part)."""
-    A = sp.Symbol("amp", positive=True)
-    mu = sp.Symbol("mu", positive=True)
-    S = lieavg.System(
-        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * A * q * sp.cos(M),
-        slow=(A,), slow_rhs=(mu * A,), parameters={eps: 1e-3, Om: 0.95, mu: 1e-4},
-        forcing=(M, Om), perturbation={eps: 1}, name="growing",
-    )  # fmt: skip
+    S = growing_forcing(omega=0.95, mu_value=1e-4)
     start = {"q": 0.0, "p": 1.05, "M": 0.0, "amp": 1.0}
     full = S.simulate("full", initial=start, t_end=T_END, t_eval=TIMES, tol=1e-11)
     errors = []
@@ -393,13 +399,7 @@ def test_a_run_carried_into_a_resonance_is_refused():
     """Omega = 1.3 from (0, 0.8): at forcing amplitude A = 1 `auto` takes the non-resonant form
     (E / T = 0.5), but A grows (A' = mu A, mu = 1e-3) and passes E / T = 1 near A = 2: a run
     that gets there is refused with the resonance it needs; a shorter one runs."""
-    A = sp.Symbol("amp", positive=True)
-    mu = sp.Symbol("mu", positive=True)
-    S = lieavg.System(
-        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * A * q * sp.cos(M),
-        slow=(A,), slow_rhs=(mu * A,), parameters={eps: 1e-3, Om: 1.3, mu: 1e-3},
-        forcing=(M, Om), perturbation={eps: 1}, name="reach",
-    )  # fmt: skip
+    S = growing_forcing(omega=1.3, mu_value=1e-3)
     start = {"q": 0.0, "p": 0.8, "M": 0.0, "amp": 1.0}
     short = S.simulate("averaged", order=ORDER, resonance="auto", initial=start, t_end=100.0)
     assert short.normal_form == "nonresonant"
