@@ -1,15 +1,16 @@
 """The averaged model of a System with a periodic forcing (``System(forcing=(M, Omega))``).
 
 H(q, p, M) is split into its harmonics in M (`fourier_in`), each Taylor-expanded about the
-equilibrium in the ring of `system._Core`; the forced series is normalized by
+equilibrium in the ring of `system_core._Core`; the forced series is normalized by
 `forced.normalize_forced` with nu = Omega / omega0 (in the engine's time omega0 t) and a
 resonance module.
 
 - Non-resonant (``resonance=None``): K(J) is free of psi and M; the averaged states are
-  (J, psi, M) with dJ/dt = 0, dpsi/dt = dK/dJ, dM/dt = Omega.
+  (slow states, J, psi, M) with dJ/dt = 0, dpsi/dt = dK/dJ, dM/dt = Omega.
 - Resonant ``(k, l)``: K(J, phi) in the resonant angle phi = k psi - l M; the states are
-  (J, phi, M) with dJ/dt = -k dK/dphi, dphi/dt = k dK/dJ - l Omega, dM/dt = Omega, and the
-  mean angle psi = (phi + l M) / k (phi and M followed without wrapping).
+  (slow states, J, phi, M) with dJ/dt = -k dK/dphi, dphi/dt = k dK/dJ - l Omega,
+  dM/dt = Omega, and the mean angle psi = (phi + l M) / k (phi and M followed without
+  wrapping).
 
 K is the user's Hamiltonian H(q0, p0) + omega0 K_e / 2 in the user's time. The divisors
 n + m nu are exact rationals, so the parameters are given their values before the
@@ -158,6 +159,12 @@ def forced_averaged(system, order: int, values: Mapping, eps_order: int,
         res = check_resonance(resonance)
     except ValueError as exc:
         raise SystemDefinitionError(str(exc)) from None
+    taken = {z.name for z in system.slow} | {k.name for k in system.parameters}
+    if res is not None and PHI.name in taken:
+        raise SystemDefinitionError(
+            f"the resonant model's angle is named {PHI.name}, which names a slow state or "
+            "parameter of this system: rename it"
+        )
     jmax = max(fourier_in(system.hamiltonian, system.forcing_angle))
     # a term of grade <= N + 1 holds at most (N + 1) / w forcing factors (w the least
     # perturbation weight), each of harmonic <= jmax: the default truncates nothing in M
