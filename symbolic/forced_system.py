@@ -1,9 +1,9 @@
 """The averaged model of a System with a periodic forcing (``System(forcing=(M, Omega))``).
 
-H(q, p, M) is split into its harmonics in M (`fourier_in`), each Taylor-expanded about the
-equilibrium in the ring of `system_core._Core`; the forced series is normalized by
-`forced.normalize_forced` with nu = Omega / omega0 (in the engine's time omega0 t) and a
-resonance module.
+H(q, p, M) is split into its harmonics in M (`forced.fourier_in`, once per System), each
+Taylor-expanded about the equilibrium in the ring of `system_core._Core`; the forced series is
+normalized by `forced.normalize_forced` with nu = Omega / omega0 (in the engine's time
+omega0 t) and a resonance module.
 
 - Non-resonant (``resonance=None``): K(J) is free of psi and M; the averaged states are
   (slow states, J, psi, M) with dJ/dt = 0, dpsi/dt = dK/dJ, dM/dt = Omega.
@@ -33,19 +33,18 @@ from .forced import (
     ForcedNormalization,
     ForcedSeries,
     check_resonance,
-    fourier_in,
     normalize_forced,
 )
 from .model import OdeModel
 from .system_core import (
     PSI,
-    RATIONAL_DIGITS,
     TIME,
     J,
     SystemDefinitionError,
     _casadi,
     _Core,
     _doubles,
+    _MeanPoint,
 )
 
 PHI = sp.Symbol("phi", real=True)
@@ -75,7 +74,7 @@ class _ForcedCore(_Core):
     def __init__(self, system, order: int, values: Mapping[str, float],
                  resonance, fourier_order: int) -> None:  # fmt: skip
         self.resonance, self.fourier_order = resonance, fourier_order
-        self._parts = fourier_in(system.hamiltonian, system.forcing_angle)
+        self._parts = system.forcing_harmonics
         super().__init__(system, order, values, 0)
 
     def _fast_hamiltonian(self) -> sp.Expr:
@@ -165,7 +164,7 @@ def forced_averaged(system, order: int, values: Mapping, eps_order: int,
             f"the resonant model's angle is named {PHI.name}, which names a slow state or "
             "parameter of this system: rename it"
         )
-    jmax = max(fourier_in(system.hamiltonian, system.forcing_angle))
+    jmax = max(system.forcing_harmonics)
     # a term of grade <= N + 1 holds at most (N + 1) / w forcing factors (w the least
     # perturbation weight), each of harmonic <= jmax: the default truncates nothing in M
     w = min(system.perturbation.values())
@@ -189,7 +188,7 @@ def forced_averaged(system, order: int, values: Mapping, eps_order: int,
     return ForcedAveraged(system, order, vals, cores[key])
 
 
-class ForcedAveraged:
+class ForcedAveraged(_MeanPoint):
     """The forced normalization of a System to averaging order N: the normal form K(J) or
     K(J, phi), the maps between (q, p, M) and the mean state, and the averaged model."""
 
@@ -226,12 +225,12 @@ class ForcedAveraged:
 
     # --- SymPy results -------------------------------------------------------------------
     def _in_J_angle(self, fs: ForcedSeries) -> sp.Expr:
-        """A series in the module as a SymPy expression in J and the model's angle."""
+        """A series in the module as a SymPy expression in J and the model's angle: a kept
+        term of angle vector (n, m) = s (k, -l) is e^(i s phi) (s = 0 off resonance)."""
         terms = []
-        k, l = self.resonance or (1, 1)
+        k = self.resonance[0] if self.resonance else 1
         for m, e, r, i in fs.terms():
-            n = e[0] - e[1]
-            s = 0 if (n == 0 and m == 0) else (n // k if k else 0)
+            s = (e[0] - e[1]) // k
             if s < 0:
                 continue
             pw = sp.Rational(e[0] + e[1], 2) - fs.comps[m].shift
@@ -303,25 +302,6 @@ class ForcedAveraged:
         return _casadi(self.model)
 
     # --- numbers -------------------------------------------------------------------------
-    def _point(self, values: Mapping[object, float]) -> dict:
-        v = self.system.resolve({**self._values, **values}, need_slow=False)
-        for k, x in self.substituted.items():
-            if v.get(k) != float(x):
-                raise SystemDefinitionError(
-                    f"{k.name} was given its value {float(x)} before the forced normalization; "
-                    f"build system.averaged(order, parameters={{{k.name!r}: ...}}) for another"
-                )
-        return v
-
-    def _ring_values(self, pt: dict) -> dict[str, float]:
-        return {f"a{k}": complex(sp.sympify(a).evalf(RATIONAL_DIGITS, subs=pt)).real
-                for k, a in enumerate(self.var_exprs)}  # fmt: skip
-
-    def _linear_values(self, pt: dict) -> tuple[float, float, float, float]:
-        return tuple(
-            float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
-        )  # type: ignore[return-value]
-
     def _map(self, which: int) -> ForcedSeries:
         """0: z_old in the mean variables; 1: z_new in the old ones; 2: I_new in the old."""
         from .derived_cache import cached_result

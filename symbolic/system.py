@@ -76,6 +76,7 @@ from .system_core import (  # noqa: F401  (the names System users import from he
     _doubles,
     _exact,
     _expandable,
+    _MeanPoint,
     _rational,
 )
 
@@ -311,8 +312,8 @@ class System:
             raise SystemDefinitionError("slow_rhs must not depend on the forcing angle")
         from .forced import fourier_in
 
-        try:  # refuses an H that is not periodic in M
-            fourier_in(self.hamiltonian, M)
+        try:  # refuses an H that is not periodic in M; kept for the forced normalization
+            self.forcing_harmonics = fourier_in(self.hamiltonian, M)
         except ValueError as exc:
             raise SystemDefinitionError(str(exc)) from None
         rate = self.forcing_rate
@@ -663,7 +664,7 @@ def _averaged(system: System, order: int, values: tuple, eps_order: int = 0) -> 
     return Averaged(system, order, dict(values), core)
 
 
-class Averaged:
+class Averaged(_MeanPoint):
     """The normalization of a System to averaging order N: the normal form, frequency and
     averages at the mean action J, the maps between (q, p) and (J, psi), and the averaged
     model (states: the slow states, J and psi)."""
@@ -745,16 +746,6 @@ class Averaged:
         return self._memo[key]
 
     # --- numbers -----------------------------------------------------------------------------
-    def _point(self, values: Mapping[object, float]) -> dict:
-        v = self.system.resolve({**self._values, **values}, need_slow=False)
-        for k, x in self.substituted.items():
-            if v.get(k) != float(x):
-                raise SystemDefinitionError(
-                    f"{k.name} was given its value {float(x)} before the normalization; build "
-                    f"system.averaged(order, parameters={{{k.name!r}: ...}}) for another"
-                )
-        return v
-
     def _number(self, expr: sp.Expr, J_value: float | None, values: Mapping) -> float:
         key = ("fn", expr)
         if key not in self._memo:
@@ -819,17 +810,6 @@ class Averaged:
         z_old = amp @ np.exp(1j * np.outer(a - b, np.asarray(psi, dtype=float)))
         Q, P = z_old.imag, z_old.real
         return q0 + lam * Q, p0 + P / lam - beta * lam * Q
-
-    def _ring_values(self, pt: dict) -> dict[str, float]:
-        return {
-            f"a{k}": complex(sp.sympify(a).evalf(30, subs=pt)).real
-            for k, a in enumerate(self.var_exprs)
-        }
-
-    def _linear_values(self, pt: dict) -> tuple[float, float, float, float]:
-        return tuple(
-            float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
-        )  # type: ignore[return-value]
 
     def _map_series(self, which: int) -> PoissonSeries:
         """0: z_old as a series in the mean variables; 1: z_new in the old ones; 2: the mean

@@ -482,6 +482,42 @@ class _Core:
         return out
 
 
+class _MeanPoint:
+    """The numbers an averaged view evaluates at: the parameter point (values given before a
+    substituting normalization must not change), the ring variables' values and the linear
+    map's constants there. Shared by `system.Averaged` and `forced_system.ForcedAveraged`."""
+
+    system: object
+    _values: dict
+    substituted: dict
+    var_exprs: list
+    q0: sp.Expr
+    p0: sp.Expr
+    lam: sp.Expr
+    beta: sp.Expr
+
+    def _point(self, values: Mapping[object, float]) -> dict:
+        v = self.system.resolve({**self._values, **values}, need_slow=False)  # type: ignore[attr-defined]
+        for k, x in self.substituted.items():
+            if v.get(k) != float(x):
+                raise SystemDefinitionError(
+                    f"{k.name} was given its value {float(x)} before the normalization; build "
+                    f"system.averaged(order, parameters={{{k.name!r}: ...}}) for another"
+                )
+        return v
+
+    def _ring_values(self, pt: dict) -> dict[str, float]:
+        return {
+            f"a{k}": complex(sp.sympify(a).evalf(RATIONAL_DIGITS, subs=pt)).real
+            for k, a in enumerate(self.var_exprs)
+        }
+
+    def _linear_values(self, pt: dict) -> tuple[float, float, float, float]:
+        return tuple(
+            float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
+        )  # type: ignore[return-value]
+
+
 def _doubles(expr: sp.Expr) -> sp.Expr:
     """expr with each rational whose numerator or denominator a double cannot hold exactly
     (from substituted values: 0.0362 is 181071971339413/5000000000000000, and its eighth

@@ -31,12 +31,9 @@ T_END = 2 * np.pi * 1000  # 1000 linear periods
 TIMES = np.linspace(0, T_END, 2001)
 
 
-def forced_pendulum(omega: float = 0.95, amplitude: float = 1e-3):
-    H = p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M)
-    return lieavg.System(
-        fast=(q, p), hamiltonian=H, parameters={eps: amplitude, Om: omega},
-        forcing=(M, Om), perturbation={eps: 1}, name="forced_pendulum",
-    )  # fmt: skip
+# H = p^2/2 + (1 - cos q) + eps q cos M, M' = Omega (eps = 1e-3; Omega = 0.95 by default), in
+# the symbols q, p, M, eps, Omega above
+forced_pendulum = lieavg.systems.forced_pendulum
 
 
 def _libration(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
@@ -428,8 +425,9 @@ def test_the_forced_linear_oscillator_is_exact():
         av = S.averaged(order)
         # the linear map's lam = (1/w)^(1/2) enters as a 30-digit rational (RATIONAL_DIGITS)
         K = sp.Poly(av.normal_form(), J, eps)
-        assert K.coeff_monomial(J) == sp.Rational(13, 10)
-        assert abs(K.coeff_monomial(eps**2) + sp.Rational(5, 24)) < 1e-28  # 1 / (4 (w^2 - Omega^2))
+        w_q, om_q = sp.Rational(str(w_v)), sp.Rational(str(om_v))
+        assert K.coeff_monomial(J) == w_q
+        assert abs(K.coeff_monomial(eps**2) + 1 / (4 * (w_q**2 - om_q**2))) < 1e-28
         assert set(K.monoms()) == {(1, 0), (0, 2)}
         t = np.linspace(0.0, 20.0, 9)
         M_t = om_v * t
