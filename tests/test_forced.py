@@ -231,6 +231,9 @@ def test_a_driven_slow_state_is_averaged_at_fixed_phi():
     assert np.abs(full.states[:, 2] - runs[None].states[:, 0]).max() > bound
 
 
+# an OdeModel's FMU path is tests/test_system_fmu.py's; this one (a cmake build) runs in the
+# slow suite, which CI runs
+@pytest.mark.slow
 @pytest.mark.usefixtures("cmake_on_path")
 def test_the_resonant_model_exports_a_valid_fmu(tmp_path):
     """FMPy validates the resonant model's FMU; it starts from the mean state of the full
