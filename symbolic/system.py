@@ -29,9 +29,10 @@ Slowly moving slow states (``averaged(order, eps_order=K)``, with the small para
 derivatives d^k z/dtau^k (tau = omega0 t, k <= K) become ring variables of eps order k and
 grade weight k. The time-dependent linear map adds 2 R / omega0 to H_e (R the remainder of
 the moving map, linear and quadratic in Q, P), d/dtau acts on each ring variable by the chain
-rule (the ring closed under it, `_Core._closed_bases`), and the normalization runs in the
-extended phase space (`adiabatic.normalize_slow`). In the averaged model the derivatives are
-those along the slow rates.
+rule (the ring closed under it, `_Core._closed_bases`; where that does not close, the
+functions of the slow states in the ring become slow quantities with opaque derivatives), and
+the normalization runs in the extended phase space (`adiabatic.normalize_slow`). In the
+averaged model the derivatives are those along the slow rates.
 
 Everything stays exact when H_e's coefficients need at most `MAX_SYMBOLIC_ATOMS` ring
 variables, one of them at most a number (2^(1/4) for the sail). Otherwise the numbers
@@ -681,6 +682,12 @@ class Averaged(_MeanPoint):
         self.omega0, self.lam, self.beta = core.omega0, core.lam, core.beta
         self.q0, self.p0, self.H0 = core.q0, core.p0, core.H0
         self._memo = core.memo
+        # slow quantities (`_Core._closed_bases`): their derivatives' values are long
+        # expressions in the slow states, so results are expanded in the ring variables first
+        # and take those values after
+        self._opaque = bool(core.quantities)
+        self._ring_symbols = [sp.Symbol(f"_ring{k}", real=True) for k in range(len(self.var_exprs))]
+        self._ring_substitution = dict(zip(self._ring_symbols, self.var_exprs, strict=True))
 
     def _series(self, poly: dict) -> list[tuple[sp.Expr, PoissonSeries]]:
         return self.core._series(poly)
@@ -703,6 +710,9 @@ class Averaged(_MeanPoint):
     ) -> sp.Expr:
         """A psi-free series in I as a SymPy expression in J (I = 2 J), times ``scale``
         (``exprs``: what stands for each ring variable, default its value)."""
+        if exprs is None and self._opaque:
+            e = self._in_J(series, scale, derivative, self._ring_symbols)
+            return e.xreplace(self._ring_substitution)
         exprs = self.var_exprs if exprs is None else exprs
         terms = []
         for (pw, pexp), c in series.normalized().action_coefficients().items():
@@ -735,6 +745,9 @@ class Averaged(_MeanPoint):
     def _averaged_in(self, f: sp.Expr, exprs: Sequence[sp.Expr] | None) -> sp.Expr:
         """`averaged_expr` with ``exprs`` standing for the ring variables."""
         key = ("avg", f, None if exprs is None else tuple(exprs))
+        if key not in self._memo and exprs is None and self._opaque:
+            e = self._averaged_in(f, self._ring_symbols)
+            self._memo[key] = e.xreplace(self._ring_substitution)
         if key not in self._memo:
             s = self.system
             s._check_symbols("the expression", f, set(s.states) | set(s.parameters))
@@ -746,22 +759,39 @@ class Averaged(_MeanPoint):
         return self._memo[key]
 
     # --- numbers -----------------------------------------------------------------------------
-    def _number(self, expr: sp.Expr, J_value: float | None, values: Mapping) -> float:
-        key = ("fn", expr)
+    def _number(
+        self, expr: sp.Expr, J_value: float | None, values: Mapping, ring: bool = False
+    ) -> float:
+        """expr at J and ``values``; with ``ring``, expr is in the ring variables
+        (`_ring_symbols`), which take their values at the point (`_ring_values`)."""
+        extra = tuple(self._ring_symbols) if ring else ()
+        key = ("fn", expr, ring)
         if key not in self._memo:
-            args = (J, *self.system.slow, *self.system.parameters)
+            args = (J, *self.system.slow, *self.system.parameters, *extra)
             # numbers as 20-digit floats: exact rationals print with thousands of digits
             self._memo[key] = sp.lambdify(args, sp.N(expr, 20), modules="math")
         pt = self._point(values)
-        missing = [z.name for z in self.system.slow if z in expr.free_symbols and z not in pt]
+        used = set(expr.free_symbols)
+        if ring:
+            used |= set().union(*(sp.sympify(e).free_symbols for e in self.var_exprs))
+        missing = [z.name for z in self.system.slow if z in used and z not in pt]
         if missing:
             raise SystemDefinitionError(f"give the slow states {', '.join(missing)}")
         args = [pt.get(z, math.nan) for z in self.system.slow]
         args += [pt[p] for p in self.system.parameters]
+        if ring:
+            rv = self._ring_values(pt)
+            args += [rv[f"a{k}"] for k in range(len(extra))]
         return float(self._memo[key](float(J_value or 0.0), *args))
 
     def frequency(self, J_value: float, **values: float) -> float:
         """omega at mean action J (values: slow states, and parameters other than defaults)."""
+        if self._opaque:
+            nf = self.normalization.normal_form
+            key = ("frequency in the ring",)
+            if key not in self._memo:
+                self._memo[key] = self._in_J(nf, self.omega0, True, self._ring_symbols)
+            return self._number(self._memo[key], J_value, values, ring=True)
         return self._number(self.frequency_expr, J_value, values)
 
     def average(self, expr: object, J_value: float, **values: float) -> float:
@@ -863,9 +893,11 @@ class Averaged(_MeanPoint):
         """The indices of the slow states that the fast motion's map depends on (through its
         ring variables or the linear map) and whose ``rates`` depend on the fast state (one
         that moves on its own adds nothing: the average of dJ/dz vanishes, the adiabatic
-        theorem; tests/test_system_drift.py checks that by quadrature)."""
+        theorem; tests/test_system_drift.py checks that by quadrature). The ring variables of
+        eps order 0 only, as in `_action_gradient`."""
+        frozen = [e for e, d in zip(self.var_exprs, self.ring.eps_degrees, strict=True) if not d]
         deps = set().union(*(sp.sympify(e).free_symbols for e in
-                             (*self.var_exprs, self.q0, self.p0, self.lam, self.beta)))  # fmt: skip
+                             (*frozen, self.q0, self.p0, self.lam, self.beta)))  # fmt: skip
         s = self.system
         return [j for j, z in enumerate(s.slow) if z in deps and rates[j].has(s.q, s.p)]
 
@@ -880,7 +912,11 @@ class Averaged(_MeanPoint):
         dP, dQ = dz + dzb, (dz - dzb).times_i()  # z = P + i Q
         Qs = (R.z() - R.zb()).times_i().scale(Fraction(-1, 2))
         Ps = (R.z() + R.zb()).scale(Fraction(1, 2))
-        parts = [(sp.diff(a, z), I_new.d_param(f"a{k}")) for k, a in enumerate(self.var_exprs)]
+        # through the ring variables of eps order 0: a slow derivative's own dependence on z
+        # (eps order k >= 1) makes a term eps^k times the unfollowed rate, beyond the first
+        # order to which that rate is averaged
+        parts = [(sp.diff(a, z), I_new.d_param(f"a{k}")) for k, a in enumerate(self.var_exprs)
+                 if not R.eps_degrees[k]]  # fmt: skip
         lam, beta = self.lam, self.beta
         dq0, dp0, dlam, dbeta = (sp.diff(e, z) for e in (self.q0, self.p0, lam, beta))
         parts += [
@@ -915,7 +951,7 @@ class Averaged(_MeanPoint):
             for c, a in grad:  # the Lie transform is multiplicative: <a b> from each mean
                 for r, b in rates:
                     total += c * r * self._in_J(a.mul(b, top).average())
-        return sp.expand(total / 2)
+        return total / 2 if self._opaque else sp.expand(total / 2)
 
     # --- the averaged model ---------------------------------------------------------------
     @cached_property

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 
 import sympy as sp
@@ -41,6 +41,9 @@ _Q, _P = sp.symbols("_lieavg_Q _lieavg_P", real=True)
 # significant digits of the rational that stands for an irrational number (cos(2/5), sqrt 13)
 # where the series cannot carry it as a ring variable
 RATIONAL_DIGITS = 30
+# rounds of the ring's closure under d/dt in the slow states' own derivatives, after which the
+# functions of them become slow quantities with derivatives of their own (`_Core._closed_bases`)
+CLOSURE_ROUNDS = 2
 
 
 class SystemDefinitionError(ValueError):
@@ -162,6 +165,8 @@ class CoreData:
     index: list
     rationalized: bool
     substitute: bool = False
+    # [(u, [names of d^k u / dtau^k])]: the slow quantities of `_Core._closed_bases`
+    quantities: list = field(default_factory=list)
 
 
 class _Core:
@@ -177,6 +182,9 @@ class _Core:
         self.Z = {(z, k): sp.Symbol(f"_lieavg_{z.name}_d{k}", real=True)
                   for z in system.adiabatic_states() for k in range(1, eps_order + 1)}  # fmt: skip
         self._values = dict(values)
+        # None: the ring closes in the slow states' derivatives Z; a dict {u: [d^k u/dtau^k]}:
+        # the functions u of the slow states with opaque derivatives (`_closed_bases`)
+        self.quantities: dict[sp.Expr, list[sp.Symbol]] | None = None
         self.substituted: dict[sp.Symbol, sp.Rational] = {}
         self.memo: dict = {}
         self._build()
@@ -293,9 +301,15 @@ class _Core:
         data = cached_result("system.core", key, self._compute)
         self._setup(data.rationalized, data.substitute)
         self.lattice = _Bases.from_index(data.index)
+        if data.quantities:
+            self.quantities = {u: [sp.Symbol(n, real=True) for n in names]
+                               for u, names in data.quantities}  # fmt: skip
         rates = self._rates()
         # each ring variable's value (a slow derivative: along the slow rates)
-        self.var_exprs = [sp.sympify(e).xreplace(rates) for e in self.lattice.exprs]
+        exprs = [sp.sympify(e) for e in self.lattice.exprs]
+        if self.quantities:
+            exprs = [_compact(e) for e in exprs]
+        self.var_exprs = [e.xreplace(rates) for e in exprs]
         self.normalization: Normalization = data.normalization
         self.ring = self.normalization.ring
 
@@ -330,7 +344,8 @@ class _Core:
                 raise AssertionError("internal: a Hamiltonian atom outside the ring")
             H = H + series
         nf = self._normalize(H, bases, degrees, extra)
-        return CoreData(nf, bases.index_list(), self.rationalized, self.substitute)
+        quantities = [[u, [d.name for d in ds]] for u, ds in (self.quantities or {}).items()]
+        return CoreData(nf, bases.index_list(), self.rationalized, self.substitute, quantities)
 
     def _normalize(self, H: PoissonSeries, bases: _Bases, degrees: tuple, extra: dict):
         if self.eps_order:
@@ -362,6 +377,8 @@ class _Core:
         start above grade 1)."""
         pert = self.system.perturbation
         by_sym = {sym: (z, k) for (z, k), sym in self.Z.items()}
+        by_sym |= {d: (None, k) for ds in (self.quantities or {}).values()
+                   for k, d in enumerate(ds, 1)}  # fmt: skip
         moves = self._map_moves()
         out = []
         for (b, sign), (_, g) in sorted(bases.index.items(), key=lambda kv: kv[1][0]):
@@ -383,33 +400,84 @@ class _Core:
         for (_, k), sym in self.Z.items():
             if e == sym:
                 return k
+        for ds in (self.quantities or {}).values():
+            if e in ds:
+                return ds.index(e) + 1
         return 0
 
     def _D(self, e: sp.Expr) -> sp.Expr:
         """d/dtau of a ring variable's expression: d^k z/dtau^k -> the next one (none beyond
-        K), any other through its slow states."""
+        K), any other through its slow states (`_D_quantity` where they are slow
+        quantities)."""
         for (z, k), sym in self.Z.items():
             if e == sym:
                 return self.Z.get((z, k + 1), sp.S.Zero)
+        if self.quantities is not None:
+            return self._D_quantity(e)
         return sp.Add(*[sp.diff(e, z) * self.Z[(z, 1)] for z in self.system.adiabatic_states()])
 
-    def _closed_bases(self, atoms: list) -> _Bases:
-        """The ring variables of ``atoms``, closed under d/dtau: every ring variable's
-        derivative a polynomial in them (new bases are added until it is)."""
-        if not self.Z:
-            return _Bases(atoms)
-        atoms = list(atoms) + list(self.Z.values())
-        for _ in range(16):
+    def _derivative(self, u: sp.Expr, k: int) -> sp.Expr:
+        """The ring variable d^k u/dtau^k of a slow quantity u (0 beyond the eps order)."""
+        if k > self.eps_order:
+            return sp.S.Zero
+        ds = self.quantities.setdefault(u, [])
+        m = list(self.quantities).index(u)
+        while len(ds) < k:
+            ds.append(sp.Symbol(f"_lieavg_u{m}_d{len(ds) + 1}", real=True))
+        return ds[k - 1]
+
+    def _D_quantity(self, e: sp.Expr) -> sp.Expr:
+        """d/dtau with the functions of the slow states as slow quantities: each ring variable
+        u has its own derivatives d^k u/dtau^k, except sin g and cos g, which share those of
+        their argument g (one chain for the pair)."""
+        for u, ds in self.quantities.items():
+            if e in ds:
+                return self._derivative(u, ds.index(e) + 2)
+        slow = set(self.system.adiabatic_states())
+        if not e.free_symbols & slow:
+            return sp.S.Zero
+        if e in slow:
+            return self.Z[(e, 1)]
+        if isinstance(e, sp.cos | sp.sin):
+            g = e.args[0]
+            dg = self._derivative(g, 1)
+            return (-sp.sin(g) if isinstance(e, sp.cos) else sp.cos(g)) * dg
+        return self._derivative(e, 1)
+
+    def _closure(self, atoms: list, rounds: int) -> _Bases | None:
+        """The bases of ``atoms`` with those of their derivatives, added until every ring
+        variable's d/dtau is a polynomial in them; None if that takes more than ``rounds``."""
+        for _ in range(rounds):
             bases = _Bases(atoms)
             new = [a for e in bases.exprs for a in _lc_from_expr(self._D(e))
                    if a != 1 and bases.split(a)[1] != 1]  # fmt: skip
             if not new:
                 return bases
-            atoms += new
-        raise SystemDefinitionError(
-            "the fast motion's dependence on the slow states does not close under d/dt in "
-            "powers of a few functions of them (eps_order > 0); use eps_order=0"
-        )
+            atoms = atoms + new
+        return None
+
+    def _closed_bases(self, atoms: list) -> _Bases:
+        """The ring variables of ``atoms``, closed under d/dtau: every ring variable's
+        derivative a polynomial in them.
+
+        First in the slow states' own derivatives d^k z/dtau^k, by the chain rule (new bases
+        are added until it closes). Where that does not close within CLOSURE_ROUNDS (an
+        orbit's 1/r^3 and cos(2 atan2(y, x) - 2 lam): each derivative brings new powers and
+        new states), each function of the slow states in the ring becomes a slow quantity
+        with opaque derivatives d^k u/dtau^k (sin g and cos g sharing their argument's), as
+        the sail's own route takes delta and theta: the ring then closes at once, and the
+        derivatives' values along the slow rates are worked out afterwards (`_rates`)."""
+        if not self.Z:
+            return _Bases(atoms)
+        self.quantities = None
+        closed = self._closure(list(atoms) + list(self.Z.values()), CLOSURE_ROUNDS)
+        if closed is not None:
+            return closed
+        self.quantities = {}
+        closed = self._closure(list(atoms), 3)
+        if closed is None:
+            raise AssertionError("internal: the slow quantities' ring does not close")
+        return closed
 
     def _images(self, bases: _Bases) -> list:
         """[(variable index, d/dtau of that ring variable as a polynomial)]."""
@@ -435,12 +503,21 @@ class _Core:
             return {}
         rate = {z: self._subs(e) for z, e in zip(s.slow, s.drift, strict=True)}
         moving = s.adiabatic_states()
+
+        def d_dtau(e: sp.Expr) -> sp.Expr:
+            return sp.Add(*[sp.diff(e, w) * rate[w] for w in moving]) / self.omega0
+
         out = {}
         for z in moving:
             e = rate[z] / self.omega0
             for k in range(1, self.eps_order + 1):
                 out[self.Z[(z, k)]] = e
-                e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving]) / self.omega0
+                e = d_dtau(e)
+        for u, ds in (self.quantities or {}).items():
+            e = _compact(self._subs(u))
+            for d in ds:
+                e = d_dtau(e)
+                out[d] = e
         return out
 
     def _check_quadratic(self, poly: dict) -> None:
@@ -516,6 +593,16 @@ class _MeanPoint:
         return tuple(
             float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
         )  # type: ignore[return-value]
+
+
+def _compact(expr: sp.Expr) -> sp.Expr:
+    """A slow quantity in its factored form ((x^2 + y^2)^(-3/2), not the expanded
+    1/(x^2 sqrt(x^2 + y^2) + y^2 sqrt(x^2 + y^2)) that the Taylor expansion leaves): its
+    derivatives and the code that evaluates them stay short."""
+    try:
+        return sp.factor(expr)
+    except sp.PolynomialError:
+        return expr
 
 
 def _doubles(expr: sp.Expr) -> sp.Expr:

@@ -102,8 +102,10 @@ def test_eps_order_zero_is_the_frozen_normal_form_and_k_2_corrects_the_frequency
 
 def test_at_eps_order_k_the_unfollowed_part_of_the_rates_still_moves_j():
     """z' = eps z (1 + q^2) with drift eps z: the normalization follows the drift; the rest,
-    eps z q^2, makes J drift as at eps order 0 (its first-order term, eps J^2 / (4 sqrt z)),
-    with corrections of higher order in eps from the K = 1 map."""
+    eps z q^2, makes J drift as at eps order 0 (its first-order term, eps J^2 / (4 sqrt z)).
+    It is averaged to first order: the K = 1 map's slow derivatives (z' / omega0, of eps
+    order 1) would add eps^2 terms, as many as the second-order averaging it leaves out, so
+    they are left out too (`Averaged._action_gradient`) and K = 1 gives the same drift."""
     z = sp.Symbol("z", real=True)
     S = lieavg.System(fast=(q, p), hamiltonian=p**2 / 2 + z * q**2 / 2, slow=(z,),
                       slow_rhs=(eps * z * (1 + q**2),), drift=(eps * z,),
@@ -112,5 +114,4 @@ def test_at_eps_order_k_the_unfollowed_part_of_the_rates_still_moves_j():
     first = eps * J**2 / (4 * sp.sqrt(z))
     assert sp.simplify(S.averaged(4).action_rate_expr - first) == 0
     k1 = S.averaged(4, eps_order=1).action_rate_expr
-    assert sp.simplify(sp.series(k1, eps, 0, 2).removeO() - first) == 0
-    assert k1.has(eps**3) or sp.expand(k1 - first) != 0  # the map's corrections are there
+    assert sp.simplify(k1 - first) == 0

@@ -98,3 +98,71 @@ def test_the_sail_with_the_gravity_gradient_as_one_system_reproduces_the_sails_r
     assert mean.final_state["J"] == pytest.approx(ref.J, rel=1e-14)
     for k, v in ref.final_state.items():
         assert mean.final_state[k] == pytest.approx(v, abs=1e-9)
+
+
+def _generic_orbit_point(case):
+    """A full state off the initial one's symmetries (there d delta/ds = 0 and Phi = 0)."""
+    from lieavg.runtime import experiment as xp
+
+    start = xp.full_initial_state(case.sail, 0.3 * case.sail.alpha, case=case)
+    v = dict(zip(("phi", "Phi", "x", "y", "vx", "vy", "lam"), start, strict=True))
+    v["Phi"] += 0.1
+    v["lam"] += 0.7
+    v["x"] *= 0.93
+    v["y"] += 0.2 * v["x"]
+    v["vx"] += 0.13 * v["vy"]
+    return v
+
+
+@pytest.mark.parametrize(
+    ("order", "K"),
+    [(4, 1), pytest.param(6, 2, marks=pytest.mark.slow)],  # 3 s, 12 s cold
+)
+def test_the_sail_with_its_orbit_as_slow_states_at_eps_order_k(order, K):
+    """lieavg.systems.sail(case, gravity_gradient=True) at eps order 2: the fast motion
+    depends on the orbit through 1/r^3 and cos(2 atan2(y, x) - 2 lam), whose derivatives do
+    not close in the orbit state, so the System takes them as slow quantities with
+    derivatives of their own (`_Core._closed_bases`). At a generic orbit point its frequency,
+    averaged SRP factor and mean action agree with the sail's route (delta, theta and their
+    rates from `series_numeric.slow_rates`). Both are the same exact series, evaluated in
+    doubles: 1e-12 allows 1e4 roundings of the sums' terms."""
+    import math
+
+    from lieavg.runtime.case import paper
+    from lieavg.symbolic import series_numeric
+
+    case = paper()
+    A = lieavg.systems.sail(case, gravity_gradient=True).averaged(order, eps_order=K)
+    assert A.core.quantities  # the slow quantities' ring, not the orbit state's
+    v = _generic_orbit_point(case)
+    slow = {k: v[k] for k in ("x", "y", "vx", "vy", "lam")}
+    P = {s.name: x for s, x in A.system.resolve(slow).items()}
+    ref = {"delta": P["eps"] ** 2 * P["c2"] / math.hypot(v["x"], v["y"]) ** 3,
+           "theta": math.atan2(v["y"], v["x"]) - v["lam"]} | {
+               k: P[k] for k in ("alpha", "eta", "c2", "eps")}  # fmt: skip
+    rates = series_numeric.slow_rates(tuple(slow.values()), P["eps"], P["c2"], P["c3"],
+                                      P["nsun"], K)  # fmt: skip
+    assert abs(rates[0][0]) > 1e-3  # delta moves here
+    for k, (d_delta, d_theta) in enumerate(rates, 1):
+        ref[f"delta_s{k}"], ref[f"theta_s{k}"] = d_delta, d_theta
+
+    def at(expr: sp.Expr, J_value: float) -> float:
+        syms = sorted(expr.free_symbols, key=lambda s: s.name)
+        vals = [J_value if s.name == "J" else ref.get(s.name, slow.get(s.name)) for s in syms]
+        return float(sp.lambdify(syms, expr, "math", cse=True)(*vals))
+
+    a_u, _ = model.srp_factors_g()
+    w_ref = averaged.frequency(order, gg=True, eps_order=K)
+    A_eff_ref = averaged.averaged_factors(order, gg=True, eps_order=K)[0]
+    A_eff = -A.averaged_expr(a_u)
+    for J_value in (0.05, 0.2, 0.4):
+        assert A.frequency(J_value, **slow) == pytest.approx(at(w_ref, J_value), rel=1e-12)
+        assert at(A_eff, J_value) == pytest.approx(at(A_eff_ref, J_value), rel=1e-12)
+    J_mine, psi_mine = A.to_mean(v["phi"], v["Phi"], **slow)
+    J_ref, psi_ref = averaged.osculating_to_mean(v["phi"], v["Phi"], order, ref["delta"],
+                                                 ref["theta"], rates=rates)  # fmt: skip
+    assert J_mine == pytest.approx(J_ref, rel=1e-12)
+    J_frozen, _ = averaged.osculating_to_mean(v["phi"], v["Phi"], order, ref["delta"],
+                                              ref["theta"])  # fmt: skip
+    assert abs(J_ref - J_frozen) > 1e-9 * J_ref  # the rates' share is far above the tolerance
+    assert psi_mine == pytest.approx(psi_ref, abs=1e-12)
