@@ -70,13 +70,15 @@ def test_the_slowly_varying_gravity_gradient_normal_form(order, eps_order):
     assert _same(mine, ref)
 
 
-def test_the_sail_with_the_gravity_gradient_as_one_system_reproduces_the_sails_runs():
+@pytest.mark.parametrize("eps_order", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_the_sail_with_the_gravity_gradient_as_one_system_reproduces_the_sails_runs(eps_order):
     """lieavg.systems.sail(case, gravity_gradient=True) through the general path against the
     sail's own models. The full model is the same equations, bit for bit. The averaged one
     (order 4: fast time, DOP853 at 1e-14, global error ~1e4 tol on averaged systems,
     docs/runtime.md) against the sail's averaged_n4_gg (slow time, Taylor at 1e-12: ~steps x
     tol) agrees to the sum of the two, 1e-9; its mean action is the sail's to rounding (the
-    same normalization and I-map, 1e-14)."""
+    same normalization and I-map, 1e-14). At eps order 1 the System's ring has the orbit's
+    slow quantities (measured: J to 4e-16, the orbit to 1e-10)."""
     from lieavg.runtime import api
     from lieavg.runtime import experiment as xp
     from lieavg.runtime.case import paper
@@ -93,8 +95,10 @@ def test_the_sail_with_the_gravity_gradient_as_one_system_reproduces_the_sails_r
     ref = api.simulate(case, "full", phi0=phi0, years=years, tol=1e-12, integrator="dop853")
     assert mine.final_state == ref.final_state
     assert len(mine.records["sigma"]) == ref.crossings
-    mean = S.simulate("averaged", order=4, initial=start, t_end=t_end, tol=1e-14)
-    ref = api.simulate(case, "averaged", phi0=phi0, years=years, tol=1e-12, order=4, gg=True)
+    mean = S.simulate("averaged", order=4, eps_order=eps_order, initial=start, t_end=t_end,
+                      tol=1e-14)  # fmt: skip
+    ref = api.simulate(case, "averaged", phi0=phi0, years=years, tol=1e-12, order=4, gg=True,
+                       eps_order=eps_order)  # fmt: skip
     assert mean.final_state["J"] == pytest.approx(ref.J, rel=1e-14)
     for k, v in ref.final_state.items():
         assert mean.final_state[k] == pytest.approx(v, abs=1e-9)
