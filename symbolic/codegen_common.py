@@ -330,11 +330,11 @@ def prepare(
         poly = sp.Poly(e, *used)
         if any(s in gen_set for c in poly.coeffs() for s in c.free_symbols):  # pragma: no cover
             raise ValueError("coefficient depends on the states")
-        total = sp.S.Zero
+        terms = []  # one Add at the end: adding term by term re-sorts the sum each time
         for monom, coef in sorted(poly.terms(), key=lambda mc: mc[0]):
             m = sp.Mul(*[g**k for g, k in zip(used, monom, strict=True) if k])
-            total += coeff_symbol(sp.factor_terms(coef)) * m
-        outputs.append(total)
+            terms.append(coeff_symbol(sp.factor_terms(coef)) * m)
+        outputs.append(sp.Add(*terms))
     # Only state atoms actually used, in definition order (definitions only point backwards).
     return Prepared(states, params, cache=cache, state=list(new_defs), outputs=outputs)
 
