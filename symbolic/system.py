@@ -966,7 +966,8 @@ class Averaged(_MeanPoint):
             if sp.sympify(e).free_symbols & set(s.slow):
                 ring[k] = sp.Symbol(f"_ring{k}", real=True)
                 definitions.append((ring[k], _doubles(sp.sympify(e))))
-        rhs = [_doubles(self._averaged_in(_exact(e), ring)) for e in s.slow_rhs]
+        rhs, averages = self._slow_rates_by_fast_factor(ring)
+        definitions += averages
         nf = self.normalization.normal_form
         freq = _doubles(self._in_J(nf, self.omega0, derivative=True, exprs=ring))
         k = f"_k{self.eps_order}" if self.eps_order else ""
@@ -989,6 +990,30 @@ class Averaged(_MeanPoint):
             header_note=f"time: the system's own time t; J the mean action, psi its angle; "
             f"averaging order {self.order}",
         )
+
+    def _slow_rates_by_fast_factor(self, ring: list) -> tuple[list, list]:
+        """The averaged slow rates, <f_j> = sum_i c_ji <g_i>: each rate split into terms
+        c(slow, parameters) g(q, p, ...), each fast factor g averaged once, as a named
+        intermediate shared by the rates that contain it (the sail's vx' and vy' share the
+        SRP factors' averages instead of each carrying all of them)."""
+        s = self.system
+        fast = (s.q, s.p)
+        shared: dict[sp.Expr, sp.Symbol] = {}
+        rates, definitions = [], []
+        for f in s.slow_rhs:
+            f = self.core._subs(_exact(f))  # the parameters given their values, if any
+            terms = []
+            for term in sp.Add.make_args(sp.expand(f) if f.has(*fast) else f):
+                c, g = term.as_independent(*fast, as_Add=False)
+                if g == 1:
+                    terms.append(c)
+                    continue
+                if g not in shared:
+                    shared[g] = sp.Symbol(f"_avg{len(shared)}", real=True)
+                    definitions.append((shared[g], _doubles(self._averaged_in(g, ring))))
+                terms.append(c * shared[g])
+            rates.append(_doubles(sp.Add(*terms)))
+        return rates, definitions
 
     def casadi(self) -> dict:
         """{"rhs", "jac", "obs"}: casadi.Function(t, x, p) of the averaged model."""
