@@ -768,13 +768,15 @@ class Averaged(_MeanPoint):
         key = ("fn", expr, ring)
         if key not in self._memo:
             args = (J, *self.system.slow, *self.system.parameters, *extra)
+            used = set(expr.free_symbols)
+            if ring:
+                used |= set().union(*(sp.sympify(e).free_symbols for e in self.var_exprs))
+            needs = [z for z in self.system.slow if z in used]
             # numbers as 20-digit floats: exact rationals print with thousands of digits
-            self._memo[key] = sp.lambdify(args, sp.N(expr, 20), modules="math")
+            self._memo[key] = (sp.lambdify(args, sp.N(expr, 20), modules="math"), needs)
+        fn, needs = self._memo[key]
         pt = self._point(values)
-        used = set(expr.free_symbols)
-        if ring:
-            used |= set().union(*(sp.sympify(e).free_symbols for e in self.var_exprs))
-        missing = [z.name for z in self.system.slow if z in used and z not in pt]
+        missing = [z.name for z in needs if z not in pt]
         if missing:
             raise SystemDefinitionError(f"give the slow states {', '.join(missing)}")
         args = [pt.get(z, math.nan) for z in self.system.slow]
@@ -782,7 +784,7 @@ class Averaged(_MeanPoint):
         if ring:
             rv = self._ring_values(pt)
             args += [rv[f"a{k}"] for k in range(len(extra))]
-        return float(self._memo[key](float(J_value or 0.0), *args))
+        return float(fn(float(J_value or 0.0), *args))
 
     def frequency(self, J_value: float, **values: float) -> float:
         """omega at mean action J (values: slow states, and parameters other than defaults)."""

@@ -308,7 +308,7 @@ class _Core:
         # each ring variable's value (a slow derivative: along the slow rates)
         exprs = [sp.sympify(e) for e in self.lattice.exprs]
         if self.quantities:
-            exprs = [_compact(e) for e in exprs]
+            exprs = [self._compacts.get(e, e) for e in exprs]
         self.var_exprs = [e.xreplace(rates) for e in exprs]
         self.normalization: Normalization = data.normalization
         self.ring = self.normalization.ring
@@ -513,8 +513,11 @@ class _Core:
             for k in range(1, self.eps_order + 1):
                 out[self.Z[(z, k)]] = e
                 e = d_dtau(e)
+        # each quantity in its factored form, once: its derivatives start from it, and the
+        # ring variable that is the quantity itself takes it as its value
+        self._compacts = {u: _compact(self._subs(u)) for u in (self.quantities or {})}
         for u, ds in (self.quantities or {}).items():
-            e = _compact(self._subs(u))
+            e = self._compacts[u]
             for d in ds:
                 e = d_dtau(e)
                 out[d] = e
