@@ -32,7 +32,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from . import adiabatic, model
+from . import adiabatic, model, sail_system
 from .cache_codec import RawJSON, tree
 from .derived_cache import disk_cached
 from .lie import GG_PARAM_MAP, Normalization, coefficients_in_J, normalize
@@ -127,7 +127,23 @@ def normal_form_coefficients(
     order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> dict[int, sp.Expr]:
     """{k: b_k} with K~ = sum_k b_k J^k (exact; with gg in delta, cos 2theta, sin 2theta and,
-    for eps_order K > 0, the slow rates delta_s1..delta_sK, theta_s1..theta_sK)."""
+    for eps_order K > 0, the slow rates delta_s1..delta_sK, theta_s1..theta_sK), from the
+    sail's attitude System (`sail_system`)."""
+    args = _factors_args(order, gg, delta_weight, eps_order)
+    return sail_system.by_power_of_J(_system_normal_form(*args))
+
+
+@disk_cached
+def _system_normal_form(order: int, gg: bool, delta_weight: str, eps_order: int = 0) -> sp.Expr:
+    A = sail_system.attitude_averaged(order, gg, Fraction(delta_weight), eps_order)
+    return sail_system.in_named_symbols(A.normal_form())
+
+
+def ring_normal_form_coefficients(
+    order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
+) -> dict[int, sp.Expr]:
+    """`normal_form_coefficients` by the sail's own ring (lie.GG_PARAM_MAP, `adiabatic`): the
+    independent route the tests check the System's against."""
     nf = _nf(order, gg, delta_weight, eps_order=eps_order)
     K = _eps_truncated(nf.normal_form, eps_order)
     return {int(k): v for k, v in coefficients_in_J(K, _param_syms(nf)).items()}
@@ -190,7 +206,21 @@ def averaged_observable(
     expr: sp.Expr, order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> sp.Expr:
     """<f>^(N)(J): the psi-average of f in the mean variables (the time average over the
-    attitude oscillation of mean action J), to order N (and eps order K)."""
+    attitude oscillation of mean action J), to order N (and eps order K), from the sail's
+    attitude System (`sail_system`): sum_k J^k sum_i c_i g_ik, with c_i the factors of expr
+    free of phi, Phi (functions of alpha, eta) and g_ik expanded."""
+    args = _factors_args(order, gg, delta_weight, eps_order)
+    expr = sp.sympify(expr)
+    if not gg:
+        expr = expr.subs(delta, 0)
+    A = sail_system.attitude_averaged(*args[:2], Fraction(args[2]), eps_order, expr)
+    return sail_system.averaged_by_power_of_J(A, expr)
+
+
+def ring_averaged_observable(
+    expr: sp.Expr, order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
+) -> sp.Expr:
+    """`averaged_observable` by the sail's own ring: the tests' independent route."""
     comb = observable_series(expr, order, gg, delta_weight, eps_order=eps_order)
     nf = _nf(order, gg, delta_weight, eps_order=eps_order)
     psyms = _param_syms(nf)

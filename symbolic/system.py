@@ -580,10 +580,9 @@ class System:
         from .series_numeric import MAX_EPS_ORDER
 
         if (isinstance(eps_order, bool) or not isinstance(eps_order, int)
-                or not 0 <= eps_order <= min(MAX_EPS_ORDER, order)):  # fmt: skip
+                or not 0 <= eps_order <= MAX_EPS_ORDER):  # fmt: skip
             raise SystemDefinitionError(
-                f"eps_order must be an integer in 0..{min(MAX_EPS_ORDER, order)} (at most "
-                f"{MAX_EPS_ORDER} and the averaging order), not {eps_order!r}"
+                f"eps_order must be an integer in 0..{MAX_EPS_ORDER}, not {eps_order!r}"
             )
         if eps_order == 0:
             return 0
@@ -749,14 +748,26 @@ class Averaged(_MeanPoint):
             e = self._averaged_in(f, self._ring_symbols)
             self._memo[key] = e.xreplace(self._ring_substitution)
         if key not in self._memo:
-            s = self.system
-            s._check_symbols("the expression", f, set(s.states) | set(s.parameters))
-            total = sp.S.Zero
-            for rest, series in self._series(self._taylor(f, 2 * self.order)):
-                mean = self.normalization.to_mean(series, self.order).average()
-                total += rest * self._in_J(mean, exprs=exprs)
+            total = sp.Add(*[rest * mean for rest, mean in self._averaged_parts(f, exprs)])
             self._memo[key] = sp.expand(total)
         return self._memo[key]
+
+    def averaged_parts(self, expr: object) -> list[tuple[sp.Expr, sp.Expr]]:
+        """<f>(J) as [(c_i, <g_i>(J))] with f = sum_i c_i g_i: c_i the factors of f free of
+        the fast state and of the ring variables (functions of the parameters), <g_i> expanded
+        in J. `averaged_expr` is their expanded sum."""
+        if self._opaque:
+            raise SystemDefinitionError("averaged_parts needs a ring of the slow states")
+        return self._averaged_parts(_exact(expr), None)
+
+    def _averaged_parts(self, f: sp.Expr, exprs) -> list[tuple[sp.Expr, sp.Expr]]:
+        s = self.system
+        s._check_symbols("the expression", f, set(s.states) | set(s.parameters))
+        parts = []
+        for rest, series in self._series(self._taylor(f, 2 * self.order)):
+            mean = self.normalization.to_mean(series, self.order).average()
+            parts.append((rest, self._in_J(mean, exprs=exprs)))
+        return parts
 
     # --- numbers -----------------------------------------------------------------------------
     def _number(

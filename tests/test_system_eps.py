@@ -63,8 +63,8 @@ def test_the_mean_action_is_invariant_to_eps_order_k_plus_one():
 
 def test_eps_order_is_refused_where_it_does_not_apply():
     S = lengthening(1e-3)
-    with pytest.raises(SystemDefinitionError, match="eps_order must be an integer in 0..2"):
-        S.averaged(2, eps_order=3)
+    with pytest.raises(SystemDefinitionError, match="eps_order must be an integer in 0..4"):
+        S.averaged(2, eps_order=5)
     with pytest.raises(SystemDefinitionError, match="eps_order must be an integer"):
         S.averaged(4, eps_order=1.0)
     H = p**2 / (2 * l**2) + g * l * (1 - sp.cos(q))

@@ -1,0 +1,113 @@
+"""The sail's attitude as a `System`: the declaration the named averaged models are derived from.
+
+The named models (`averaged_model`, the `series` and `compare` commands) take their normal
+form, frequency and averaged area factors from this System through the general engine
+(`symbolic.system`), not from a route of their own:
+
+- the fast pair (phi, Phi) with H = `model.fast_hamiltonian_g()` in the fast time t;
+- without the gravity gradient, H at delta = 0 (no slow dependence at all);
+- with it, delta and theta enter H; delta is the perturbation (grade weight w, default 1), so
+  the shifted equilibrium and frequency come out of the normalization;
+- with eps order K > 0, delta and theta move: the slow states are the chains delta,
+  delta_s1 .. delta_sK and theta, theta_s1 .. theta_sK, with d/dt (d^k delta/ds^k) =
+  eps sqrt(2) d^(k+1) delta/ds^(k+1) in the series time s = sqrt(2) t (omega0 = sqrt 2), and
+  the last of each chain frozen. The System expands in eps; the results are taken at eps = 1,
+  where these symbols are the orbit's own slow rates (`model.slow_rate_substitution`).
+
+alpha and eta enter only the area factors, as symbols kept through the series. The sail's own
+ring (delta, cos 2theta, sin 2theta and the slow rates, `lie.GG_PARAM_MAP`, `adiabatic`) stays
+as the independent route the tests check these results against, and it carries the coordinate
+maps that `series_numeric` evaluates.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from functools import cache
+
+import sympy as sp
+
+from .symbols import J, Phi, alpha, delta, eta, phi, slow_rate, theta
+
+# The System's own mean-action symbol (real), swapped for the named models' positive J.
+SYSTEM_J = sp.Symbol("J", real=True)
+SMALL = sp.Symbol("eps_slow", positive=True)
+
+
+@cache
+def attitude_system(
+    gg: bool,
+    eps_order: int = 0,
+    delta_weight: Fraction = Fraction(1),
+    extra: tuple[sp.Symbol, ...] = (),
+):
+    """The sail's attitude in region G as a System (module docstring); ``extra``: further
+    parameters of an observable. The parameters' values are placeholders for the System's
+    checks; every result used here keeps them symbolic."""
+    from . import model
+    from .system import System
+
+    H = model.fast_hamiltonian_g()
+    parameters: dict[sp.Symbol, float] = {alpha: 0.7853981633974483, eta: 0.9}
+    parameters |= {s: 1.0 for s in extra}
+    if not gg:
+        if eps_order:
+            raise ValueError("an eps order > 0 needs the gravity gradient (delta, theta move)")
+        return System(fast=(phi, Phi), hamiltonian=H.subs(delta, 0), parameters=parameters,
+                      name="sail_attitude")  # fmt: skip
+    weight = {delta: Fraction(delta_weight)}
+    if not eps_order:
+        parameters |= {delta: 1e-3, theta: 0.3}
+        return System(fast=(phi, Phi), hamiltonian=H, parameters=parameters,
+                      perturbation=weight, name="sail_attitude_gg")  # fmt: skip
+    slow, rates = [], []
+    for z, name in ((delta, "delta"), (theta, "theta")):
+        chain = [z, *(slow_rate(name, k) for k in range(1, eps_order + 1))]
+        for k, state in enumerate(chain):
+            slow.append(state)
+            rates.append(SMALL * sp.sqrt(2) * chain[k + 1] if k < eps_order else sp.S.Zero)
+    return System(fast=(phi, Phi), hamiltonian=H, slow=tuple(slow), slow_rhs=tuple(rates),
+                  parameters=parameters | {SMALL: 1.0}, perturbation=weight, small=SMALL,
+                  name=f"sail_attitude_gg_k{eps_order}")  # fmt: skip
+
+
+def attitude_averaged(
+    order: int, gg: bool, delta_weight: Fraction, eps_order: int = 0, expr: sp.Expr = sp.S.Zero
+):
+    """The System's normalization to averaging order N (and eps order K), with the symbols of
+    ``expr`` that are not the attitude's as further parameters."""
+    known = {alpha, eta, phi, Phi, delta, theta}
+    known |= {slow_rate(n, k) for n in ("delta", "theta") for k in range(1, eps_order + 1)}
+    extra = tuple(sorted(sp.sympify(expr).free_symbols - known, key=lambda s: s.name))
+    S = attitude_system(bool(gg), eps_order, Fraction(delta_weight), extra)
+    A = S.averaged(order, eps_order=eps_order)
+    if A.substituted:  # the named models need alpha, eta (and delta, theta) as symbols
+        names = sorted(s.name for s in A.substituted)
+        raise RuntimeError(f"the attitude System could not keep {names} symbolic")
+    return A
+
+
+def in_named_symbols(expr: sp.Expr) -> sp.Expr:
+    """A System result in the named models' symbols: their J, and eps = 1."""
+    return sp.expand(expr.xreplace({SYSTEM_J: J, SMALL: sp.S.One}))
+
+
+def by_power_of_J(expr: sp.Expr) -> dict[int, sp.Expr]:
+    """{k: c_k} of an expanded polynomial sum_k c_k J^k (each c_k a sum of monomials)."""
+    groups: dict[int, list[sp.Expr]] = {}
+    for term in sp.Add.make_args(expr):
+        coeff, power = term.as_coeff_exponent(J)
+        if not power.is_Integer or coeff.has(J):
+            raise ValueError(f"not a polynomial in J: {term}")
+        groups.setdefault(int(power), []).append(coeff)
+    return {k: sp.Add(*groups[k]) for k in sorted(groups)}
+
+
+def averaged_by_power_of_J(A, expr: sp.Expr) -> sp.Expr:
+    """<expr>(J) = sum_k J^k sum_i c_i g_ik, the parts c_i of expr free of the fast state
+    (`Averaged.averaged_parts`) kept as factors of each power's coefficient g_ik."""
+    by_power: dict[int, list[sp.Expr]] = {}
+    for c, mean in A.averaged_parts(expr):
+        for k, g in by_power_of_J(in_named_symbols(mean)).items():
+            by_power.setdefault(k, []).append(c * g)
+    return sp.Add(*[sp.Add(*by_power[k]) * J**k for k in sorted(by_power)])
