@@ -88,18 +88,26 @@ def attitude_averaged(
 
 
 def in_named_symbols(expr: sp.Expr) -> sp.Expr:
-    """A System result in the named models' symbols: their J, and eps = 1."""
-    return sp.expand(expr.xreplace({SYSTEM_J: J, SMALL: sp.S.One}))
+    """An expanded System result in the named models' symbols: their J, and eps = 1 (terms
+    that then coincide are summed as the Add is rebuilt, so it stays expanded)."""
+    return expr.xreplace({SYSTEM_J: J, SMALL: sp.S.One})
 
 
 def by_power_of_J(expr: sp.Expr) -> dict[int, sp.Expr]:
     """{k: c_k} of an expanded polynomial sum_k c_k J^k (each c_k a sum of monomials)."""
     groups: dict[int, list[sp.Expr]] = {}
     for term in sp.Add.make_args(expr):
-        coeff, power = term.as_coeff_exponent(J)
-        if not power.is_Integer or coeff.has(J):
+        power, rest = 0, []
+        for f in sp.Mul.make_args(term):
+            base, e = f.as_base_exp()
+            if base == J and e.is_Integer and e > 0:
+                power += int(e)
+            else:
+                rest.append(f)
+        coeff = sp.Mul(*rest)
+        if coeff.has(J):
             raise ValueError(f"not a polynomial in J: {term}")
-        groups.setdefault(int(power), []).append(coeff)
+        groups.setdefault(power, []).append(coeff)
     return {k: sp.Add(*groups[k]) for k in sorted(groups)}
 
 

@@ -652,6 +652,59 @@ class System:
         )
 
 
+def _expand_atom(e: sp.Expr) -> bool:
+    """Whether e is a number, a symbol, a function's value or a product of their powers: what
+    `sp.expand` leaves whole, so a product of them is already expanded."""
+    return all(
+        b.is_Number or b.is_Symbol or isinstance(b, sp.Function) and ex.is_Number
+        for f in sp.Mul.make_args(sp.sympify(e))
+        for b, ex in [f.as_base_exp()]
+    )
+
+
+def _polynomial_in_J(
+    coefficients: Mapping, exprs: Sequence[sp.Expr], scale: sp.Expr, derivative: bool
+) -> sp.Expr:
+    """`Averaged._in_J`'s sp.expand(scale * sum c I^k prod a^e) built term by term: each
+    term's number (the rational c, 2^k, scale's and the numeric ring values' factors) is split
+    into a rational and a radical, the rationals of equal (radical, monomial) summed exactly.
+    SymPy then only forms one product per distinct term, which is the expanded sum's."""
+    numeric = [sp.sympify(a).is_number for a in exprs]
+    radicals: dict[tuple, tuple[Fraction, sp.Expr]] = {}
+    monomials: dict[tuple, sp.Expr] = {}
+    sums: dict[tuple, Fraction] = {}
+    scale_number, scale_rest = sp.sympify(scale).as_coeff_Mul()
+    for (pw, pexp), c in coefficients.items():
+        k = Fraction(pw)
+        if derivative:
+            if k == 0:
+                continue
+            c, power = c * k / 2, k - 1
+        else:
+            power = k
+        num = tuple(e if n else 0 for e, n in zip(pexp, numeric, strict=True))
+        sym = tuple(0 if n else e for e, n in zip(pexp, numeric, strict=True))
+        rkey = (num, k)
+        if rkey not in radicals:
+            value = sp.Mul(*[a**e for a, e, n in zip(exprs, num, numeric, strict=True) if n])
+            value = value * sp.Integer(2) ** sp.Rational(k.numerator, k.denominator)
+            q, r = (scale_number * value).as_coeff_Mul()
+            radicals[rkey] = (Fraction(q.p, q.q), r)
+        q, r = radicals[rkey]
+        key = (r, sym, power)
+        sums[key] = sums.get(key, Fraction(0)) + q * c
+    terms = []
+    for (r, sym, power), q in sums.items():
+        if q == 0:
+            continue
+        if sym not in monomials:
+            monomials[sym] = sp.Mul(*[a**e for a, e in zip(exprs, sym, strict=True) if e])
+        J_power = J ** sp.Rational(power.numerator, power.denominator)
+        terms.append(sp.Mul(sp.Rational(q.numerator, q.denominator), r, scale_rest,
+                            monomials[sym], J_power))  # fmt: skip
+    return sp.Add(*terms)
+
+
 def _averaged(system: System, order: int, values: tuple, eps_order: int = 0) -> Averaged:
     """The Averaged view for these values; the normalization behind it is built once per
     system, order and eps order (once per values where they had to be substituted)."""
@@ -713,8 +766,11 @@ class Averaged(_MeanPoint):
             e = self._in_J(series, scale, derivative, self._ring_symbols)
             return e.xreplace(self._ring_substitution)
         exprs = self.var_exprs if exprs is None else exprs
+        coefficients = series.normalized().action_coefficients()
+        if not self.rationalized and all(map(_expand_atom, (*exprs, scale))):
+            return _polynomial_in_J(coefficients, exprs, scale, derivative)
         terms = []
-        for (pw, pexp), c in series.normalized().action_coefficients().items():
+        for (pw, pexp), c in coefficients.items():
             k = sp.Rational(pw.numerator, pw.denominator)
             number = sp.Rational(c.numerator, c.denominator)
             if self.rationalized:  # an approximation already: 30 digits, not 500

@@ -179,8 +179,12 @@ class _Core:
         self.eps_order = eps_order
         # d^k z / dtau^k (tau = omega0 t, the engine's time) of the slow states the fast
         # motion depends on: ring variables of eps order k
+        # (those that vanish along the slow rates, as beyond the frozen end of a chain of
+        # states, are left out: each would be a ring variable of value 0)
+        vanishing = self._vanishing_derivatives(system, eps_order)
         self.Z = {(z, k): sp.Symbol(f"_lieavg_{z.name}_d{k}", real=True)
-                  for z in system.adiabatic_states() for k in range(1, eps_order + 1)}  # fmt: skip
+                  for z in system.adiabatic_states() for k in range(1, eps_order + 1)
+                  if (z, k) not in vanishing}  # fmt: skip
         self._values = dict(values)
         # None: the ring closes in the slow states' derivatives Z; a dict {u: [d^k u/dtau^k]}:
         # the functions u of the slow states with opaque derivatives (`_closed_bases`)
@@ -188,6 +192,26 @@ class _Core:
         self.substituted: dict[sp.Symbol, sp.Rational] = {}
         self.memo: dict = {}
         self._build()
+
+    @staticmethod
+    def _vanishing_derivatives(system, eps_order: int) -> set:
+        """{(z, k)}: the d^k z/dtau^k that are identically 0 along the slow rates (z's rate
+        is 0, or its derivatives reach states whose rates are)."""
+        rate = dict(zip(system.slow, system.drift, strict=True))
+        moving = system.adiabatic_states()
+        out = set()
+        for z in moving:
+            e = rate[z]
+            for k in range(1, eps_order + 1):
+                if e == 0 or sp.expand(e) == 0:
+                    out |= {(z, m) for m in range(k, eps_order + 1)}
+                    break
+                e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving])
+        return out
+
+    def _z(self, z: sp.Symbol, k: int) -> sp.Expr:
+        """The ring variable d^k z/dtau^k (0 where it vanishes or k is beyond the eps order)."""
+        return self.Z.get((z, k), sp.S.Zero)
 
     # --- construction ------------------------------------------------------------------------
     def _map(self) -> dict[sp.Symbol, sp.Expr]:
@@ -250,7 +274,7 @@ class _Core:
             dq0, dp0, dlam, dbeta = (sp.diff(e, z) for e in (self.q0, self.p0, lam, beta))
             r = (-dq0 / lam * _P + lam * (dp0 + beta * dq0) * _Q - dlam / lam * _Q * _P
                  - lam**2 * dbeta * _Q**2 / 2)  # fmt: skip
-            out += 2 * self.Z[(z, 1)] * r
+            out += 2 * self._z(z, 1) * r
         return out
 
     def _frozen_and_moving(self, degree: int) -> tuple[dict, dict]:
@@ -411,10 +435,10 @@ class _Core:
         quantities)."""
         for (z, k), sym in self.Z.items():
             if e == sym:
-                return self.Z.get((z, k + 1), sp.S.Zero)
+                return self._z(z, k + 1)
         if self.quantities is not None:
             return self._D_quantity(e)
-        return sp.Add(*[sp.diff(e, z) * self.Z[(z, 1)] for z in self.system.adiabatic_states()])
+        return sp.Add(*[sp.diff(e, z) * self._z(z, 1) for z in self.system.adiabatic_states()])
 
     def _derivative(self, u: sp.Expr, k: int) -> sp.Expr:
         """The ring variable d^k u/dtau^k of a slow quantity u (0 beyond the eps order)."""
@@ -437,7 +461,7 @@ class _Core:
         if not e.free_symbols & slow:
             return sp.S.Zero
         if e in slow:
-            return self.Z[(e, 1)]
+            return self._z(e, 1)
         if isinstance(e, sp.cos | sp.sin):
             g = e.args[0]
             dg = self._derivative(g, 1)
@@ -511,7 +535,8 @@ class _Core:
         for z in moving:
             e = rate[z] / self.omega0
             for k in range(1, self.eps_order + 1):
-                out[self.Z[(z, k)]] = e
+                if (z, k) in self.Z:
+                    out[self.Z[(z, k)]] = e
                 e = d_dtau(e)
         # each quantity in its factored form, once: its derivatives start from it, and the
         # ring variable that is the quantity itself takes it as its value
