@@ -315,3 +315,33 @@ def coordinate_maps(
     _check_slow(bool(gg), generator, eps_order)
     args = (_check_order(order), bool(gg), str(Fraction(str(delta_weight))), generator)
     return _maps(*args, *((eps_order,) if eps_order else ()))
+
+
+@disk_cached
+def mean_action_expr(order: int, gg: bool = True) -> sp.Expr:
+    """J(phi, Phi; x, y, lam): the series engine's mean-action map as a Cartesian expression.
+
+    The map I_new = sum c_ab z^a zb^b (with z = Phi / sqrt 2 + i phi, I = sqrt 2 J) comes from
+    `coordinate_maps`; here it is only written out in (phi, Phi) and the slow
+    parameters delta, cos 2theta, sin 2theta are replaced by functions of the state.
+    """
+    from .model import slow_substitution
+    from .symbols import Phi, phi
+
+    _, _, imap = coordinate_maps(order, gg=gg)
+    if imap.shift:
+        raise ValueError("mean-action map has a Laurent factor; no polynomial form")
+    params = [GG_PARAM_SYMPY.get(p, sp.Symbol(p)) for p in imap.ring.params]
+    z = Phi / sp.sqrt(2) + sp.I * phi
+    zb = Phi / sp.sqrt(2) - sp.I * phi
+    total = sp.S.Zero
+    for e, re, im in imap.terms():
+        coef = sp.Rational(re.numerator, re.denominator) + sp.I * sp.Rational(
+            im.numerator, im.denominator
+        )
+        mon = z ** e[0] * zb ** e[1] * sp.Mul(*[q**k for q, k in zip(params, e[2:], strict=True)])
+        total += coef * mon
+    real, imag = sp.expand(total).as_real_imag()
+    if sp.simplify(imag) != 0:
+        raise ValueError("mean-action map is not real")
+    return sp.expand(real / sp.sqrt(2)).subs(slow_substitution())

@@ -17,12 +17,12 @@ functions with the emitted C also checks the C rewrites.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from functools import cache
 from pathlib import Path
 
 import casadi as ca
 import sympy as sp
 
+from .derived_cache import derived
 from .model import OdeModel
 
 _UNARY: dict[type, Callable] = {
@@ -152,37 +152,6 @@ def _symbols(model: OdeModel) -> tuple[ca.SX, ca.SX, ca.SX, dict[sp.Symbol, ca.S
     return t, xs, ps, mapping
 
 
-@cache
-def mean_action_expr(order: int, gg: bool = True) -> sp.Expr:
-    """J(phi, Phi; x, y, lam): the series engine's mean-action map as a Cartesian expression.
-
-    The map I_new = sum c_ab z^a zb^b (with z = Phi / sqrt 2 + i phi, I = sqrt 2 J) comes from
-    `averaged.coordinate_maps`; here it is only written out in (phi, Phi) and the slow
-    parameters delta, cos 2theta, sin 2theta are replaced by functions of the state.
-    """
-    from . import averaged
-    from .model import slow_substitution
-    from .symbols import Phi, phi
-
-    _, _, imap = averaged.coordinate_maps(order, gg=gg)
-    if imap.shift:
-        raise ValueError("mean-action map has a Laurent factor; no polynomial form")
-    params = [averaged.GG_PARAM_SYMPY.get(p, sp.Symbol(p)) for p in imap.ring.params]
-    z = Phi / sp.sqrt(2) + sp.I * phi
-    zb = Phi / sp.sqrt(2) - sp.I * phi
-    total = sp.S.Zero
-    for e, re, im in imap.terms():
-        coef = sp.Rational(re.numerator, re.denominator) + sp.I * sp.Rational(
-            im.numerator, im.denominator
-        )
-        mon = z ** e[0] * zb ** e[1] * sp.Mul(*[q**k for q, k in zip(params, e[2:], strict=True)])
-        total += coef * mon
-    real, imag = sp.expand(total).as_real_imag()
-    if sp.simplify(imag) != 0:
-        raise ValueError("mean-action map is not real")
-    return sp.expand(real / sp.sqrt(2)).subs(slow_substitution())
-
-
 def observable_exprs(model: OdeModel) -> dict[str, sp.Expr]:
     """Kepler elements plus the model's own observables, and J where the model declares its
     order (`OdeModel.mean_action_order`)."""
@@ -192,7 +161,8 @@ def observable_exprs(model: OdeModel) -> dict[str, sp.Expr]:
     obs = dict(kepler_elements(*orbit)) if orbit else {}
     obs.update(model.observables)
     if model.mean_action_order and "J" not in obs:
-        obs["J"] = mean_action_expr(model.mean_action_order)
+        # the sail's series maps, derived in a later stage: named, not imported (`derived`)
+        obs["J"] = derived("averaged.mean_action_expr", (model.mean_action_order, True))
     return obs
 
 

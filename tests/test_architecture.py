@@ -90,13 +90,14 @@ STAGES = [
      "derived_cache", "names", "progress"},
     {"derivation", "scaling"},  # physics: torque and force from first principles, constants
     {"model"},  # the model objects: what runs
-    {"series_convert", "lie", "adiabatic", "averaged", "series_numeric", "inversion", "forced"},
-    {"averaged_model", "baseline_model", "registry"},  # the averaged models and their names
+    {"series_convert", "lie", "adiabatic", "series_numeric", "inversion", "forced"},  # engine
     {"codegen_common", "emit_c", "emit_integrator", "taylor_decompose", "emit_taylor",
-     "emit_casadi", "emit_fmu"},  # emitters
-    {"system_core"},  # a user's own fast-slow system: its ring and normalization, shared by
+     "emit_casadi", "emit_fmu"},  # emitters: any OdeModel to code
+    {"system_core"},  # a fast-slow System: its ring and normalization, shared by
     {"forced_system"},  # its forced form (a periodic forcing, the resonance module) and
     {"system"},  # the System itself: its declaration, models, normalization and emitted code
+    {"sail_system", "averaged"},  # the sail's attitude as a System, and its series results
+    {"averaged_model", "baseline_model", "registry"},  # the sail's averaged models and names
 ]  # fmt: skip
 
 

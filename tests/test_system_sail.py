@@ -31,10 +31,34 @@ def test_the_frozen_gravity_gradient_normal_form_and_area_factor(order):
     perturbation brings."""
     A = lieavg.systems.sail_attitude(gravity_gradient=True).averaged(order)
     K = A.normal_form().subs(J_SYSTEM, averaged.J)
-    assert _same(K, averaged.normal_form(order, gg=True))
+    ring = averaged.ring_normal_form_coefficients(order, gg=True)
+    assert _same(K, sp.Add(*[c * averaged.J**k for k, c in ring.items()]))
     a_u, _ = model.srp_factors_g()
     A_eff = -A.averaged_expr(a_u).subs(J_SYSTEM, averaged.J)
-    assert _same(A_eff, averaged.averaged_factors(order, gg=True)[0])
+    assert _same(A_eff, -averaged.ring_averaged_observable(a_u, order, gg=True))
+
+
+@pytest.mark.parametrize(
+    ("order", "gg", "eps_order"),
+    [(4, False, 0), (8, True, 0), (4, True, 1), pytest.param(6, True, 2, marks=pytest.mark.slow)],
+)
+def test_the_named_models_series_are_the_systems_term_for_term(order, gg, eps_order):
+    """The named averaged models take their normal form and area factors from the sail's
+    attitude System (`symbolic.sail_system`). They equal the sail ring's as SymPy trees, not
+    only in value: the emitted C of every named model is unchanged (`lieavg generate
+    --check`). <Phibar> with the gravity gradient equals it in value; its terms are grouped
+    otherwise (the ring route keeps a factor sqrt 2 outside)."""
+    w = 1
+    assert averaged.normal_form_coefficients(order, gg, w, eps_order) == (
+        averaged.ring_normal_form_coefficients(order, gg, w, eps_order)
+    )
+    for f in model.srp_factors_g():
+        mine = averaged.averaged_observable(f, order, gg, w, eps_order)
+        assert mine == averaged.ring_averaged_observable(f, order, gg, w, eps_order)
+    phibar = model.observables()["Phibar"]
+    mine = averaged.averaged_observable(phibar, order, gg, w, eps_order)
+    ref = averaged.ring_averaged_observable(phibar, order, gg, w, eps_order)
+    assert sp.expand(mine - ref) == 0
 
 
 def _slow_sail(eps_order: int):
@@ -65,7 +89,8 @@ def test_the_slowly_varying_gravity_gradient_normal_form(order, eps_order):
     S, names, eps = _slow_sail(eps_order)
     mine = S.averaged(order, eps_order=eps_order).normal_form()
     mine = mine.subs(J_SYSTEM, averaged.J).subs(eps, 1)
-    ref = averaged.normal_form(order, gg=True, eps_order=eps_order)
+    ring = averaged.ring_normal_form_coefficients(order, gg=True, eps_order=eps_order)
+    ref = sp.Add(*[c * averaged.J**k for k, c in ring.items()])
     ref = ref.xreplace({s: names[s.name] for s in ref.free_symbols if s.name in names})
     assert _same(mine, ref)
 
@@ -156,8 +181,10 @@ def test_the_sail_with_its_orbit_as_slow_states_at_eps_order_k(order, K):
         return float(sp.lambdify(syms, expr, "math", cse=True)(*vals))
 
     a_u, _ = model.srp_factors_g()
-    w_ref = averaged.frequency(order, gg=True, eps_order=K)
-    A_eff_ref = averaged.averaged_factors(order, gg=True, eps_order=K)[0]
+    # the sail ring's route (the named models' series are the attitude System's)
+    b = averaged.ring_normal_form_coefficients(order, gg=True, eps_order=K)
+    w_ref = sp.Add(*[k * c * averaged.J ** (k - 1) for k, c in b.items() if k])
+    A_eff_ref = -averaged.ring_averaged_observable(a_u, order, gg=True, eps_order=K)
     A_eff = -A.averaged_expr(a_u)
     for J_value in (0.05, 0.2, 0.4):
         assert A.frequency(J_value, **slow) == pytest.approx(at(w_ref, J_value), rel=1e-12)
