@@ -116,7 +116,7 @@ def time_derivative(
         for var, image in images:
             acc_r = acc_r + re.derivative(var) * image
             acc_i = acc_i + im.derivative(var) * image
-        out[g if shift is None else g + shift] = (acc_r, acc_i)
+        out[g if shift is None else g + shift] = R.reduce((acc_r, acc_i))
     D = PoissonSeries(R, out, f.shift)
     if shift is not None:
         return D

@@ -84,6 +84,8 @@ def encode(value):
         out = {"t": "ring", "params": list(value.params), "weights": encode(value.weights)}
         if value.eps_max is not None:  # (a ring without eps orders keeps its earlier form)
             out |= {"eps_degrees": list(value.eps_degrees), "eps_max": value.eps_max}
+        if value.relations:
+            out["relations"] = [[p, n, str(r)] for p, n, r in value.relations]
         return out
     if isinstance(value, PoissonSeries):
         return {"t": "series", "ring": encode(value.ring), "shift": value.shift,
@@ -152,10 +154,11 @@ def decode(obj):
 
         params = tuple(obj["params"])
         weights = dict(zip(params, decode(obj["weights"]), strict=True))
+        relations = {p: (int(n), Fraction(r)) for p, n, r in obj.get("relations", [])}
         if "eps_max" not in obj:
-            return SeriesRing(params, weights)
+            return SeriesRing(params, weights, relations=relations)
         degrees = dict(zip(params, obj["eps_degrees"], strict=True))
-        return SeriesRing(params, weights, degrees, obj["eps_max"])
+        return SeriesRing(params, weights, degrees, obj["eps_max"], relations)
     if t == "series":
         import flint
 

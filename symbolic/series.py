@@ -89,6 +89,7 @@ class SeriesRing:
         weights: Mapping[str, object] | None = None,
         eps_degrees: Mapping[str, int] | None = None,
         eps_max: int | None = None,
+        relations: Mapping[str, tuple[int, object]] | None = None,
     ) -> None:
         params = tuple(params)
         for p in params:
@@ -117,6 +118,33 @@ class SeriesRing:
         self.L = math.lcm(2, *[w.denominator for w in self.weights])
         self._wL = tuple(int(w * self.L) for w in self.weights)
         self.M = self.eps_max + 1 if self.eps_max is not None else 1
+        self._set_relations(dict(relations or {}))
+
+    def _set_relations(self, relations: dict[str, tuple[int, object]]) -> None:
+        """{p: (n, r)}: the parameter p is a number with p^n = r (r rational, n >= 2), such as
+        2^(1/4) with n = 4, r = 2. Every series keeps p's exponent below n, so the powers of
+        one number do not multiply the terms. Such a p has grade weight 0 and eps order 0."""
+        gens = self.ctx.gens()
+        self.relations: tuple[tuple[str, int, Fraction], ...] = ()
+        self._reducers: list[tuple[int, int, flint.fmpq_mpoly]] = []
+        for p in self.params:
+            if p not in relations:
+                continue
+            n, r = relations.pop(p)
+            k = self.params.index(p)
+            n, r = int(n), _frac(r)
+            if n < 2 or r == 0 or self.weights[k] or self.eps_degrees[k]:
+                raise ValueError(f"relation {p}^{n} = {r}: n >= 2, r != 0, weight and eps 0")
+            self.relations += ((p, n, r),)
+            self._reducers.append((2 + k, n, gens[2 + k] ** n - _fmpq(r)))
+        if relations:
+            raise ValueError(f"relations for unknown parameters {sorted(relations)}")
+
+    def reduce(self, c: _Pair) -> _Pair:
+        """The pair with each related parameter's exponent brought below its n."""
+        for var, n, poly in self._reducers:
+            c = tuple(x % poly if x.degrees()[var] >= n else x for x in c)  # type: ignore[assignment]
+        return c
 
     def __eq__(self, other: object) -> bool:
         return (
@@ -125,10 +153,11 @@ class SeriesRing:
             and self.weights == other.weights
             and self.eps_degrees == other.eps_degrees
             and self.eps_max == other.eps_max
+            and self.relations == other.relations
         )
 
     def __hash__(self) -> int:
-        return hash((self.params, self.weights, self.eps_degrees, self.eps_max))
+        return hash((self.params, self.weights, self.eps_degrees, self.eps_max, self.relations))
 
     def __repr__(self) -> str:
         w = dict(zip(self.params, map(str, self.weights), strict=True))
@@ -136,6 +165,8 @@ class SeriesRing:
         if self.eps_max is not None:
             d = {p: k for p, k in zip(self.params, self.eps_degrees, strict=True) if k}
             eps = f", eps_degrees={d}, eps_max={self.eps_max}"
+        if self.relations:
+            eps += f", relations={ {p: (n, str(r)) for p, n, r in self.relations} }"
         return f"SeriesRing(params={self.params}, weights={w}{eps})"
 
     def eps_order(self, exps: Sequence[int]) -> int:
@@ -200,7 +231,7 @@ class SeriesRing:
             if im != 0:
                 slot[1][exps] = im
         comps = {
-            g: (self.ctx.from_dict(r), self.ctx.from_dict(i))
+            g: self.reduce((self.ctx.from_dict(r), self.ctx.from_dict(i)))
             for g, (r, i) in by_grade.items()
             if r or i
         }
@@ -378,6 +409,8 @@ class PoissonSeries:
                     continue
                 p = _cmul(c1, c2)
                 out[g] = _cadd(out[g], p) if g in out else p
+        if R._reducers:
+            out = {g: R.reduce(c) for g, c in out.items()}
         return PoissonSeries(self.ring, out, self.shift + other.shift)
 
     def __mul__(self, other: PoissonSeries) -> PoissonSeries:
@@ -543,6 +576,8 @@ class PoissonSeries:
                 if _is_zero(pb):
                     continue
                 out[g] = _cadd(out[g], pb) if g in out else pb
+        if R._reducers:
+            out = {g: R.reduce(c) for g, c in out.items()}
         shift = k + l + 1 if (k or l) else 0
         return PoissonSeries(self.ring, out, shift)
 

@@ -6,7 +6,7 @@ described in `system`'s module docstring)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -356,7 +356,7 @@ class _Core:
         weights = self._weights(bases)
         eps = {n: d for n, d in zip(names, degrees, strict=True) if d}
         self.ring = SeriesRing(names, {n: w for n, w in zip(names, weights, strict=True) if w},
-                               eps, K if eps else None)  # fmt: skip
+                               eps, K if eps else None, _relations(names, bases.exprs))  # fmt: skip
         terms = {k: v for k, v in poly.items() if sum(k) > 2}
         for k, v in moving.items():
             terms[k] = {**terms.get(k, {})}
@@ -621,6 +621,18 @@ class _MeanPoint:
         return tuple(
             float(sp.sympify(e).evalf(30, subs=pt)) for e in (self.q0, self.p0, self.lam, self.beta)
         )  # type: ignore[return-value]
+
+
+def _relations(names: Sequence[str], exprs: Sequence[sp.Expr]) -> dict[str, tuple[int, Fraction]]:
+    """{name: (n, r)} for the ring variables that are roots of rationals, b^(p/n) with
+    (b^(p/n))^n = b^p: the ring keeps their exponents below n (`SeriesRing` relations)."""
+    out = {}
+    for name, e in zip(names, exprs, strict=True):
+        base, ex = sp.sympify(e).as_base_exp()
+        if base.is_Rational and base > 0 and ex.is_Rational and ex.q > 1:
+            r = base**ex.p
+            out[name] = (int(ex.q), Fraction(int(r.p), int(r.q)))
+    return out
 
 
 def _compact(expr: sp.Expr) -> sp.Expr:

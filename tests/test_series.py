@@ -261,3 +261,41 @@ def test_an_eps_ring_forms_no_term_above_its_order_and_drops_nothing_below(a, b,
     assert ea.grades == sorted(set(ea.grades))
     for g in ea.grades:
         assert _same(pa.part(g), ea.part(g))
+
+
+ROOT_RING = SeriesRing(["r", "d"], {"d": 1}, relations={"r": (4, 2)})  # r = 2^(1/4)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.dictionaries(st.tuples(st.integers(0, 3), st.integers(0, 3), st.integers(0, 9),
+                              st.integers(0, 2)), coef, max_size=4),
+    st.dictionaries(st.tuples(st.integers(0, 3), st.integers(0, 3), st.integers(0, 9),
+                              st.integers(0, 2)), coef, max_size=4),
+)  # fmt: skip
+def test_a_root_parameter_stays_below_its_degree_and_keeps_the_value(a, b):
+    """r^4 = 2: products and brackets keep r's exponent below 4 and the same function of
+    (z, zb, d) at r = 2^(1/4) as the ring without the relation. Tolerance: each value is a sum
+    of at most ~100 terms, each <= 6^2 * 2^(18/4) ~ 1e3 with |z|, d < 1, rounded to 1e-16
+    relative: 1e-11 absolute, here 1e-9."""
+    plain = SeriesRing(["r", "d"], {"d": 1})
+    f, g = ROOT_RING.from_dict(a), ROOT_RING.from_dict(b)
+    f0, g0 = plain.from_dict(a), plain.from_dict(b)
+    pt = {"r": 2**0.25, "d": 0.3}
+    for mine, ref in ((f * g, f0 * g0), (f.bracket(g), f0.bracket(g0)), (f, f0)):
+        assert all(e[2] < 4 for e, _, _ in mine.terms())
+        z = 0.4 + 0.7j
+        assert mine.evaluate_z(z, pt) == pytest.approx(ref.evaluate_z(z, pt), rel=1e-12, abs=1e-9)
+
+
+def test_a_root_relation_survives_the_cache_codec_and_is_checked():
+    from lieavg.symbolic.cache_codec import decode, encode
+
+    f = ROOT_RING.from_dict({(1, 0, 6, 1): 3})
+    assert [e[2] for e, _, _ in f.terms()] == [2]  # 3 r^6 d z = 6 r^2 d z
+    back = decode(encode(f))
+    assert back.ring == ROOT_RING and back.ring.relations == (("r", 4, Fraction(2)),)
+    with pytest.raises(ValueError, match="relation"):
+        SeriesRing(["r", "d"], {"d": 1}, relations={"d": (2, 3)})  # a weighted parameter
+    with pytest.raises(ValueError, match="unknown"):
+        SeriesRing(["r"], relations={"x": (2, 3)})
