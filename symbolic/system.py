@@ -564,7 +564,7 @@ class System:
             raise SystemDefinitionError(
                 f"order must be an integer in 1..{MAX_AVERAGING_ORDER}, not {order!r}"
             )
-        K = self._check_eps_order(eps_order, order)
+        K = self._check_eps_order(eps_order)
         values = self.resolve(parameters or {}, need_slow=False)
         if self.forcing_angle is not None:
             from .forced_system import forced_averaged
@@ -576,7 +576,7 @@ class System:
             )
         return _averaged(self, order, tuple(sorted((k.name, v) for k, v in values.items())), K)
 
-    def _check_eps_order(self, eps_order: object, order: int) -> int:
+    def _check_eps_order(self, eps_order: object) -> int:
         from .series_numeric import MAX_EPS_ORDER
 
         if (isinstance(eps_order, bool) or not isinstance(eps_order, int)
