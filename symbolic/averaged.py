@@ -290,6 +290,17 @@ def mean_phibar_tree(order: int):
 
 @disk_cached
 def _maps(order: int, gg: bool, delta_weight: str, generator: str, eps_order: int = 0):
+    if generator == "zero_average":  # the attitude System's, in the sail's variables
+        report("coordinate maps", 0, 1)
+        maps = sail_system.maps_in_sail_ring(order, gg, Fraction(delta_weight), eps_order)
+        report("coordinate maps", 1, 1)
+        return maps
+    return ring_maps(order, gg, delta_weight, generator, eps_order)
+
+
+def ring_maps(order: int, gg: bool, delta_weight: str, generator: str, eps_order: int = 0):
+    """`coordinate_maps` by the sail's own ring: the tests' independent route, and the
+    normalization of a generator other than the zero-average one."""
     nf = _nf(order, gg, delta_weight, generator, eps_order)
     z = nf.ring.z()
     half = Fraction(1, 2)

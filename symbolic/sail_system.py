@@ -119,3 +119,78 @@ def averaged_by_power_of_J(A, expr: sp.Expr) -> sp.Expr:
         for k, g in by_power_of_J(in_named_symbols(mean)).items():
             by_power.setdefault(k, []).append(c * g)
     return sp.Add(*[sp.Add(*by_power[k]) * J**k for k in sorted(by_power)])
+
+
+def sail_ring(gg: bool, eps_order: int, delta_weight: Fraction):
+    """The sail ring the named models' maps live in: none without the gravity gradient, delta,
+    cos 2theta, sin 2theta with it, and the slow derivatives d_k, t_k with eps order K."""
+    from .adiabatic import slow_ring
+    from .series import SeriesRing
+
+    return slow_ring(eps_order, delta_weight) if gg else SeriesRing()
+
+
+def maps_in_sail_ring(order: int, gg: bool, delta_weight: Fraction, eps_order: int = 0):
+    """(z_old(z), z_new(z_old), I_new(z_old)) of the attitude System, in the sail's variables
+    and ring (`averaged.coordinate_maps`' form).
+
+    The System's Birkhoff variable is z_sys = lam Phi + i phi / lam with lam = 2^(-1/4) (its
+    linear map for omega0 = sqrt 2, equilibrium at the origin): z_sys = 2^(1/4) z with the
+    sail's z = Phi / sqrt 2 + i phi, and I_sys = sqrt 2 I. A term c r^k z^m zb^n of a z map
+    (r = 2^(1/4), the System's root variable; a sqrt 2 counts as r^2) is
+    c 2^((k + m + n - 1)/4) z^m zb^n in the sail's variables, of the action map
+    c 2^((k + m + n - 2)/4) z^m zb^n; the exponent is a multiple of 4 (the sail's coefficients
+    are rational), which is checked."""
+    from .adiabatic import derivative_params
+    from .lie import GG_PARAM_MAP
+
+    A = attitude_averaged(order, gg, delta_weight, eps_order)
+    if A.core.q0 != 0 or A.core.p0 != 0 or A.core.beta != 0:
+        raise AssertionError("internal: the attitude System's linear map moved")
+    ring = sail_ring(gg, eps_order, Fraction(delta_weight))
+    names = {e: n for e, n in GG_PARAM_MAP.items()}
+    names |= {slow_rate(("delta", "theta")[p[0] == "t"], int(p[1:])): p
+              for p in derivative_params(eps_order)}  # fmt: skip
+    # each System variable: ("root", j) for 2^(j/4), (sail name, its index), or None for 0
+    slot: list[tuple[str, int] | None] = []
+    for e in A.var_exprs:
+        value = sp.sympify(e).xreplace({SMALL: sp.S.One})
+        base, ex = value.as_base_exp()
+        if base == 2 and ex.is_Rational and (4 * ex).is_Integer:  # 2^(j/4): j quarters
+            slot.append(("root", int(4 * ex)))
+        elif value in names:
+            slot.append((names[value], ring.params.index(names[value])))
+        elif value == 0:
+            slot.append(None)
+        else:
+            raise AssertionError(f"internal: the attitude System's ring variable {value}")
+    out = []
+    for which, offset in ((0, 1), (1, 1), (2, 2)):
+        series = A._map_series(which)
+        if series.shift:
+            raise AssertionError("internal: a Laurent map")
+        terms: dict[tuple[int, ...], tuple[Fraction, Fraction]] = {}
+        for e, re, im in series.terms():
+            m, n, rest = e[0], e[1], e[2:]
+            power = m + n - offset
+            exps = [0] * len(ring.params)
+            skip = False
+            for s, x in zip(slot, rest, strict=True):
+                if not x:
+                    continue
+                if s is None:
+                    skip = True
+                elif s[0] == "root":
+                    power += x * s[1]
+                else:
+                    exps[s[1]] += x
+            if skip:
+                continue
+            if power % 4:
+                raise AssertionError("internal: an irrational coefficient in the sail's variables")
+            f = Fraction(2) ** (power // 4)
+            key = (m, n, *exps)
+            r0, i0 = terms.get(key, (Fraction(0), Fraction(0)))
+            terms[key] = (r0 + re * f, i0 + im * f)
+        out.append(ring.from_dict({k: v for k, v in terms.items() if v != (0, 0)}))
+    return tuple(out)
