@@ -64,13 +64,12 @@ def gg_ring(delta_weight: object = 1) -> SeriesRing:
 
 def invert_rotation(f: PoissonSeries) -> PoissonSeries:
     """chi with {I, chi} = osc(f): z^a zb^b gets 1 / (i (b - a))."""
-    out = {}
-    for e, r, i in f.terms():
+
+    def divided(e: tuple[int, ...], r, i):
         m = e[1] - e[0]
-        if m:
-            # (r + i i) / (i m) = (i - i r) / m
-            out[e] = (i / m, -r / m)
-    return f.ring.from_dict(out, f.shift)
+        return (i / m, -r / m) if m else None  # (r + i i) / (i m) = (i - i r) / m
+
+    return f.map_terms(divided)
 
 
 def _phi1(A: PoissonSeries, W: PoissonSeries, max_grade: Fraction) -> PoissonSeries:

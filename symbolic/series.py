@@ -496,16 +496,37 @@ class PoissonSeries:
         return (self - self.conjugate()).is_zero()
 
     # --- calculus -------------------------------------------------------------------------------
+    def map_terms(self, fn) -> PoissonSeries:
+        """The series with each monomial's coefficient c = re + i im replaced by
+        fn(exponents, re, im) -> (re, im) or None (dropped), component by component: the
+        exponents, so the grade and eps order of each term, stay the same."""
+        ctx = self.ring.ctx
+        out: dict[int, _Pair] = {}
+        for g, (re, im) in self.comps.items():
+            terms: dict[tuple[int, ...], tuple] = {}
+            zero = flint.fmpq(0)
+            for e, c in re.to_dict().items():
+                terms[e] = (c, zero)
+            for e, c in im.to_dict().items():
+                terms[e] = (terms[e][0], c) if e in terms else (zero, c)
+            dr, di = {}, {}
+            for e, (r, i) in terms.items():
+                v = fn(e, r, i)
+                if v is not None:
+                    if v[0]:
+                        dr[e] = v[0]
+                    if v[1]:
+                        di[e] = v[1]
+            out[g] = (ctx.from_dict(dr), ctx.from_dict(di))
+        return PoissonSeries(self.ring, out, self.shift)
+
     def average(self) -> PoissonSeries:
         """psi-average: the terms with a == b."""
-        out = {}
-        for e, r, i in self.terms():
-            if e[0] == e[1]:
-                out[e] = (r, i)
-        return self.ring.from_dict(out, self.shift)
+        return self.map_terms(lambda e, r, i: (r, i) if e[0] == e[1] else None)
 
     def oscillating(self) -> PoissonSeries:
-        return self - self.average()
+        """The terms with a != b."""
+        return self.map_terms(lambda e, r, i: (r, i) if e[0] != e[1] else None)
 
     def d_psi(self) -> PoissonSeries:
         """d/dpsi: z^a zb^b -> i (a - b) z^a zb^b."""

@@ -494,7 +494,12 @@ class _Core:
         if not self.Z:
             return _Bases(atoms)
         self.quantities = None
-        closed = self._closure(list(atoms) + list(self.Z.values()), CLOSURE_ROUNDS)
+        # the derivative chains of the slow states the atoms contain (a chain's other states,
+        # which enter only through the rates, would be ring variables no term has)
+        present = set().union(*(sp.sympify(a).free_symbols for a in atoms))
+        present |= {z for (z, _), sym in self.Z.items() if sym in present}
+        seeds = [sym for (z, _), sym in self.Z.items() if z in present]
+        closed = self._closure(list(atoms) + seeds, CLOSURE_ROUNDS)
         if closed is not None:
             return closed
         self.quantities = {}

@@ -43,11 +43,12 @@ def test_the_frozen_gravity_gradient_normal_form_and_area_factor(order):
     [(4, False, 0), (8, True, 0), (4, True, 1), pytest.param(6, True, 2, marks=pytest.mark.slow)],
 )
 def test_the_named_models_series_are_the_systems_term_for_term(order, gg, eps_order):
-    """The named averaged models take their normal form and area factors from the sail's
-    attitude System (`symbolic.sail_system`). They equal the sail ring's as SymPy trees, not
-    only in value: the emitted C of every named model is unchanged (`lieavg generate
-    --check`). <Phibar> with the gravity gradient equals it in value; its terms are grouped
-    otherwise (the ring route keeps a factor sqrt 2 outside)."""
+    """The named averaged models take their normal form, area factors and coordinate maps
+    from the sail's attitude System (`symbolic.sail_system`). They equal the sail ring's as
+    SymPy trees and exact series, not only in value: the emitted C of every named model is
+    unchanged (`lieavg generate --check`), and so is every number of the maps. <Phibar>
+    with the gravity gradient equals it in value; its terms are grouped otherwise (the ring
+    route keeps a factor sqrt 2 outside)."""
     w = 1
     assert averaged.normal_form_coefficients(order, gg, w, eps_order) == (
         averaged.ring_normal_form_coefficients(order, gg, w, eps_order)
@@ -59,6 +60,13 @@ def test_the_named_models_series_are_the_systems_term_for_term(order, gg, eps_or
     mine = averaged.averaged_observable(phibar, order, gg, w, eps_order)
     ref = averaged.ring_averaged_observable(phibar, order, gg, w, eps_order)
     assert sp.expand(mine - ref) == 0
+    # the coordinate maps, converted from the System's variables (z_sys = 2^(1/4) z), equal
+    # the ring's as exact series: every number series_numeric evaluates is the same
+    maps = averaged.coordinate_maps(order, gg, w, eps_order=eps_order)
+    ring = averaged.ring_maps(order, gg, str(w), "zero_average", eps_order)
+    for a, b in zip(maps, ring, strict=True):
+        assert a.ring == b.ring and a.shift == b.shift
+        assert list(a.terms()) == list(b.terms())
 
 
 def _slow_sail(eps_order: int):
