@@ -93,7 +93,7 @@ def in_named_symbols(expr: sp.Expr) -> sp.Expr:
     return expr.xreplace({SYSTEM_J: J, SMALL: sp.S.One})
 
 
-def by_power_of_J(expr: sp.Expr) -> dict[int, sp.Expr]:
+def by_power_of_J(expr: sp.Expr, J: sp.Symbol = J) -> dict[int, sp.Expr]:
     """{k: c_k} of an expanded polynomial sum_k c_k J^k (each c_k a sum of monomials)."""
     groups: dict[int, list[sp.Expr]] = {}
     for term in sp.Add.make_args(expr):
@@ -114,9 +114,10 @@ def by_power_of_J(expr: sp.Expr) -> dict[int, sp.Expr]:
 def averaged_by_power_of_J(A, expr: sp.Expr) -> sp.Expr:
     """<expr>(J) = sum_k J^k sum_i c_i g_ik, the parts c_i of expr free of the fast state
     (`Averaged.averaged_parts`) kept as factors of each power's coefficient g_ik."""
+    values = [sp.sympify(e).xreplace({SMALL: sp.S.One}) for e in A.var_exprs]  # eps = 1
     by_power: dict[int, list[sp.Expr]] = {}
-    for c, mean in A.averaged_parts(expr):
-        for k, g in by_power_of_J(in_named_symbols(mean)).items():
+    for c, mean in A.averaged_parts(expr, values):
+        for k, g in by_power_of_J(mean, SYSTEM_J).items():
             by_power.setdefault(k, []).append(c * g)
     return sp.Add(*[sp.Add(*by_power[k]) * J**k for k in sorted(by_power)])
 

@@ -808,13 +808,16 @@ class Averaged(_MeanPoint):
             self._memo[key] = sp.expand(total)
         return self._memo[key]
 
-    def averaged_parts(self, expr: object) -> list[tuple[sp.Expr, sp.Expr]]:
+    def averaged_parts(
+        self, expr: object, ring_values: Sequence[sp.Expr] | None = None
+    ) -> list[tuple[sp.Expr, sp.Expr]]:
         """<f>(J) as [(c_i, <g_i>(J))] with f = sum_i c_i g_i: c_i the factors of f free of
         the fast state and of the ring variables (functions of the parameters), <g_i> expanded
-        in J. `averaged_expr` is their expanded sum."""
-        if self._opaque:
+        in J. `averaged_expr` is their expanded sum. ``ring_values``: what stands for each
+        ring variable (default: its value, `var_exprs`)."""
+        if self._opaque and ring_values is None:
             raise SystemDefinitionError("averaged_parts needs a ring of the slow states")
-        return self._averaged_parts(_exact(expr), None)
+        return self._averaged_parts(_exact(expr), ring_values)
 
     def _averaged_parts(self, f: sp.Expr, exprs) -> list[tuple[sp.Expr, sp.Expr]]:
         s = self.system
