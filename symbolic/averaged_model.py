@@ -161,10 +161,28 @@ def by_slow_monomial(expr: sp.Expr, slow: tuple[sp.Symbol, ...]) -> sp.Expr:
     """expr = sum_m C_m M_m, with M_m the distinct monomials in the ``slow`` symbols and C_m
     free of them (functions of J and the sail's parameters, computed once per run)."""
     groups: dict[sp.Expr, list[sp.Expr]] = {}
-    for term in sp.Add.make_args(sp.expand(expr)):
+    for term in expanded_terms(expr):
         coeff, monomial = term.as_independent(*slow, as_Add=False)
         groups.setdefault(monomial, []).append(coeff)
     return sp.Add(*[sp.Add(*cs) * m for m, cs in groups.items()])
+
+
+def expanded_terms(expr: sp.Expr):
+    """The terms of sp.expand(expr), for a sum of products whose only sums are factors (as
+    c J^k (sum of monomials)): each product distributed over its sums, one term at a time,
+    instead of expanding the whole (terms that coincide are summed where they are collected).
+    Any other form (a power of a sum) goes through sp.expand."""
+    for term in sp.Add.make_args(expr):
+        factors = sp.Mul.make_args(term)
+        sums = [f for f in factors if f.is_Add]
+        if any(f.is_Pow and f.base.is_Add for f in factors):
+            yield from sp.Add.make_args(sp.expand(term))
+        elif not sums:
+            yield term
+        else:
+            rest = sp.Mul(*[f for f in factors if f is not sums[0]])
+            for t in expanded_terms(sums[0]):
+                yield from expanded_terms(rest * t)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -269,3 +269,24 @@ def test_time_derivative_adds_the_terms_that_components_share():
     D = time_derivative(f, 1, images, (0, 0, 0, 1))
     got = {e: r for e, r, _ in D.terms()}
     assert got == {(1, 1, 0, 0, 1, 1): 1, (1, 1, 1, 1, 0, 1): 3, (1, 1, 2, 0, 1, 1): -1}
+
+
+def test_the_factors_by_slow_monomial_are_those_of_the_whole_expansion():
+    """`by_slow_monomial` distributes term by term (`expanded_terms`); its result is the one
+    of sp.expand on the whole factor, grouped the same way, as a SymPy tree (the eps-order
+    models' emitted C depends on it)."""
+    from lieavg.symbolic.averaged_model import by_slow_monomial, in_slow_symbols
+
+    slow = tuple(s for s, _ in model.slow_definitions(2))
+    for f in averaged.averaged_factors(6, gg=True, eps_order=2):
+        f = in_slow_symbols(f)
+        groups: dict = {}
+        for term in sp.Add.make_args(sp.expand(f)):
+            coeff, monomial = term.as_independent(*slow, as_Add=False)
+            groups.setdefault(monomial, []).append(coeff)
+        ref = sp.Add(*[sp.Add(*cs) * m for m, cs in groups.items()])
+        assert by_slow_monomial(f, slow) == ref
+    x, y = sp.symbols("x y")
+    assert by_slow_monomial(2 * (x + 1) ** 2 * y + x * (y + 3), (y,)) == (
+        sp.expand(2 * (x + 1) ** 2 + x) * y + 3 * x
+    )
