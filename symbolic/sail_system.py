@@ -25,6 +25,7 @@ from __future__ import annotations
 from fractions import Fraction
 from functools import cache
 
+import flint
 import sympy as sp
 
 from .symbols import J, Phi, alpha, delta, eta, phi, slow_rate, theta
@@ -165,33 +166,46 @@ def maps_in_sail_ring(order: int, gg: bool, delta_weight: Fraction, eps_order: i
             slot.append(None)
         else:
             raise AssertionError(f"internal: the attitude System's ring variable {value}")
+    factors: dict[int, flint.fmpq] = {}  # 2^(power/4) for power a multiple of 4
     out = []
     for which, offset in ((0, 1), (1, 1), (2, 2)):
         series = A._map_series(which)
         if series.shift:
             raise AssertionError("internal: a Laurent map")
-        terms: dict[tuple[int, ...], tuple[Fraction, Fraction]] = {}
-        for e, re, im in series.terms():
-            m, n, rest = e[0], e[1], e[2:]
-            power = m + n - offset
-            exps = [0] * len(ring.params)
-            skip = False
-            for s, x in zip(slot, rest, strict=True):
-                if not x:
-                    continue
-                if s is None:
-                    skip = True
-                elif s[0] == "root":
-                    power += x * s[1]
-                else:
-                    exps[s[1]] += x
-            if skip:
-                continue
-            if power % 4:
-                raise AssertionError("internal: an irrational coefficient in the sail's variables")
-            f = Fraction(2) ** (power // 4)
-            key = (m, n, *exps)
-            r0, i0 = terms.get(key, (Fraction(0), Fraction(0)))
-            terms[key] = (r0 + re * f, i0 + im * f)
-        out.append(ring.from_dict({k: v for k, v in terms.items() if v != (0, 0)}))
+        terms: dict[tuple[int, ...], list] = {}
+        for re_im in (0, 1):
+            for comp in series.comps.values():
+                for e, c in comp[re_im].to_dict().items():
+                    key, power = _sail_exponents(e, slot, len(ring.params))
+                    if key is None:
+                        continue
+                    power -= offset
+                    if power % 4:
+                        raise AssertionError(
+                            "internal: an irrational coefficient in the sail's variables"
+                        )
+                    if power not in factors:
+                        q = power // 4
+                        factors[power] = flint.fmpq(2**q) if q >= 0 else flint.fmpq(1, 2**-q)
+                    acc = terms.setdefault(key, [flint.fmpq(0), flint.fmpq(0)])
+                    acc[re_im] += c * factors[power]
+        out.append(ring.from_dict({k: (v[0], v[1]) for k, v in terms.items() if v[0] or v[1]}))
     return tuple(out)
+
+
+def _sail_exponents(e: tuple, slot: list, n_params: int) -> tuple[tuple[int, ...] | None, int]:
+    """(the sail ring's exponents, the power of 2^(1/4) before the map's own factor) of a
+    System monomial e = (m, n, *exponents); None for a term of a variable of value 0."""
+    m, n = int(e[0]), int(e[1])
+    power = m + n
+    exps = [0] * n_params
+    for s, x in zip(slot, e[2:], strict=True):
+        if not x:
+            continue
+        if s is None:
+            return None, 0
+        if s[0] == "root":
+            power += int(x) * s[1]
+        else:
+            exps[s[1]] += int(x)
+    return (m, n, *exps), power
