@@ -1,8 +1,9 @@
 """The sail's attitude as a `System`: the declaration the named averaged models are derived from.
 
-The named models (`averaged_model`, the `series` and `compare` commands) take their normal
-form, frequency and averaged area factors from this System through the general engine
-(`symbolic.system`), not from a route of their own:
+The named models (`averaged_model`, the `series` and `compare` commands, the maps between a
+full state and the mean one) take their normal form, frequency, averaged area factors and
+coordinate maps from this System through the general engine (`symbolic.system`), not from a
+route of their own:
 
 - the fast pair (phi, Phi) with H = `model.fast_hamiltonian_g()` in the fast time t;
 - without the gravity gradient, H at delta = 0 (no slow dependence at all);
@@ -16,8 +17,8 @@ form, frequency and averaged area factors from this System through the general e
 
 alpha and eta enter only the area factors, as symbols kept through the series. The sail's own
 ring (delta, cos 2theta, sin 2theta and the slow rates, `lie.GG_PARAM_MAP`, `adiabatic`) stays
-as the independent route the tests check these results against, and it carries the coordinate
-maps that `series_numeric` evaluates.
+as the independent route the tests check these results against (`averaged.ring_*`); the maps
+are converted into it (`maps_in_sail_ring`), the form `series_numeric` evaluates.
 """
 
 from __future__ import annotations
