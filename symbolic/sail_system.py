@@ -81,8 +81,14 @@ def attitude_averaged(
     known = {alpha, eta, phi, Phi, delta, theta}
     known |= {slow_rate(n, k) for n in ("delta", "theta") for k in range(1, eps_order + 1)}
     extra = tuple(sorted(sp.sympify(expr).free_symbols - known, key=lambda s: s.name))
+    from .system import _averaged
+
     S = attitude_system(bool(gg), eps_order, Fraction(delta_weight), extra)
-    A = S.averaged(order, eps_order=eps_order)
+    # any order >= 0, as the named models take (the area factor at order 0, the convergence
+    # checks' order 41): `System.averaged`'s 1..40 guards a user's system's cost
+    values = S.resolve({}, need_slow=False)
+    A = _averaged(S, order, tuple(sorted((k.name, v) for k, v in values.items())),
+                  S._check_eps_order(eps_order))  # fmt: skip
     if A.substituted:  # the named models need alpha, eta (and delta, theta) as symbols
         names = sorted(s.name for s in A.substituted)
         raise RuntimeError(f"the attitude System could not keep {names} symbolic")

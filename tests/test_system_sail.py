@@ -40,7 +40,13 @@ def test_the_frozen_gravity_gradient_normal_form_and_area_factor(order):
 
 @pytest.mark.parametrize(
     ("order", "gg", "eps_order"),
-    [(4, False, 0), (8, True, 0), (4, True, 1), pytest.param(6, True, 2, marks=pytest.mark.slow)],
+    [
+        (0, False, 0),
+        (4, False, 0),
+        (8, True, 0),
+        (4, True, 1),
+        pytest.param(6, True, 2, marks=pytest.mark.slow),
+    ],
 )
 def test_the_named_models_series_are_the_systems_term_for_term(order, gg, eps_order):
     """The named averaged models take their normal form, area factors and coordinate maps
