@@ -195,15 +195,16 @@ class _Core:
 
     @staticmethod
     def _vanishing_derivatives(system, eps_order: int) -> set:
-        """{(z, k)}: the d^k z/dtau^k that are identically 0 along the slow rates (z's rate
-        is 0, or its derivatives reach states whose rates are)."""
+        """{(z, k)}: the d^k z/dtau^k that are 0 along the slow rates by construction (z's
+        rate is 0, or its derivatives reach only states whose rates are): the test is the
+        expression's own zero, not an expansion, which for an orbit's rates is long."""
         rate = dict(zip(system.slow, system.drift, strict=True))
         moving = system.adiabatic_states()
         out = set()
         for z in moving:
             e = rate[z]
             for k in range(1, eps_order + 1):
-                if e == 0 or sp.expand(e) == 0:
+                if e == 0:
                     out |= {(z, m) for m in range(k, eps_order + 1)}
                     break
                 e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving])
