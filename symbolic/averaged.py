@@ -1,7 +1,9 @@
 """The averaged attitude: normal form, frequency, area factors and mean <-> osculating maps.
 
 Everything here is derived from the model objects (``model.fast_hamiltonian_g()`` and
-``model.srp_factors_g()``), normalized by :mod:`lieavg.symbolic.lie` to an order N.
+``model.srp_factors_g()``), normalized to an order N by the general engine through the sail's
+attitude System (`sail_system`); the sail's own ring route (`ring_*`, :mod:`lieavg.symbolic.lie`
+with delta, cos 2theta, sin 2theta as ring parameters) is the tests' independent reference.
 
 Variables: the mean action ``J`` (the SymPy positive Symbol ``J`` exported here) is the
 Lie-transformed Poincare action of Eq. 26 (beta = sqrt 2); the mean angle is ``psi``. The mean
