@@ -157,7 +157,7 @@ def maps_in_sail_ring(order: int, gg: bool, delta_weight: Fraction, eps_order: i
     if A.core.q0 != 0 or A.core.p0 != 0 or A.core.beta != 0:
         raise AssertionError("internal: the attitude System's linear map moved")
     ring = sail_ring(gg, eps_order, Fraction(delta_weight))
-    names = {e: n for e, n in GG_PARAM_MAP.items()}
+    names = dict(GG_PARAM_MAP)
     names |= {slow_rate(("delta", "theta")[p[0] == "t"], int(p[1:])): p
               for p in derivative_params(eps_order)}  # fmt: skip
     # each System variable: ("root", j) for 2^(j/4), (sail name, its index), or None for 0

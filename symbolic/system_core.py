@@ -207,7 +207,8 @@ class _Core:
                 if e == 0:
                     out |= {(z, m) for m in range(k, eps_order + 1)}
                     break
-                e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving])
+                if k < eps_order:  # (the last one's derivative is not needed)
+                    e = sp.Add(*[sp.diff(e, w) * rate[w] for w in moving])
         return out
 
     def _z(self, z: sp.Symbol, k: int) -> sp.Expr:
