@@ -7,6 +7,7 @@ commands are thin layers over these functions.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tempfile
 from pathlib import Path
@@ -107,10 +108,14 @@ def make_task(
     integrator: str = "auto",
     gg: bool = False,
     eps_order: int = 0,
+    resonance="off",
 ):
     """The `ensemble.Task` of one trajectory, validated (what `simulate` runs). ``gg``: the
     averaged model with the series' gravity-gradient terms; ``eps_order``: their slow-rate
-    corrections (averaged model) or the order of the mean-action map (full models' J_mean_drift)."""
+    corrections (averaged model) or the order of the mean-action map (full models' J_mean_drift);
+    ``resonance``: "off" (default), "auto" or (k, m) / "k:m", the commensurability of the
+    attitude with the orbit whose terms the averaged gg model keeps (`symbolic.resonant_model`;
+    "auto": the zone the initial state lies in, if any)."""
     from lieavg.runtime.ensemble import Task
     from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 
@@ -144,11 +149,19 @@ def make_task(
         eps_order, "eps_order", gg=gravity_gradient, fix="not with gravity_gradient=False"
     )
     validate.eps_order(eps_order, "eps_order", gg=gg or model != "averaged", fix="add gg=True")
+    form = validate.resonance(resonance, "resonance", gg=gg, fix="add gg=True")
     kind = MODEL_KINDS[model]
-    return Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
+    task = Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
                 order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
                 averaged_gg=bool(gg), eps_order=int(eps_order),
                 key=f"{kind}_a{case.alpha_deg:g}_phi{phi0:.12g}")  # fmt: skip
+    if form == "off":
+        return task
+    if form == "auto":
+        from lieavg.runtime.studies import initial_resonance
+
+        form = initial_resonance(case, float(phi0), order, int(eps_order))
+    return dataclasses.replace(task, resonance=form)
 
 
 def simulate(
@@ -165,6 +178,7 @@ def simulate(
     integrator: str = "auto",
     gg: bool = False,
     eps_order: int = 0,
+    resonance="off",
     t_eval=None,
     progress=None,
 ) -> Result:
@@ -177,7 +191,8 @@ def simulate(
     gravity_gradient: the torque of the gravity gradient (c2; default True).
     integrator: "auto" (the faster one for this model), "dop853" or "taylor".
     gg: the averaged model with the series' gravity-gradient terms; eps_order: their slow-rate
-    corrections (a full run: the order of J_mean_drift's mean-action map).
+    corrections (a full run: the order of J_mean_drift's mean-action map); resonance: "off",
+    "auto" or "k:m", the commensurability whose terms the averaged gg model keeps.
     t_eval: output times [s] from the start, nondecreasing, within the span: the state there by
     the integrator's dense output (``result.tables["samples"]``).
     progress: True (a bar on a terminal), False, or a callable(stage, done, total).
@@ -198,7 +213,7 @@ def simulate(
         phi0 = math.radians(phi0_deg)
     task = make_task(case, model, order=order, phi0=phi0, j=j, years=years, tol=tol,
                      gravity_gradient=gravity_gradient, integrator=integrator, gg=gg,
-                     eps_order=eps_order)  # fmt: skip
+                     eps_order=eps_order, resonance=resonance)  # fmt: skip
     ts = None if t_eval is None else validate.output_times(t_eval, years * YEAR_S, "t_eval")
     with reporting(progress):
         summary, arrays = with_mean_action_drift(task, *run_task(task, t_eval=ts))
@@ -299,6 +314,7 @@ def compare(
     out: str | Path | None = None,
     eps_order: int = 0,
     force: bool = False,
+    resonance="off",
     progress=None,
 ) -> Result:
     """The order-truncation study on the case: for each averaging order, the area-factor error
@@ -306,8 +322,10 @@ def compare(
     baselines. ``out``: where the runs are kept (None: a temporary folder, removed after);
     ``force``: into a folder that holds other files or another study's runs (those runs are
     replaced). ``eps_order`` K (with ``gg``): rows for each eps order 0..K of the slow-rate
-    corrections. ``progress``: True, False or a callable(stage, done, total) (None: a bar on
-    a terminal)."""
+    corrections. ``resonance`` (with ``gg``): "off" (default), "auto" (each run's zone, from its
+    initial state) or "k:m", the commensurability whose terms each averaged model keeps; each
+    ``per_ic`` entry names its "normal_form". ``progress``: True, False or a callable(stage,
+    done, total) (None: a bar on a terminal)."""
     from lieavg.runtime.studies import Study, compare_orders, spread_indices
     from lieavg.symbolic.progress import reporting
 
@@ -322,6 +340,7 @@ def compare(
     if gg and not gravity_gradient:
         raise UsageError("gg=True and gravity_gradient=False contradict each other")
     validate.eps_order(eps_order, "eps_order", gg=gg, fix="add gg=True")
+    form = validate.resonance(resonance, "resonance", gg=gg, fix="add gg=True")
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     validate.scheduler(scheduler)
@@ -334,7 +353,7 @@ def compare(
                       force=force)  # fmt: skip
         with reporting(progress):
             return compare_orders(study, case.alpha_deg, orders, spread_indices(ics), gg,
-                                  eps_order)  # fmt: skip
+                                  eps_order, resonance=form)  # fmt: skip
 
     if out is not None:
         return Result(run(Path(out)))

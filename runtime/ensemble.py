@@ -32,6 +32,7 @@ class Task:
     A_eff: float | None = None  # averaged_const: the given area factor (the paper's way)
     averaged_gg: bool = False  # averaged model with the series' gravity-gradient terms
     eps_order: int = 0  # and their slow-rate corrections to this order (symbolic.adiabatic)
+    resonance: tuple[int, int] | None = None  # the averaged gg model's kept k:m term
     integrator: str = "auto"  # "auto", "dop853" or "taylor" (see simulate.resolve_integrator)
     key: str = ""
 
@@ -46,7 +47,8 @@ class Task:
         from lieavg.symbolic.registry import model_key
 
         if self.model == "averaged":
-            return model_key("averaged", self.order or 1, self.averaged_gg, self.eps_order)
+            return model_key("averaged", self.order or 1, self.averaged_gg, self.eps_order,
+                             self.resonance)  # fmt: skip
         return model_key(self.model)
 
     def as_dict(self) -> dict:
@@ -89,7 +91,7 @@ def batches(tasks: list[Task]) -> tuple[list[list[Task]], list[Task]]:
     groups: dict[tuple, list[Task]] = {}
     singles: list[Task] = []
     for t in tasks:
-        if resolve_integrator(t.integrator, t.model, batch=True) != "taylor":
+        if resolve_integrator(t.integrator, t.model, True, t.resonance is not None) != "taylor":
             singles.append(t)
             continue
         groups.setdefault(tuple(getattr(t, k) for k in BATCH_KEYS), []).append(t)

@@ -50,10 +50,12 @@ def averaged_initial_state(task, p: SailParameters, pars: dict) -> tuple[np.ndar
         pars["A_eff"] = float(task.A_eff)
         return np.asarray(x_full[2:]), pars
     p_full = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
-    x_avg, p_avg, _ = full_to_averaged(
+    x_avg, p_avg, psi = full_to_averaged(
         x_full, p_full, task.order or 1, gg=task.averaged_gg, eps_order=task.eps_order
     )
     pars["J"] = p_avg[-1]
+    if getattr(task, "resonance", None) is not None:  # J and psi are the model's states
+        return np.asarray((*x_avg, p_avg[-1], psi)), pars
     return np.asarray(x_avg), pars
 
 
@@ -98,15 +100,17 @@ def with_mean_action_drift(task, summary: dict, arrays: dict) -> tuple[dict, dic
 INTEGRATORS = ("auto", "dop853", "taylor")
 # what tasks must share to run in one lane batch (the per-task J, A_eff ride in the parameters)
 BATCH_KEYS = ("model", "case", "years", "tol", "order", "averaged_gg", "eps_order",
-              "gravity_gradient")  # fmt: skip
+              "resonance", "gravity_gradient")  # fmt: skip
 
 
-def resolve_integrator(choice: str, model: str, batch: bool) -> str:
+def resolve_integrator(choice: str, model: str, batch: bool, resonant: bool = False) -> str:
     """The integrator to use: ``auto`` picks the faster one, as bench/integrate.py and
     bench/taylor.py measure it on this kind of machine: for one full-system trajectory the
     generated DOP853 (a single-lane Taylor run costs more at equal tolerance), for ensembles
     the Taylor integrator in SIMD lanes, and for the averaged systems the Taylor integrator
-    always (large slow-time steps, where DOP853's global error is ~1e4 x tol). Without a C
+    always (large slow-time steps, where DOP853's global error is ~1e4 x tol), except a
+    resonant averaged model (``resonant``), whose forcing harmonics make the Taylor recurrences
+    of each step cost ~100x the DOP853 stages it replaces (docs/architecture.md). Without a C
     compiler: DOP853, whose runtime falls back to the CasADi backend."""
     if choice not in INTEGRATORS:
         raise ValueError(f"integrator {choice!r}: allowed {', '.join(INTEGRATORS)}")
@@ -117,6 +121,8 @@ def resolve_integrator(choice: str, model: str, batch: bool) -> str:
     try:
         ccompile.find_compiler()
     except ccompile.CompilerError:
+        return "dop853"
+    if resonant:
         return "dop853"
     if model in AVERAGED_KINDS or batch:
         return "taylor"
@@ -136,7 +142,8 @@ def _integrator(kind: str, key):
 
 def integrator_for(task, batch: bool):
     """(kind, compiled integrator) that runs ``task`` alone (batch=False) or in an ensemble."""
-    kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch)
+    kind = resolve_integrator(getattr(task, "integrator", "auto"), task.model, batch,
+                              getattr(task, "resonance", None) is not None)  # fmt: skip
     return kind, _integrator(kind, task.model_key)
 
 
@@ -261,7 +268,11 @@ def summarize(task, traj, prep: dict, wall: float, kind: str) -> tuple[dict, dic
             summary |= series_at_mean_phibar(p.alpha, p.eta, summary["mean_Phibar"], task.order)
     else:
         summary["eps_order"] = task.eps_order
-        summary["J"] = pars.get("J", math.nan)
+        summary["J"] = pars.get("J", math.nan)  # the initial one where J is a state
+        if task.model == "averaged":
+            from lieavg.symbolic.names import resonance_label
+
+            summary["normal_form"] = resonance_label(getattr(task, "resonance", None))
         summary |= averaged_area_factor(task, p, pars)
     arrays = {"records": rec, "elements": elements, "y_end": traj.y_end}
     return summary, arrays

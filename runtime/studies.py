@@ -17,6 +17,7 @@ from lieavg.runtime.case import Case, paper
 from lieavg.runtime.ensemble import Task, Timings, run_ensemble
 from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 from lieavg.runtime.rundir import RunDir
+from lieavg.symbolic.names import resonance_label
 
 PAPER_ALPHAS = (35.0, 40.0, 45.0, 60.0)
 
@@ -88,7 +89,8 @@ class Study:
 
     def task(self, model: str, alpha_deg: float, j: int, **kw) -> Task:
         phi0 = phi0_of_index(j, math.radians(alpha_deg))
-        tag = "_".join(f"{k}{v}" for k, v in sorted(kw.items()) if v not in (None, False))
+        named = {k: ("{}_{}".format(*v) if k == "resonance" and v else v) for k, v in kw.items()}
+        tag = "_".join(f"{k}{v}" for k, v in sorted(named.items()) if v not in (None, False))
         key = f"{model}_a{alpha_deg:g}_j{j:03d}" + (f"_{tag}" if tag else "")
         return Task(model=model, case=self.case_at(alpha_deg), phi0=phi0, years=self.years,
                     tol=self.tol,
@@ -149,6 +151,7 @@ def compare_orders(
     js: list[int],
     gg_terms: bool,
     eps_order: int = 0,
+    resonance: str | tuple[int, int] = "off",
 ) -> dict:
     """The order-truncation study: area factor and Sigma differences per order (and, with the
     gg terms, per eps order 0..K of their slow-rate corrections), and the paper's baseline
@@ -162,8 +165,10 @@ def compare_orders(
     resonant = {j: resonance_of(cycles[j]) for j in js}
     rows = []
     for k, order in [(k, o) for k in range(eps_order + 1) for o in orders]:
+        forms = {j: _normal_form(study, alpha_deg, j, order, k, resonance) if gg_terms else None
+                 for j in js}  # fmt: skip
         tasks = [study.task("averaged", alpha_deg, j, order=order, averaged_gg=gg_terms,
-                            eps_order=k) for j in js]  # fmt: skip
+                            eps_order=k, resonance=forms[j]) for j in js]  # fmt: skip
         label = f"averaged order {order}" + (f", eps order {k}" if k else "")
         avg = study.run(tasks, label)
         errs, errs_window, diffs = [], [], []
@@ -177,7 +182,8 @@ def compare_orders(
         row = _row({"order": order, "eps_order": k}, errs, diffs)
         row["area_factor_error_window"] = float(np.mean(errs_window))
         row |= _nonresonant(js, resonant, diffs)
-        row["per_ic"] = [{"j": j, **{key: d[key] for key in ("max_da", "max_de", "max_dgamma")}}
+        row["per_ic"] = [{"j": j, **{key: d[key] for key in ("max_da", "max_de", "max_dgamma")},
+                          "normal_form": resonance_label(forms[j])}
                          for j, d in zip(js, diffs, strict=True)]  # fmt: skip
         rows.append(row)
     base_tasks = [study.task("averaged_const", alpha_deg, j, A_eff=full[j].summary["A_eff_star"])
@@ -210,8 +216,39 @@ def compare_orders(
               for j in js]  # fmt: skip
     return {"alpha_deg": alpha_deg, "case": study.case_at(alpha_deg).to_dict(),
             "years": study.years, "js": js, "gg_terms": gg_terms, "eps_order": eps_order,
+            "resonance": resonance if isinstance(resonance, str) else "{}:{}".format(*resonance),
             "gravity_gradient": study.gravity_gradient, "orders": rows, "baseline": baseline,
             "baseline_eq34": baseline_eq34, "initial_conditions": per_ic}  # fmt: skip
+
+
+def _normal_form(
+    study: Study,
+    alpha_deg: float,
+    j: int,
+    order: int,
+    eps_order: int,
+    resonance: str | tuple[int, int],
+) -> tuple[int, int] | None:
+    """The resonance a run's averaged gg model keeps: none ("off"), the one named, or the
+    one `resonant_model.choose_resonance` picks from its initial state ("auto")."""
+    if resonance == "off":
+        return None
+    if resonance != "auto":
+        return tuple(resonance)  # type: ignore[return-value]
+    phi0 = phi0_of_index(j, math.radians(alpha_deg))
+    return initial_resonance(study.case_at(alpha_deg), phi0, order, eps_order)
+
+
+def initial_resonance(case: Case, phi0: float, order: int, eps_order: int):
+    """`resonant_model.choose_resonance` at the case's full initial state with attitude phi0."""
+    from lieavg.runtime import experiment as xp
+    from lieavg.symbolic.resonant_model import choose_resonance
+    from lieavg.symbolic.scaling import constants
+
+    pars = xp.model_parameters(case.sail, constants(case.sail))
+    x_full = xp.full_initial_state(case.sail, phi0, case=case)
+    p_g = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
+    return choose_resonance(x_full, p_g, order, eps_order)
 
 
 def _nonresonant(js: list[int], resonant: dict, diffs: list[dict]) -> dict:

@@ -192,3 +192,26 @@ def scheduler(address: str | None, timeout_s: float = 3.0) -> str | None:
         raise UsageError(f"--scheduler {address}: cannot be reached ({exc.strerror or exc})") \
             from None  # fmt: skip
     return address
+
+
+def resonance(value, name: str = "--resonance", *, gg: bool = True, fix: str = "add --gg"):
+    """ "off", "auto" or (k, m) from "off", "auto", "K:M" or a pair: the resonance an averaged gg
+    model keeps (`symbolic.resonant_model`). A resonance other than "off" needs the gravity-
+    gradient terms (``gg``), through which the orbit forces the attitude."""
+    if value in ("off", "auto"):
+        pair = value
+    else:
+        try:
+            given = value
+            if isinstance(given, str):
+                k_text, m_text = given.split(":")
+                given = (int(k_text), int(m_text))
+            from lieavg.symbolic.resonant_model import check_resonance
+
+            pair = check_resonance(tuple(given))
+        except (ValueError, TypeError) as exc:
+            allowed = "auto, off or K:M, K 1 or 2 (the attitude's harmonic), M >= 1 (the orbit's)"
+            raise UsageError(f"{_given(name, value)}: allowed {allowed}") from exc
+    if pair != "off" and not gg:
+        raise UsageError(f"{_given(name, value)} needs the gravity-gradient terms: {fix}")
+    return pair

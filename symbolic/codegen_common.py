@@ -135,6 +135,16 @@ class _Atoms:
         # algebraic, Y / r and X / r: sin/cos(k A + rest) never call atan2 (the identity of
         # `rewrite_atan2`, kept in factored form so powers of it do not expand in x, y).
         self.angles: dict[sp.Symbol, sp.atan2] = {}
+        # the named intermediates of `prepare_defined`: a sine, cosine or atan2 of them is a
+        # value of its own (`function_of_defined`), not an angle of the states
+        self.defined: set[sp.Symbol] = set()
+
+    def function_of_defined(self, expr: sp.Expr) -> sp.Symbol:
+        """sin, cos or atan2 of an argument in named intermediates, as one value."""
+        args = [_atomize(a, self) for a in expr.args]
+        value = expr.func(*args)
+        idx = sum(1 for key in self.memo if key[0] == "fn")
+        return self._new(("fn", value), f"f{idx}", value)
 
     def angle_vars(self) -> tuple[sp.Symbol, ...]:
         return self.states + tuple(self.angles)
@@ -240,7 +250,10 @@ def _is_state_dep(e: sp.Expr, states: set[sp.Symbol]) -> bool:
 
 def _atomize(expr: sp.Expr, atoms: _Atoms) -> sp.Expr:
     """Replace state trig and radius powers by atoms, bottom-up."""
-    states = set(atoms.states)
+    # the named intermediates vary with the states: their powers are atoms as the states' are
+    states = set(atoms.states) | atoms.defined
+    if isinstance(expr, sp.sin | sp.cos | sp.atan2) and expr.free_symbols & atoms.defined:
+        return atoms.function_of_defined(expr)
     if not _is_state_dep(expr, states) or expr.is_Symbol:
         return expr
     if isinstance(expr, sp.sin | sp.cos):
@@ -323,7 +336,8 @@ def prepare(
     outputs = []
     for e in rewritten:
         e = sp.expand(e)
-        used = [g for g in gens if g in e.free_symbols]
+        free = e.free_symbols
+        used = [g for g in gens if g in free]
         if not used:
             outputs.append(coeff_symbol(sp.simplify(e)) if e != 0 else sp.S.Zero)
             continue
@@ -357,6 +371,7 @@ def prepare_defined(
         p = prepare([e], states, params, atoms=atoms, cache=cache)
         head += p.state + [(sym, p.outputs[0])]
         atoms.defs.append((sym, p.outputs[0]))
+        atoms.defined.add(sym)
     body = prepare(exprs, states, params, atoms=atoms, cache=cache)
     return Prepared(tuple(states), tuple(params), cache=cache, state=head + body.state,
                     outputs=body.outputs)  # fmt: skip

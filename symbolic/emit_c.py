@@ -207,8 +207,9 @@ def defined_jacobian(
     for k, (s, e) in enumerate(model.definitions):
         out.append((s, e))
         partials = []
+        used = sp.sympify(e).free_symbols
         for u in defined[:k]:
-            if (pe := sp.diff(e, u)) != 0:
+            if u in used and (pe := sp.diff(e, u)) != 0:
                 if not (pe.is_Number or pe.is_Symbol):
                     out.append((sym := sp.Symbol(f"d{s.name}_d{u.name}", real=True), pe))
                     pe = sym

@@ -172,9 +172,15 @@ class OdeModel:
         """``expr`` in the states and parameters alone: the definitions' symbols replaced by
         their expressions (the last first, since each uses only earlier ones)."""
         expr = sp.sympify(expr)
-        for s, e in reversed(self.definitions):
-            expr = expr.xreplace({s: e})
-        return expr
+        if not self.definitions:
+            return expr
+        # each definition closed once, in order: one pass over expr, and the closed forms share
+        # the earlier ones (a chain of products stays linear, where one xreplace per symbol
+        # walks a tree that doubles with each link)
+        done: dict[sp.Symbol, sp.Expr] = {}
+        for s, e in self.definitions:
+            done[s] = sp.sympify(e).xreplace(done)
+        return expr.xreplace(done)
 
     @property
     def state_names(self) -> tuple[str, ...]:

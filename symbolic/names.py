@@ -12,8 +12,15 @@ ATTITUDE_STATES = ("phi", "Phi")
 FULL_STATE_NAMES = (*ATTITUDE_STATES, "x", "y", "vx", "vy", "lam")
 # the averaged models' states: the orbit and the Sun's longitude
 AVERAGED_STATE_NAMES = FULL_STATE_NAMES[2:]
+# a resonant averaged model's further states: the mean action and the mean angle
+RESONANT_EXTRA_STATES = ("J", "psi")
 
 
 def has_attitude(state_names: Iterable[str]) -> bool:
     """Whether the sail's attitude is among the states (the full models; not the averaged)."""
     return set(ATTITUDE_STATES) <= set(state_names)
+
+
+def resonance_label(resonance: tuple[int, int] | None) -> str:
+    """The `normal_form` a run records: "nonresonant" or "resonant k:m"."""
+    return "nonresonant" if resonance is None else f"resonant {resonance[0]}:{resonance[1]}"

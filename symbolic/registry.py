@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .names import AVERAGED_STATE_NAMES, FULL_STATE_NAMES
+from .names import AVERAGED_STATE_NAMES, FULL_STATE_NAMES, RESONANT_EXTRA_STATES
 from .series_numeric import check_eps_order
 
 FULL_KINDS = ("full_g", "full_piecewise")
@@ -42,6 +42,7 @@ class ModelKey:
     averaging_order: int | None = None
     gg: bool = False
     eps_order: int = 0
+    resonance: tuple[int, int] | None = None  # the averaged gg model's kept k:m term
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -51,8 +52,19 @@ class ModelKey:
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
                 raise ValueError(f"the averaged model needs an averaging order >= 1, not {n!r}")
             check_eps_order(self.eps_order, self.gg)
-        elif self.averaging_order is not None or self.gg or self.eps_order:
+            if self.resonance is not None:
+                from .resonant_model import check_resonance
+
+                if not self.gg:
+                    raise ValueError(
+                        "a resonant averaged model needs the gravity-gradient "
+                        "terms, through which the orbit forces the attitude"
+                    )
+                pair = check_resonance(tuple(self.resonance))
+                object.__setattr__(self, "resonance", pair)
+        elif self.averaging_order is not None or self.gg or self.eps_order or self.resonance:
             # only the averaged model depends on them: one key per model object
+            object.__setattr__(self, "resonance", None)
             object.__setattr__(self, "averaging_order", None)
             object.__setattr__(self, "gg", False)
             object.__setattr__(self, "eps_order", 0)
@@ -64,13 +76,19 @@ class ModelKey:
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        return FULL_STATE_NAMES if self.full else AVERAGED_STATE_NAMES
+        if self.full:
+            return FULL_STATE_NAMES
+        return AVERAGED_STATE_NAMES + (RESONANT_EXTRA_STATES if self.resonance else ())
 
 
 def model_key(
-    kind: str, averaging_order: int | None = None, gg: bool = False, eps_order: int = 0
+    kind: str,
+    averaging_order: int | None = None,
+    gg: bool = False,
+    eps_order: int = 0,
+    resonance: tuple[int, int] | None = None,
 ) -> ModelKey:
-    return ModelKey(kind, averaging_order, bool(gg), eps_order)
+    return ModelKey(kind, averaging_order, bool(gg), eps_order, resonance)
 
 
 def model_object(key: ModelKey):
@@ -81,6 +99,10 @@ def model_object(key: ModelKey):
 
         return model.MODELS[key.kind]()
     if key.kind == "averaged":
+        if key.resonance is not None:
+            from .resonant_model import resonant_model
+
+            return resonant_model(key.averaging_order, key.eps_order, key.resonance)
         from .averaged_model import averaged_model
 
         return averaged_model(key.averaging_order, gg=key.gg, eps_order=key.eps_order)

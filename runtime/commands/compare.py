@@ -48,6 +48,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eps-order", type=nonnegative_int, default=0,
                    help="with --gg: add the rows of the slow-rate corrections to each eps order "
                    "1..K next to the frozen-orbit ones (default: %(default)s)")  # fmt: skip
+    p.add_argument("--resonance", default="off", metavar="auto|K:M|off",
+                   help="with --gg: keep the terms of the attitude's K:M commensurability with "
+                   "the orbit (auto: the resonance zone each initial state lies in, if any; "
+                   "default: %(default)s, the non-resonant form)")  # fmt: skip
     p.add_argument("--no-gravity-gradient", action="store_true", help="c2 = 0 everywhere")
     p.add_argument("--out", default="lieavg-compare", help="output folder (default: %(default)s)")
     p.add_argument("--force", action="store_true",
@@ -79,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     result = api.compare(case, args.orders, ics=args.ics, years=args.years, tol=args.tol,
                          gg=args.gg, gravity_gradient=not args.no_gravity_gradient,
                          integrator=args.integrator, scheduler=args.scheduler,
-                         out=out, eps_order=args.eps_order,
+                         out=out, eps_order=args.eps_order, resonance=args.resonance,
                          force=args.force).to_dict()  # fmt: skip
     from lieavg.runtime.rundir import write_atomic, write_csv_atomic
 

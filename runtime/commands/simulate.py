@@ -45,6 +45,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="slow-rate corrections of the gravity-gradient terms to this order in "
                    "eps (default: %(default)s, the frozen orbit); for a full run, the order "
                    "of the mean-action map of J_mean_drift")  # fmt: skip
+    p.add_argument("--resonance", default="off", metavar="auto|K:M|off",
+                   help="with --gg: keep the terms of the attitude's K:M commensurability with "
+                   "the orbit (auto: the resonance zone each initial state lies in, if any; "
+                   "default: %(default)s, the non-resonant form)")  # fmt: skip
     p.add_argument(
         "--integrator",
         choices=["auto", "dop853", "taylor"],
@@ -99,7 +103,7 @@ def task_from_args(args: argparse.Namespace):
                      phi0=attitude_from_args(args), j=args.j, years=args.years, tol=args.tol,
                      gravity_gradient=not args.no_gravity_gradient,
                      integrator=args.integrator, gg=args.gg,
-                     eps_order=args.eps_order)  # fmt: skip
+                     eps_order=args.eps_order, resonance=args.resonance)  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:

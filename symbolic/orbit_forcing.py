@@ -1,0 +1,144 @@
+"""The orbit as a periodic forcing of the attitude: Kepler elements of the averaged state and
+the Hansen coefficients of the gravity-gradient torque.
+
+The torque sees delta e^{2 i theta} = eps^2 c2 / r^3 e^{2 i (f + varpi - lam)}. At the orbit's
+osculating elements (a, e, varpi, M) it is exactly
+
+    delta e^{2 i theta} = D0 e^{2 i (varpi - lam)} sum_j X_j(e) e^{i j M},   D0 = eps^2 c2 / a^3,
+
+with X_j = X^{-3,2}_j the Hansen coefficients of (a/r)^3 e^{2 i f}, real by the symmetry
+M -> -M. In the eccentric anomaly E (dM = (r/a) dE, so (a/r)^3 dM = (a/r)^2 dE),
+
+    X_j(e) = 1/(2 pi) int_0^{2 pi} (a/r)^2 e^{2 i f} e^{-i j (E - e sin E)} dE,
+
+a periodic analytic integrand, so the trapezoid rule on n equally spaced nodes converges
+geometrically: its error is at most 2 B e^{-n xi} / (1 - e^{-n xi}) for a strip |Im E| < xi in
+which the integrand is bounded by B (`quadrature_error_bound`; the only singularity is
+1 - e cos E = 0 at cosh(Im E) = 1/e). ``HANSEN_NODES`` nodes give the coefficients to rounding
+for the sail's orbits (tests/test_orbit_forcing.py checks the bound and the values against an
+independent quadrature in M with Kepler's equation solved by Newton).
+
+The elements come from the averaged model's state (x, y, vx, vy) in slow time, where the
+Kepler problem has mu = 1. All of it is algebraic in the state except two atan2 (E and varpi)
+and the trigonometry of the nodes, so the emitters take it as any other rhs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import sympy as sp
+
+from .derived_cache import disk_cached
+
+# trapezoid nodes over one period of E (even: the nodes pair as E, -E)
+HANSEN_NODES = 48
+
+
+def kepler_elements(x: sp.Expr, y: sp.Expr, vx: sp.Expr, vy: sp.Expr) -> dict[str, sp.Expr]:
+    """a, e, the mean anomaly M and the longitude of pericentre varpi of the planar state
+    (mu = 1), for a bound orbit with e > 0."""
+    r = sp.sqrt(x**2 + y**2)
+    v2 = vx**2 + vy**2
+    a = 1 / (2 / r - v2)
+    rv = x * vx + y * vy
+    e_cos_E = 1 - r / a
+    e_sin_E = rv / sp.sqrt(a)
+    e = sp.sqrt(e_cos_E**2 + e_sin_E**2)
+    E = sp.atan2(e_sin_E, e_cos_E)
+    # the eccentricity vector (v^2 - 1/r) r - (r.v) v points at the pericentre
+    ex = (v2 - 1 / r) * x - rv * vx
+    ey = (v2 - 1 / r) * y - rv * vy
+    return {"a": a, "e": e, "e_sin_E": e_sin_E, "E": E, "M": E - e_sin_E,
+            "varpi": sp.atan2(ey, ex)}  # fmt: skip
+
+
+def hansen(j: int, e: sp.Expr, nodes: int = HANSEN_NODES) -> sp.Expr:
+    """X^{-3,2}_j(e) by the trapezoid rule on ``nodes`` nodes in E (module docstring): the
+    nodes E and -E give complex conjugates, so the sum runs over half of them."""
+    if nodes < 4 or nodes % 2:
+        raise ValueError(f"the Hansen quadrature needs an even number >= 4 of nodes, not {nodes}")
+    s = sp.sqrt(1 - e**2)
+    total = sp.S.Zero
+    for i in range(nodes // 2 + 1):
+        E = 2 * sp.pi * sp.Rational(i, nodes)
+        cE, sE = sp.cos(E), sp.sin(E)
+        P, Q = cE - e, s * sE  # (r/a) (cos f, sin f)
+        angle = j * (E - e * sE)
+        value = ((P**2 - Q**2) * sp.cos(angle) + 2 * P * Q * sp.sin(angle)) / (1 - e * cE) ** 4
+        total += value if i in (0, nodes // 2) else 2 * value
+    return total / nodes
+
+
+# the power series in e: X_j = e^|j-2| sum_s g_s e^(2 s), s <= HANSEN_DEGREE, for e <= E_MAX
+HANSEN_DEGREE = 32
+E_MAX = 0.4
+# the circle |u| = CAUCHY_RADIUS in u = e^2 on which the coefficients are taken, inside the
+# series' convergence radius 0.6627^2 = 0.439 (the Laplace limit, where Kepler's equation's
+# series in e stop converging)
+CAUCHY_RADIUS = 0.36
+
+
+@disk_cached
+def hansen_series(j: int, degree: int = HANSEN_DEGREE) -> tuple[str, ...]:
+    """g_0 .. g_degree of X_j(e) = e^|j-2| sum_s g_s e^(2 s) (decimal strings, 20 digits).
+
+    g(u) = X_j(sqrt u) / u^(|j-2|/2) is analytic in |u| < 0.439; its coefficients are Cauchy
+    integrals over |u| = 0.36, by the trapezoid rule on 96 points, of X_j at complex e by the
+    quadrature in E (`hansen`, 64 nodes), in 40-digit arithmetic. Both rules converge
+    geometrically; the truncated series is within 1e-13 relative of X_j for e <= E_MAX
+    (tests/test_orbit_forcing.py)."""
+    import mpmath as mp
+
+    with mp.workdps(40):
+        p = abs(j - 2)
+        points, nodes = 96, 64
+        coeffs = [mp.mpc(0)] * (degree + 1)
+        for q in range(points):
+            u = CAUCHY_RADIUS * mp.exp(2j * mp.pi * q / points)
+            e = mp.sqrt(u)
+            s = mp.sqrt(1 - e * e)
+            total = mp.mpc(0)
+            for i in range(nodes):
+                E = 2 * mp.pi * i / nodes
+                z = (mp.cos(E) - e + 1j * s * mp.sin(E)) ** 2 / (1 - e * mp.cos(E)) ** 4
+                total += z * mp.exp(-1j * j * (E - e * mp.sin(E)))
+            g = total / nodes / e**p
+            for k in range(degree + 1):
+                coeffs[k] += g / u**k / points
+        return tuple(mp.nstr(mp.re(c), 20) for c in coeffs)
+
+
+def hansen_polynomial(j: int, e: sp.Expr, degree: int = HANSEN_DEGREE) -> sp.Expr:
+    """X_j(e) as the polynomial of `hansen_series`, valid for e <= E_MAX."""
+    g = [sp.Float(c, 20) for c in hansen_series(j, degree)]
+    return e ** abs(j - 2) * sp.Add(*[c * e ** (2 * k) for k, c in enumerate(g)])
+
+
+def hansen_numeric(j: int, e: float, nodes: int = HANSEN_NODES) -> float:
+    """`hansen` in floats (the runtime's choice of a resonance)."""
+    s = math.sqrt(1 - e * e)
+    total = 0.0
+    for i in range(nodes // 2 + 1):
+        E = 2 * math.pi * i / nodes
+        P, Q = math.cos(E) - e, s * math.sin(E)
+        angle = j * (E - e * math.sin(E))
+        value = ((P * P - Q * Q) * math.cos(angle) + 2 * P * Q * math.sin(angle)) / (
+            1 - e * math.cos(E)
+        ) ** 4
+        total += value if i in (0, nodes // 2) else 2 * value
+    return total / nodes
+
+
+def quadrature_error_bound(j: int, e: float, nodes: int = HANSEN_NODES) -> float:
+    """The trapezoid rule's error bound 2 B e^{-n xi} / (1 - e^{-n xi}) for X_j(e) on n nodes,
+    in the strip |Im E| < xi with xi half-way to the singularity cosh(xi_0) = 1/e. On
+    E = u + i xi: |1 - e cos E| >= 1 - e cosh xi, |cos E - e| + |sin E| <= 2 cosh xi + e, and
+    |e^{-i j (E - e sin E)}| <= e^{|j| (xi + e sinh xi)}."""
+    if not 0 < e < 1:
+        raise ValueError(f"eccentricity {e} outside (0, 1)")
+    xi = math.acosh(1 / e) / 2
+    low = 1 - e * math.cosh(xi)
+    B = (2 * math.cosh(xi) + e) ** 2 / low**4 * math.exp(abs(j) * (xi + e * math.sinh(xi)))
+    q = math.exp(-nodes * xi)
+    return 2 * B * q / (1 - q)

@@ -1,0 +1,249 @@
+"""The averaged sail at a k:m commensurability of its attitude with its orbit: the order-N,
+eps-order-K averaged model with the resonant term kept (docs/averaging.md, "The sail at a
+commensurability").
+
+The attitude's fast Hamiltonian in region G is H = Phi^2/2 - cos(2 phi)/2 - Re[delta
+e^{-2 i theta} e^{2 i phi}]/2. Along the orbit, delta e^{2 i theta} = D0 e^{2 i (varpi - lam)}
+sum_j X_j(e) e^{i j M} (`orbit_forcing`), and in the mean variables e^{2 i phi} =
+sum_l E_l(J) e^{i l psi}. The harmonic (l, j) = (k, m) turns at k omega - m n: near
+k omega = m n it is a small divisor for the adiabatic normal form, which removes each harmonic
+by the truncated series 1/(k omega) sum_{i <= K} r^i, r = m n / (k omega), of
+1/(k omega - m n). What that leaves in the transformed Hamiltonian is the harmonic times
+r^{K+1} (the next term of the series; at the resonance r ~ 1, so nearly all of it):
+
+    R = -(D0/2) E_k(J) [rho_1 X_m cos(k psi - m M - 2 W)
+                        + (-1)^k rho_2 X_-m cos(k psi - m M + 2 W)],
+
+W = varpi - lam, rho_i = r_i^{K+1}. The resonant model keeps R, to first order in delta:
+
+    J' = -dR/dpsi,   psi' = omega(J) + dR/dJ   (fast time; the model runs in tau = eps t),
+
+with omega the order-N frequency of today's model, and the orbit driven by A_eff(J), A_perp(J)
+at the moving J. Every other harmonic stays removed as today. What it neglects: the second
+order in delta of the resonant harmonic (relative size delta ~ 3e-2 at the sail's orbits), and
+E_k at delta = 0 (the same relative size). Away from the resonance, dropping R (the
+non-resonant model) is today's model exactly.
+
+The states are the orbit, the Sun's longitude, J and the mean angle psi. psi turns at omega,
+not slowly; the resonant angle phi_res = k psi - m M - 2 W is the `resonant_angle` observable.
+Integrating psi instead of phi_res keeps the orbit's anomaly out of the derivatives: the
+phase of the forcing is that of the integrated orbit itself, J2 and the SRP included, which
+the resonance is sensitive to (11 n differs from its Kepler value by about the detuning at
+j = 342, alpha = 45 deg).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .model import ORBIT_STATES, OdeModel
+from .names import resonance_label  # noqa: F401  (the runtime's label of a form)
+from .orbit_forcing import hansen_polynomial, kepler_elements
+from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, nsun, phi, tau, vx, vy, x, y
+
+psi = sp.Symbol("psi", real=True)
+RESONANT_STATES = (*AVERAGED_STATES, J, psi)
+RESONANT_PARAMS = FULL_G_PARAMS  # J is a state
+
+
+def check_resonance(resonance: object) -> tuple[int, int]:
+    """(k, m) of a resonance k:m: k (the attitude's harmonic) 1 or 2, m (the orbit's) >= 1."""
+    pair = isinstance(resonance, tuple) and len(resonance) == 2
+    if not pair or not all(isinstance(v, int) and not isinstance(v, bool) for v in resonance):
+        raise ValueError(f"a resonance is a pair of integers (k, m), not {resonance!r}")
+    k, m = resonance
+    if k not in (1, 2) or m < 1:
+        raise ValueError(f"resonance {k}:{m}: the attitude's harmonic k is 1 or 2 (the gravity "
+                         "gradient's cos 2 phi, sin 2 phi), the orbit's m >= 1")  # fmt: skip
+    return k, m
+
+
+def attitude_harmonic(k: int, order: int) -> sp.Expr:
+    """E_k(J): the coefficient of e^{i k psi} in e^{2 i phi} written in the mean variables of
+    the order-N normal form without the gravity gradient (cos 2 phi = sum_l 2 E_l cos l psi
+    over even l > 0, sin 2 phi = sum_l 2 E_l sin l psi over odd l)."""
+    from .averaged import observable_in_mean_variables
+    from .averaged import psi as series_psi
+
+    f = sp.sin(2 * phi) if k % 2 else sp.cos(2 * phi)
+    series = sp.expand(observable_in_mean_variables(f, order))
+    trig = (sp.sin if k % 2 else sp.cos)(k * series_psi)
+    coeff = series.coeff(trig)
+    if coeff.has(series_psi) or coeff == 0:
+        raise AssertionError(f"internal: no harmonic {k} of the attitude at order {order}")
+    return sp.nsimplify(coeff / 2) if coeff.is_Number else coeff / 2
+
+
+# the orbit harmonics kept beside m: the mean angle's rate carries delta cos 2 theta, whose
+# harmonics 1..4 of M (X_0..X_4 of the forcing) modulate its phase, so the harmonics m - 4 ..
+# m + 4 of the forcing reach the resonance through those sidebands
+SIDEBANDS = 4
+
+
+def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> OdeModel:
+    """The order-N, eps-order-K averaged gg model with the k:m resonant terms kept (module
+    docstring)."""
+    from .averaged_model import averaged_model, model_name
+
+    k, m = check_resonance(resonance)
+    base = averaged_model(order, gg=True, eps_order=eps_order)
+    el = kepler_elements(x, y, vx, vy)
+    a_o, e_o, M_o, w_o = sp.symbols("a_orb e_orb M_orb varpi_orb", real=True)
+    # the arguments of the anomaly's and the pericentre's atan2, as values of their own
+    esE, ecE, ex, ey = sp.symbols("esE_orb ecE_orb ex_orb ey_orb", real=True)
+    E_args, w_args = el["E"].args, el["varpi"].args
+    E_k, dE_k, omega = sp.symbols("E_res dE_res omega_res", real=True)
+    R_c, R_s = sp.symbols("R_cos R_sin", real=True)
+    E_expr = attitude_harmonic(k, order)
+    window = [j for j in range(m - SIDEBANDS, m + SIDEBANDS + 1) if j >= 1]
+    X = {j: sp.Symbol(f"X_{j}".replace("-", "m"), real=True) for w in window for j in (w, -w)}
+    hansen_defs = [(X[j], hansen_polynomial(j, e_o)) for j in X]
+    n = eps * a_o ** sp.Rational(-3, 2)  # the Kepler mean motion, fast time
+    sign = -1 if k % 2 else 1
+    D0 = eps**2 * c2 / a_o**3
+    cos_part, sin_part = [], []
+    for j in window:
+        for w_sign, X_j, lam_rate in ((1, X[j], -1), (sign, X[-j], 1)):
+            # the adiabatic series' remainder of the harmonic: r^(K+1), r = its rate / (k omega)
+            rho = ((j * n + 2 * lam_rate * eps * nsun) / (k * omega)) ** (eps_order + 1)
+            angle = k * psi - j * M_o - 2 * (-lam_rate) * (w_o - lam)
+            cos_part.append(w_sign * rho * X_j * sp.cos(angle))
+            sin_part.append(w_sign * rho * X_j * sp.sin(angle))
+    definitions = (
+        *base.definitions,
+        (a_o, el["a"]), (esE, E_args[0]), (ecE, E_args[1]), (e_o, sp.sqrt(esE**2 + ecE**2)),
+        (M_o, sp.atan2(esE, ecE) - esE), (ex, w_args[1]), (ey, w_args[0]),
+        (w_o, sp.atan2(ey, ex)),
+        *hansen_defs,
+        (E_k, E_expr), (dE_k, sp.diff(E_expr, J)),
+        (omega, base.observables["frequency"]),
+        (R_c, sp.Add(*cos_part)), (R_s, sp.Add(*sin_part)),
+    )  # fmt: skip
+    # R = -(D0/2) E_k R_cos, dR/dpsi = (D0/2) E_k k R_sin
+    dR_dpsi = D0 / 2 * E_k * k * R_s
+    dR_dJ = -D0 / 2 * dE_k * R_c
+    rhs = (*base.rhs, -dR_dpsi / eps, (omega + dR_dJ) / eps)
+    s1 = k * psi - m * M_o - 2 * (w_o - lam)
+    observables = dict(base.observables) | {
+        "J": J,
+        "resonant_angle": sp.atan2(sp.sin(s1), sp.cos(s1)),
+        "resonant_term": -D0 / 2 * E_k * R_c,
+    }
+    return OdeModel(
+        name=model_name(order, True, eps_order) + f"_res{k}_{m}",
+        description=base.description.replace(", slow time", "")
+        + f", with the {k}:{m} resonant terms of the orbit's forcing kept, slow time",
+        time=tau,
+        states=RESONANT_STATES,
+        params=RESONANT_PARAMS,
+        rhs=rhs,
+        observables=observables,
+        definitions=definitions,
+        header_note=(
+            "Slow time tau. J and the mean angle psi are states: the harmonics near k:m of the "
+            "orbit's gravity-gradient forcing drive them (the resonant normal form)."
+        ),
+        orbit_states=ORBIT_STATES,
+    )
+
+
+def _frequency_function(order: int, eps_order: int):
+    """(omega, d omega/dJ) of the gg normal form as a float function of J and the slow
+    quantities (`model.slow_definitions`' order: delta, c2t, s2t, the slow rates)."""
+    from .averaged import frequency
+    from .averaged_model import in_slow_symbols
+    from .model import slow_definitions
+
+    w = in_slow_symbols(frequency(order, gg=True, eps_order=eps_order))
+    slow = [s for s, _ in slow_definitions(eps_order)]
+    return sp.lambdify([J, *slow], [w, sp.diff(w, J)], "math")
+
+
+# points in the mean anomaly over which the frequency is averaged along the orbit
+ORBIT_SAMPLES = 64
+
+
+def resonance_candidates(x_full, p_g, order: int, eps_order: int) -> list[dict]:
+    """For the attitude harmonics k = 1, 2 at the full state ``x_full`` (parameters p_g in
+    FULL_G_PARAMS order): the orbit harmonic m nearest to k <omega> = m dM/dt + 2 dW/dt, its
+    detuning, the size R of its term and the half-width 2 k sqrt(R |d<omega>/dJ|) of its
+    resonance zone (the pendulum H(J) + R cos phi_res that the kept term makes of it).
+
+    <omega> is the order-N frequency at the state's mean action, averaged over the osculating
+    Kepler orbit (delta, theta and the slow rates vary along it by a few per cent of omega, more
+    than the detuning of a resonant run). dM/dt and dvarpi/dt are the secular rates under J2
+    (planar: n (1 + c3 sqrt(1 - e^2)/p^2) and n c3/p^2, the potential c3/(3 r^3) being
+    J2 R^2 = 2 c3/3); dW/dt = dvarpi/dt - nsun. Rates in the fast time."""
+    import math
+
+    from .averaged_model import full_to_averaged
+    from .orbit_forcing import E_MAX, hansen_numeric
+    from .series_numeric import slow_rates
+
+    _, _, eps_v, c2_v, c3_v, _, nsun_v = (float(v) for v in p_g[:7])
+    x_avg, p_avg, _ = full_to_averaged(x_full, p_g, order, gg=True, eps_order=eps_order)
+    J0 = p_avg[-1]
+    xx, yy, vvx, vvy, lam0 = x_avg
+    r = math.hypot(xx, yy)
+    a = 1 / (2 / r - (vvx**2 + vvy**2))
+    if not a > 0:
+        raise ValueError("the orbit is not bound: no resonance with its period")
+    rv = xx * vvx + yy * vvy
+    ecE, esE = 1 - r / a, rv / math.sqrt(a)
+    e = math.hypot(ecE, esE)
+    if e > E_MAX:
+        raise ValueError(f"eccentricity {e:.3g} above {E_MAX}, where the resonant model's "
+                         "Hansen series holds")  # fmt: skip
+    v2 = vvx**2 + vvy**2
+    ex, ey = (v2 - 1 / r) * xx - rv * vvx, (v2 - 1 / r) * yy - rv * vvy
+    varpi = math.atan2(ey, ex)
+    p = a * (1 - e * e)
+    n = a**-1.5
+    fn = _frequency_function(order, eps_order)
+    omegas, slopes = [], []
+    for i in range(ORBIT_SAMPLES):  # the Kepler ellipse of these elements, at M_i
+        M = 2 * math.pi * i / ORBIT_SAMPLES
+        E = M
+        for _ in range(50):
+            E -= (E - e * math.sin(E) - M) / (1 - e * math.cos(E))
+        cf, sf = math.cos(E) - e, math.sqrt(1 - e * e) * math.sin(E)
+        rr = a * (1 - e * math.cos(E))
+        fdot = math.sqrt(p) / rr**2  # mu = 1: r^2 df/dt = sqrt(p)
+        f = math.atan2(sf, cf)
+        L = f + varpi
+        rdot = e * math.sin(f) / math.sqrt(p)
+        pos = (rr * math.cos(L), rr * math.sin(L))
+        vel = (rdot * math.cos(L) - rr * fdot * math.sin(L),
+               rdot * math.sin(L) + rr * fdot * math.cos(L))  # fmt: skip
+        orbit = (*pos, *vel, lam0)
+        delta = eps_v**2 * c2_v / rr**3
+        theta = L - lam0
+        rates = slow_rates(orbit, eps_v, c2_v, c3_v, nsun_v, eps_order)
+        flat = [rate[0] for rate in rates] + [rate[1] for rate in rates]
+        w, dw = fn(J0, delta, math.cos(2 * theta), math.sin(2 * theta), *flat)
+        omegas.append(w)
+        slopes.append(dw)
+    omega, domega = sum(omegas) / len(omegas), sum(slopes) / len(slopes)
+    M_dot = eps_v * n * (1 + c3_v * math.sqrt(1 - e * e) / p**2)
+    W_dot = eps_v * (n * c3_v / p**2 - nsun_v)
+    out = []
+    for k in (1, 2):
+        E_k = float(attitude_harmonic(k, order).subs(J, J0))
+        m = max(1, round((k * omega - 2 * W_dot) / M_dot))
+        detuning = k * omega - m * M_dot - 2 * W_dot
+        size = eps_v**2 * c2_v / a**3 / 2 * abs(E_k) * abs(hansen_numeric(m, e))
+        out.append({"resonance": (k, m), "detuning": detuning, "term": size,
+                    "half_width": 2 * k * math.sqrt(size * abs(domega)),
+                    "mean_motion": M_dot, "omega": omega, "J": J0, "e": e})  # fmt: skip
+    return out
+
+
+def choose_resonance(x_full, p_g, order: int, eps_order: int) -> tuple[int, int] | None:
+    """The resonance `auto` keeps for a run from its full initial state: the k:m whose zone
+    holds the run (|detuning| below its half-width), the deepest one if both harmonics' do;
+    None (the non-resonant form) outside every zone."""
+    inside = [c for c in resonance_candidates(x_full, p_g, order, eps_order)
+              if abs(c["detuning"]) < c["half_width"]]  # fmt: skip
+    if not inside:
+        return None
+    return min(inside, key=lambda c: abs(c["detuning"]) / c["half_width"])["resonance"]
