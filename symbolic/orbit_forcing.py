@@ -80,39 +80,48 @@ CAUCHY_RADIUS = 0.36
 
 
 @disk_cached
-def hansen_series(j: int, degree: int = HANSEN_DEGREE) -> tuple[str, ...]:
-    """g_0 .. g_degree of X_j(e) = e^|j-2| sum_s g_s e^(2 s) (decimal strings, 20 digits).
+def hansen_series(js: tuple[int, ...], degree: int = HANSEN_DEGREE) -> dict[str, list[str]]:
+    """{j: [g_0 .. g_degree]} of X_j(e) = e^|j-2| sum_s g_s e^(2 s) (decimal strings, 20
+    digits), for each j of ``js``.
 
     g(u) = X_j(sqrt u) / u^(|j-2|/2) is analytic in |u| < 0.439; its coefficients are Cauchy
     integrals over |u| = 0.36, by the trapezoid rule on 96 points, of X_j at complex e by the
     quadrature in E (`hansen`, 64 nodes), in 40-digit arithmetic. Both rules converge
     geometrically; the truncated series is within 1e-13 relative of X_j for e <= E_MAX
-    (tests/test_orbit_forcing.py)."""
+    (tests/test_orbit_forcing.py). The harmonics share each point's e^{-i (E - e sin E)}."""
     import mpmath as mp
 
     with mp.workdps(40):
-        p = abs(j - 2)
         points, nodes = 96, 64
-        coeffs = [mp.mpc(0)] * (degree + 1)
+        coeffs = {j: [mp.mpc(0)] * (degree + 1) for j in js}
         for q in range(points):
             u = CAUCHY_RADIUS * mp.exp(2j * mp.pi * q / points)
             e = mp.sqrt(u)
             s = mp.sqrt(1 - e * e)
-            total = mp.mpc(0)
+            totals = {j: mp.mpc(0) for j in js}
             for i in range(nodes):
                 E = 2 * mp.pi * i / nodes
                 z = (mp.cos(E) - e + 1j * s * mp.sin(E)) ** 2 / (1 - e * mp.cos(E)) ** 4
-                total += z * mp.exp(-1j * j * (E - e * mp.sin(E)))
-            g = total / nodes / e**p
-            for k in range(degree + 1):
-                coeffs[k] += g / u**k / points
-        return tuple(mp.nstr(mp.re(c), 20) for c in coeffs)
+                w = mp.exp(-1j * (E - e * mp.sin(E)))
+                for j in js:
+                    totals[j] += z * w**j
+            for j in js:
+                g = totals[j] / nodes / e ** abs(j - 2)
+                for k in range(degree + 1):
+                    coeffs[j][k] += g / u**k / points
+        return {str(j): [mp.nstr(mp.re(c), 20) for c in coeffs[j]] for j in js}
 
 
-def hansen_polynomial(j: int, e: sp.Expr, degree: int = HANSEN_DEGREE) -> sp.Expr:
-    """X_j(e) as the polynomial of `hansen_series`, valid for e <= E_MAX."""
-    g = [sp.Float(c, 20) for c in hansen_series(j, degree)]
-    return e ** abs(j - 2) * sp.Add(*[c * e ** (2 * k) for k, c in enumerate(g)])
+def hansen_polynomials(
+    js: tuple[int, ...], e: sp.Expr, degree: int = HANSEN_DEGREE
+) -> dict[int, sp.Expr]:
+    """{j: X_j(e)} as the polynomials of `hansen_series`, valid for e <= E_MAX."""
+    table = hansen_series(tuple(js), degree)
+    out = {}
+    for j in js:
+        g = [sp.Float(c, 20) for c in table[str(j)]]
+        out[j] = e ** abs(j - 2) * sp.Add(*[c * e ** (2 * k) for k, c in enumerate(g)])
+    return out
 
 
 def hansen_numeric(j: int, e: float, nodes: int = HANSEN_NODES) -> float:

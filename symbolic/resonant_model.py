@@ -38,7 +38,7 @@ import sympy as sp
 
 from .model import ORBIT_STATES, OdeModel
 from .names import resonance_label  # noqa: F401  (the runtime's label of a form)
-from .orbit_forcing import hansen_polynomial, kepler_elements
+from .orbit_forcing import hansen_polynomials, kepler_elements
 from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, nsun, phi, tau, vx, vy, x, y
 
 psi = sp.Symbol("psi", real=True)
@@ -97,7 +97,8 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
     E_expr = attitude_harmonic(k, order)
     window = [j for j in range(m - SIDEBANDS, m + SIDEBANDS + 1) if j >= 1]
     X = {j: sp.Symbol(f"X_{j}".replace("-", "m"), real=True) for w in window for j in (w, -w)}
-    hansen_defs = [(X[j], hansen_polynomial(j, e_o)) for j in X]
+    polynomials = hansen_polynomials(tuple(X), e_o)
+    hansen_defs = [(X[j], polynomials[j]) for j in X]
     n = eps * a_o ** sp.Rational(-3, 2)  # the Kepler mean motion, fast time
     sign = -1 if k % 2 else 1
     D0 = eps**2 * c2 / a_o**3

@@ -124,7 +124,24 @@ MODELS = {
     "averaged_n2_gg": lambda: averaged_model(2, gg=True),
     # named intermediates (delta, cos 2theta, sin 2theta, the slow rates, A_eff, A_perp)
     "averaged_n2_gg_k2": lambda: averaged_model(2, gg=True, eps_order=2),
+    # sines, cosines, atan2 and powers of named intermediates (the resonant models' kind)
+    "functions_of_definitions": lambda: functions_of_definitions(),
 }
+
+
+def functions_of_definitions():
+    """A small model whose rhs takes sin, cos, atan2 and roots of named intermediates."""
+    from lieavg.symbolic.model import OdeModel
+    from lieavg.symbolic.symbols import c2, eps, lam, tau, vx, vy
+
+    u, v, w = sp.symbols("u_def v_def w_def", real=True)
+    definitions = ((u, x**2 + y**2 + 1), (v, eps * x * vy - y * vx), (w, sp.atan2(v, x + u) - v))
+    # each component away from 0, so that most samples are well scaled (the check's premise)
+    rhs = (vx + 3, vy + 3, 2 + sp.sin(3 * w + lam) * u ** sp.Rational(-3, 2),
+           2 + sp.cos(w - 2 * lam) / u**2, c2 * sp.sqrt(u) * (2 + sp.cos(v)))  # fmt: skip
+    return OdeModel(name="functions_of_definitions", description="a test model", time=tau,
+                    states=(x, y, vx, vy, lam), params=(eps, c2), rhs=rhs,
+                    definitions=definitions)  # fmt: skip
 
 
 @pytest.mark.parametrize("key", sorted(MODELS))
@@ -137,11 +154,11 @@ def test_three_way_agreement_averaged_n8_gg() -> None:
     check_agreement(averaged_model(8, gg=True), "averaged_n8_gg")
 
 
-def check_agreement(model, key: str) -> None:
+def check_agreement(model, key: str, samples=None) -> None:
     n = len(model.states)
     lib = build_lib(model)
     fns = casadi_functions(model)
-    xs, p = sample(model, N_SAMPLES, seed=zlib.crc32(key.encode()))
+    xs, p = samples or sample(model, N_SAMPLES, seed=zlib.crc32(key.encode()))
     rhs = [model.closed(e) for e in model.rhs]  # the reference expands the definitions
     jac = jacobian(rhs, model.states)
     ref = lambdified(model, rhs)(xs, p)
