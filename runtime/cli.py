@@ -38,6 +38,7 @@ CLI_FLAGS = {
     "gg": "--gg", "eps_order": "--eps-order", "delta_rates": "--delta-rates",
     "theta_rates": "--theta-rates", "orders": "--orders", "order": "--order", "ics": "--ics",
     "years": "--years", "tol": "--tol", "model": "--model", "integrator": "--integrator",
+    "resonance": "--resonance",
 }  # fmt: skip
 _KEYWORD = re.compile(r"(?<![\w-])(" + "|".join(sorted(CLI_FLAGS, key=len, reverse=True))
                       + r"|gravity_gradient)=('[^']*'|\S*)")  # fmt: skip

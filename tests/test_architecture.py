@@ -88,7 +88,8 @@ STAGES = [
     # exact data and its storage: symbols, parameters, Poisson series, caches, sources
     {"symbols", "parameters", "series", "trig", "files", "sources", "hashing", "cache_codec",
      "derived_cache", "names", "progress"},
-    {"derivation", "scaling"},  # physics: torque and force from first principles, constants
+    {"derivation", "scaling", "orbit_forcing"},  # physics: torque, force, constants, the
+    # orbit's Kepler elements and Hansen coefficients
     {"model"},  # the model objects: what runs
     {"series_convert", "lie", "adiabatic", "series_numeric", "inversion", "forced"},  # engine
     {"codegen_common", "emit_c", "emit_integrator", "taylor_decompose", "emit_taylor",
@@ -97,7 +98,8 @@ STAGES = [
     {"forced_system"},  # its forced form (a periodic forcing, the resonance module) and
     {"system"},  # the System itself: its declaration, models, normalization and emitted code
     {"sail_system", "averaged"},  # the sail's attitude as a System, and its series results
-    {"averaged_model", "baseline_model", "registry"},  # the sail's averaged models and names
+    {"averaged_model", "baseline_model", "resonant_model", "registry"},  # the sail's averaged
+    # models (at a commensurability too) and their names
 ]  # fmt: skip
 
 

@@ -75,6 +75,14 @@ CASES += [  # the slow-rate corrections (eps order)
     (["generate", "--eps-order", "1", "--out", "new"], "--eps-order"),
     (["generate", "--gg", "--eps-order", "7", "--out", "new"], "--eps-order"),
 ]
+CASES += [  # the resonant form
+    ([*AVG, "--resonance", "1:11"], "--resonance"),  # without --gg
+    ([*AVG, "--gg", "--resonance", "3:11"], "--resonance"),
+    ([*AVG, "--gg", "--resonance", "1-11"], "--resonance"),
+    (["compare", "--resonance", "auto", "--out", "new"], "--resonance"),
+    (["generate", "--gg", "--resonance", "auto", "--out", "new"], "--resonance"),
+    ([*FMU, "--order", "2", "--gg", "--resonance", "1:11", "--out", "m.fmu"], "--resonance"),
+]
 OUT_COMMANDS = [
     [*FULL],
     ["compare", "--ics", "1", "--years", "0.001"],

@@ -52,6 +52,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0,
         help="with --gg: their slow-rate corrections to this order in eps (default: %(default)s)",
     )
+    p.add_argument("--resonance", default="off", metavar="K:M|off",
+                   help="with --order N --gg: the averaged model keeps the terms of the "
+                   "attitude's K:M commensurability with the orbit (C and CasADi bundles; "
+                   "default: %(default)s)")  # fmt: skip
     p.add_argument("--model", type=model_name, metavar="{" + ",".join(USER_NAMES) + "}",
                    help="the model, by the names simulate takes (averaged: with --order N; "
                    "--order N alone means averaged)")  # fmt: skip
@@ -98,7 +102,7 @@ def example_setup(
     c = case.constants()
     values = model_parameters(p, c) | {"J": J}
     x0 = {k: float(v) for k, v in zip(("x", "y", "vx", "vy"), orbit, strict=True)}
-    x0 |= {"phi": min(0.1, 0.5 * p.alpha), "Phi": 0.0, "lam": p.lambda0}
+    x0 |= {"phi": min(0.1, 0.5 * p.alpha), "Phi": 0.0, "lam": p.lambda0, "J": J, "psi": 0.0}
     slow = model.time.name == "tau"
     # One orbit (2 pi in slow time); the full models run in fast time t = tau / eps.
     t_end = 2 * math.pi if slow else 2 * math.pi / c.eps
@@ -239,7 +243,15 @@ def run(args: argparse.Namespace) -> int:
         validate.order(args.order, minimum=1)
     validate.eps_order(args.eps_order, gg=args.gg and args.order is not None,
                        fix="use it with --order N --gg (the averaged model's terms)")  # fmt: skip
+    from lieavg.runtime.commands.generate import resonance_of
+
+    args.resonance = resonance_of(args)
+    if args.resonance is not None and args.order is None:
+        raise UsageError("--resonance is the averaged model's: use it with --order N --gg")
     if args.format == "fmu":
+        if args.resonance is not None:
+            raise UsageError("--resonance: no FMU of a resonant model yet (the FMU's start "
+                             "state has no J, psi); --format c or casadi")  # fmt: skip
         return _run_fmu(args, case)
     for flag in ("j", "phi0"):
         if getattr(args, flag) is not None:
@@ -256,7 +268,10 @@ def run(args: argparse.Namespace) -> int:
                          f"domain of G for alpha = {case.alpha_deg:g} deg)")  # fmt: skip
     warn_slow_emission(args.eps_order)
     model = _model(args)
-    setup = example_setup(model, J=args.J, case=case, orbit_from_case=args.case is not None)
+    # a resonant model needs an eccentric orbit (its forcing's harmonics vanish, and its
+    # anomaly is undefined, at e = 0): the case's, not the circular default
+    from_case = args.case is not None or args.resonance is not None
+    setup = example_setup(model, J=args.J, case=case, orbit_from_case=from_case)
     export_bundle(model, args.out, setup, force=args.force)
     return 0
 
@@ -267,7 +282,8 @@ def _model(args: argparse.Namespace):
 
     if args.model is not None:
         return model_object(model_key(args.model))
-    return model_object(model_key("averaged", args.order, args.gg, args.eps_order))
+    return model_object(model_key("averaged", args.order, args.gg, args.eps_order,
+                                  args.resonance))  # fmt: skip
 
 
 def _run_fmu(args: argparse.Namespace, case) -> int:

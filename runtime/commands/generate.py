@@ -57,6 +57,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0,
         help="with --gg: their slow-rate corrections to this order in eps (default: %(default)s)",
     )
+    p.add_argument("--resonance", default="off", metavar="K:M|off",
+                   help="with --gg: the averaged models keep the terms of the attitude's K:M "
+                   "commensurability with the orbit (default: %(default)s)")  # fmt: skip
     p.add_argument(
         "--backend", choices=BACKENDS, default="all", help="what to emit (default: %(default)s)"
     )
@@ -68,8 +71,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-full", action="store_true", help="emit only the averaged models")
 
 
-def models(orders: tuple[int, ...], gg: bool, full: bool = True, eps_order: int = 0) -> list:
-    """The OdeModel objects to emit, in a fixed order."""
+def resonance_of(args: argparse.Namespace):
+    """The (k, m) of --resonance K:M, None for off; auto is refused: it picks a resonance from
+    a run's initial state, and a generated or exported model has none."""
+    from lieavg.runtime import validate
+
+    form = validate.resonance(args.resonance, gg=args.gg)
+    if form == "auto":
+        raise UsageError("--resonance auto picks the resonance from a run's initial state: "
+                         "give the model's K:M (or off) here")  # fmt: skip
+    return None if form == "off" else form
+
+
+def models(
+    orders: tuple[int, ...], gg: bool, full: bool = True, eps_order: int = 0, resonance=None
+) -> list:
+    """The OdeModel objects to emit, in a fixed order (``resonance`` (k, m): the averaged
+    models' resonant form)."""
     from lieavg.symbolic.averaged_model import averaged_model
     from lieavg.symbolic.model import full_g, full_piecewise
 
@@ -77,7 +95,12 @@ def models(orders: tuple[int, ...], gg: bool, full: bool = True, eps_order: int 
     for n in orders:
         if n < 1:
             raise UsageError(f"--order {n}: the averaging order must be >= 1")
-        out.append(averaged_model(n, gg=gg, eps_order=eps_order))
+        if resonance is not None:
+            from lieavg.symbolic.resonant_model import resonant_model
+
+            out.append(resonant_model(n, eps_order, resonance))
+        else:
+            out.append(averaged_model(n, gg=gg, eps_order=eps_order))
     return out
 
 
@@ -227,11 +250,13 @@ def run(args: argparse.Namespace) -> int:
     for n in orders:
         validate.order(n, minimum=1)
     validate.eps_order(args.eps_order, gg=args.gg)
+    resonance = resonance_of(args)
     out = args.out if args.out is not None else default_out()
     if not args.check:
         validate.out_folder(out, force=args.force, marker=MANIFEST)
     warn_slow_emission(args.eps_order)
-    model_list = models(orders, args.gg, full=not args.no_full, eps_order=args.eps_order)
+    model_list = models(orders, args.gg, full=not args.no_full, eps_order=args.eps_order,
+                        resonance=resonance)  # fmt: skip
     files = build_outputs(model_list, args.backend)
     if args.check:
         with tempfile.TemporaryDirectory(prefix="lieavg-check-") as tmp:
