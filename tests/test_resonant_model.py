@@ -118,4 +118,7 @@ def test_resonant_model_c_casadi_and_sympy_agree() -> None:
               "c3": rng.uniform(0.0, 1e-3, n), "c4": rng.uniform(0.0, 0.1, n),
               "nsun": rng.uniform(0.0, 0.1, n)}  # fmt: skip
     ps = np.column_stack([params[k] for k in model.param_names])
-    check_agreement(model, "resonant", samples=(xs, ps))
+    # x', y', lam' are well scaled everywhere; vx', vy' (as in the gg models of test_emit_c)
+    # and J', psi' (the Hansen polynomials' alternating coefficients, up to ~3e3) nowhere:
+    # the share is 3/7
+    check_agreement(model, "resonant", samples=(xs, ps), well_fraction=0.4)
