@@ -150,6 +150,7 @@ def make_task(
     )
     validate.eps_order(eps_order, "eps_order", gg=gg or model != "averaged", fix="add gg=True")
     form = validate.resonance(resonance, "resonance", gg=gg, fix="add gg=True")
+    validate.resonant_orbit(case, form)
     kind = MODEL_KINDS[model]
     task = Task(model=kind, case=case, phi0=float(phi0), years=float(years), tol=float(tol),
                 order=order, gravity_gradient=bool(gravity_gradient), integrator=integrator,
@@ -341,6 +342,7 @@ def compare(
         raise UsageError("gg=True and gravity_gradient=False contradict each other")
     validate.eps_order(eps_order, "eps_order", gg=gg, fix="add gg=True")
     form = validate.resonance(resonance, "resonance", gg=gg, fix="add gg=True")
+    validate.resonant_orbit(case, form)
     if integrator not in INTEGRATORS:
         raise UsageError(f"integrator {integrator!r}: allowed {', '.join(INTEGRATORS)}")
     validate.scheduler(scheduler)

@@ -215,3 +215,18 @@ def resonance(value, name: str = "--resonance", *, gg: bool = True, fix: str = "
     if pair != "off" and not gg:
         raise UsageError(f"{_given(name, value)} needs the gravity-gradient terms: {fix}")
     return pair
+
+
+def resonant_orbit(case, form) -> None:
+    """A resonant form needs the case's initial orbit bound and with 0 < e <= RESONANT_E_MAX
+    (where its forcing's Hansen series hold, and its anomaly is defined)."""
+    if form == "off":
+        return
+    from lieavg.runtime.experiment import osculating_elements
+    from lieavg.symbolic.names import RESONANT_E_MAX
+
+    a, e, _ = osculating_elements(np.array([case.orbit_state()]))[0]
+    if not (a > 0 and 0 < e <= RESONANT_E_MAX):
+        raise UsageError(f"the resonant form needs a bound orbit with 0 < e <= {RESONANT_E_MAX} "
+                         f"(its forcing's Hansen series); the case's orbit has a = {a:.6g}, "
+                         f"e = {e:.6g}")  # fmt: skip

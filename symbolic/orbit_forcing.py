@@ -30,6 +30,7 @@ import math
 import sympy as sp
 
 from .derived_cache import disk_cached
+from .names import RESONANT_E_MAX
 
 # trapezoid nodes over one period of E (even: the nodes pair as E, -E)
 HANSEN_NODES = 48
@@ -72,7 +73,7 @@ def hansen(j: int, e: sp.Expr, nodes: int = HANSEN_NODES) -> sp.Expr:
 
 # the power series in e: X_j = e^|j-2| sum_s g_s e^(2 s), s <= HANSEN_DEGREE, for e <= E_MAX
 HANSEN_DEGREE = 32
-E_MAX = 0.4
+E_MAX = RESONANT_E_MAX
 # the circle |u| = CAUCHY_RADIUS in u = e^2 on which the coefficients are taken, inside the
 # series' convergence radius 0.6627^2 = 0.439 (the Laplace limit, where Kepler's equation's
 # series in e stop converging)

@@ -82,6 +82,13 @@ def test_resonances_are_refused_where_they_do_not_apply() -> None:
         api.make_task(paper(), "averaged", j=342, resonance="1:11")
     with pytest.raises(UsageError, match="allowed auto, off or K:M"):
         api.make_task(paper(), "averaged", j=342, gg=True, resonance="1-11")
+    import dataclasses
+
+    for e in (0.0, 0.5):  # no anomaly; beyond the Hansen series
+        orbit = dataclasses.replace(paper().orbit, e=e, a_km=9000.0 if e < 0.4 else 20000.0)
+        case = dataclasses.replace(paper(), orbit=orbit)
+        with pytest.raises(UsageError, match="0 < e <= 0.4"):
+            api.make_task(case, "averaged", j=342, gg=True, resonance="1:11")
     task = api.make_task(paper(), "averaged", j=342, gg=True, resonance="1:11")
     assert task.resonance == (1, 11) and task.model_key.resonance == (1, 11)
     assert api.make_task(paper(), "averaged", j=342, gg=True).resonance is None
