@@ -34,12 +34,14 @@ j = 342, alpha = 45 deg).
 
 from __future__ import annotations
 
+import dataclasses
+
 import sympy as sp
 
-from .model import ORBIT_STATES, OdeModel
+from .model import OdeModel
 from .names import resonance_label  # noqa: F401  (the runtime's label of a form)
 from .orbit_forcing import hansen_polynomials, kepler_elements
-from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, nsun, phi, tau, vx, vy, x, y
+from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, nsun, phi, vx, vy, x, y
 
 psi = sp.Symbol("psi", real=True)
 RESONANT_STATES = (*AVERAGED_STATES, J, psi)
@@ -130,11 +132,13 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
         "resonant_angle": sp.atan2(sp.sin(s1), sp.cos(s1)),
         "resonant_term": -D0 / 2 * E_k * R_c,
     }
-    return OdeModel(
+    # today's model with J and psi as states and the kept terms: its events, orbit states and
+    # every other declaration carry over
+    return dataclasses.replace(
+        base,
         name=model_name(order, True, eps_order) + f"_res{k}_{m}",
         description=base.description.replace(", slow time", "")
         + f", with the {k}:{m} resonant terms of the orbit's forcing kept, slow time",
-        time=tau,
         states=RESONANT_STATES,
         params=RESONANT_PARAMS,
         rhs=rhs,
@@ -144,7 +148,6 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
             "Slow time tau. J and the mean angle psi are states: the harmonics near k:m of the "
             "orbit's gravity-gradient forcing drive them (the resonant normal form)."
         ),
-        orbit_states=ORBIT_STATES,
     )
 
 
