@@ -170,7 +170,7 @@ class OdeModel:
 
     def closed(self, expr: sp.Expr) -> sp.Expr:
         """``expr`` in the states and parameters alone: the definitions' symbols replaced by
-        their expressions (the last first, since each uses only earlier ones)."""
+        their expressions, each closed in the earlier ones (the only ones it uses)."""
         expr = sp.sympify(expr)
         if not self.definitions:
             return expr
