@@ -22,6 +22,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from . import orbit_forcing
 from .derived_cache import derived
 from .model import OdeModel
 
@@ -133,13 +134,9 @@ class CasadiTranslator:
 
 
 def kepler_elements(x: sp.Expr, y: sp.Expr, vx: sp.Expr, vy: sp.Expr) -> dict[str, sp.Expr]:
-    """Osculating a, e, gamma = omega + Omega of a planar orbit with mu = 1."""
-    r = sp.sqrt(x**2 + y**2)
-    v2 = vx**2 + vy**2
-    rv = x * vx + y * vy
-    ex = (v2 - 1 / r) * x - rv * vx
-    ey = (v2 - 1 / r) * y - rv * vy
-    return {"a": 1 / (2 / r - v2), "e": sp.sqrt(ex**2 + ey**2), "gamma": sp.atan2(ey, ex)}
+    """Osculating a, e, gamma = omega + Omega of a planar orbit with mu = 1 (the observables)."""
+    el = orbit_forcing.kepler_elements(x, y, vx, vy)
+    return {"a": el["a"], "e": el["e"], "gamma": el["varpi"]}
 
 
 def _symbols(model: OdeModel) -> tuple[ca.SX, ca.SX, ca.SX, dict[sp.Symbol, ca.SX]]:

@@ -45,30 +45,30 @@ def kepler_elements(x: sp.Expr, y: sp.Expr, vx: sp.Expr, vy: sp.Expr) -> dict[st
     rv = x * vx + y * vy
     e_cos_E = 1 - r / a
     e_sin_E = rv / sp.sqrt(a)
-    e = sp.sqrt(e_cos_E**2 + e_sin_E**2)
     E = sp.atan2(e_sin_E, e_cos_E)
     # the eccentricity vector (v^2 - 1/r) r - (r.v) v points at the pericentre
     ex = (v2 - 1 / r) * x - rv * vx
     ey = (v2 - 1 / r) * y - rv * vy
-    return {"a": a, "e": e, "e_sin_E": e_sin_E, "E": E, "M": E - e_sin_E,
-            "varpi": sp.atan2(ey, ex)}  # fmt: skip
+    return {"a": a, "e": sp.sqrt(ex**2 + ey**2), "e_sin_E": e_sin_E, "E": E,
+            "M": E - e_sin_E, "varpi": sp.atan2(ey, ex)}  # fmt: skip
 
 
-def hansen(j: int, e: sp.Expr, nodes: int = HANSEN_NODES) -> sp.Expr:
-    """X^{-3,2}_j(e) by the trapezoid rule on ``nodes`` nodes in E (module docstring): the
-    nodes E and -E give complex conjugates, so the sum runs over half of them."""
+def _trapezoid_in_E(js: tuple[int, ...], e, nodes: int, lib) -> dict[int, complex]:
+    """{j: 1/n sum_i (a/r)^2 e^{2 i f} e^{-i j (E_i - e sin E_i)}} over the n nodes E_i of one
+    period, for real or complex e, in ``lib``'s arithmetic (cmath, or mpmath's precision): the
+    trapezoid rule of X_j (module docstring). The harmonics share each node's
+    e^{-i (E - e sin E)}."""
     if nodes < 4 or nodes % 2:
         raise ValueError(f"the Hansen quadrature needs an even number >= 4 of nodes, not {nodes}")
-    s = sp.sqrt(1 - e**2)
-    total = sp.S.Zero
-    for i in range(nodes // 2 + 1):
-        E = 2 * sp.pi * sp.Rational(i, nodes)
-        cE, sE = sp.cos(E), sp.sin(E)
-        P, Q = cE - e, s * sE  # (r/a) (cos f, sin f)
-        angle = j * (E - e * sE)
-        value = ((P**2 - Q**2) * sp.cos(angle) + 2 * P * Q * sp.sin(angle)) / (1 - e * cE) ** 4
-        total += value if i in (0, nodes // 2) else 2 * value
-    return total / nodes
+    s = lib.sqrt(1 - e * e)
+    totals = {j: 0j for j in js}
+    for i in range(nodes):
+        E = 2 * lib.pi * i / nodes
+        z = (lib.cos(E) - e + 1j * s * lib.sin(E)) ** 2 / (1 - e * lib.cos(E)) ** 4
+        w = lib.exp(-1j * (E - e * lib.sin(E)))
+        for j in js:
+            totals[j] += z * w**j
+    return {j: t / nodes for j, t in totals.items()}
 
 
 # the power series in e: X_j = e^|j-2| sum_s g_s e^(2 s), s <= HANSEN_DEGREE, for e <= E_MAX
@@ -87,27 +87,20 @@ def hansen_series(js: tuple[int, ...], degree: int = HANSEN_DEGREE) -> dict[str,
 
     g(u) = X_j(sqrt u) / u^(|j-2|/2) is analytic in |u| < 0.439; its coefficients are Cauchy
     integrals over |u| = 0.36, by the trapezoid rule on 96 points, of X_j at complex e by the
-    quadrature in E (`hansen`, 64 nodes), in 40-digit arithmetic. Both rules converge
-    geometrically; the truncated series is within 1e-13 relative of X_j for e <= E_MAX
-    (tests/test_orbit_forcing.py). The harmonics share each point's e^{-i (E - e sin E)}."""
+    quadrature in E (`_trapezoid_in_E`, 64 nodes), in 40-digit arithmetic. Both rules
+    converge geometrically; the truncated series is within 1e-13 relative of X_j for
+    e <= E_MAX (tests/test_orbit_forcing.py)."""
     import mpmath as mp
 
     with mp.workdps(40):
-        points, nodes = 96, 64
+        points = 96
         coeffs = {j: [mp.mpc(0)] * (degree + 1) for j in js}
         for q in range(points):
             u = CAUCHY_RADIUS * mp.exp(2j * mp.pi * q / points)
             e = mp.sqrt(u)
-            s = mp.sqrt(1 - e * e)
-            totals = {j: mp.mpc(0) for j in js}
-            for i in range(nodes):
-                E = 2 * mp.pi * i / nodes
-                z = (mp.cos(E) - e + 1j * s * mp.sin(E)) ** 2 / (1 - e * mp.cos(E)) ** 4
-                w = mp.exp(-1j * (E - e * mp.sin(E)))
-                for j in js:
-                    totals[j] += z * w**j
+            totals = _trapezoid_in_E(js, e, 64, mp)
             for j in js:
-                g = totals[j] / nodes / e ** abs(j - 2)
+                g = totals[j] / e ** abs(j - 2)
                 for k in range(degree + 1):
                     coeffs[j][k] += g / u**k / points
         return {str(j): [mp.nstr(mp.re(c), 20) for c in coeffs[j]] for j in js}
@@ -126,18 +119,11 @@ def hansen_polynomials(
 
 
 def hansen_numeric(j: int, e: float, nodes: int = HANSEN_NODES) -> float:
-    """`hansen` in floats (the runtime's choice of a resonance)."""
-    s = math.sqrt(1 - e * e)
-    total = 0.0
-    for i in range(nodes // 2 + 1):
-        E = 2 * math.pi * i / nodes
-        P, Q = math.cos(E) - e, s * math.sin(E)
-        angle = j * (E - e * math.sin(E))
-        value = ((P * P - Q * Q) * math.cos(angle) + 2 * P * Q * math.sin(angle)) / (
-            1 - e * math.cos(E)
-        ) ** 4
-        total += value if i in (0, nodes // 2) else 2 * value
-    return total / nodes
+    """X^{-3,2}_j(e) by the trapezoid rule on ``nodes`` nodes in E, in floats (the runtime's
+    choice of a resonance, and the tests' reference for the series)."""
+    import cmath
+
+    return _trapezoid_in_E((j,), e, nodes, cmath)[j].real
 
 
 def quadrature_error_bound(j: int, e: float, nodes: int = HANSEN_NODES) -> float:

@@ -39,7 +39,6 @@ import dataclasses
 import sympy as sp
 
 from .model import OdeModel
-from .names import resonance_label  # noqa: F401  (the runtime's label of a form)
 from .orbit_forcing import hansen_polynomials, kepler_elements
 from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, nsun, phi, vx, vy, x, y
 
@@ -73,7 +72,7 @@ def attitude_harmonic(k: int, order: int) -> sp.Expr:
     coeff = series.coeff(trig)
     if coeff.has(series_psi) or coeff == 0:
         raise AssertionError(f"internal: no harmonic {k} of the attitude at order {order}")
-    return sp.nsimplify(coeff / 2) if coeff.is_Number else coeff / 2
+    return coeff / 2
 
 
 # the orbit harmonics kept beside m: the mean angle's rate carries delta cos 2 theta, whose
@@ -106,10 +105,11 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
     D0 = eps**2 * c2 / a_o**3
     cos_part, sin_part = [], []
     for j in window:
-        for w_sign, X_j, lam_rate in ((1, X[j], -1), (sign, X[-j], 1)):
+        # X_j with -2 W in its angle, X_-j with +2 W (s: the sign of W; lam turns at eps nsun)
+        for w_sign, X_j, s in ((1, X[j], -1), (sign, X[-j], 1)):
             # the adiabatic series' remainder of the harmonic: r^(K+1), r = its rate / (k omega)
-            rho = ((j * n + 2 * lam_rate * eps * nsun) / (k * omega)) ** (eps_order + 1)
-            angle = k * psi - j * M_o - 2 * (-lam_rate) * (w_o - lam)
+            rho = ((j * n + 2 * s * eps * nsun) / (k * omega)) ** (eps_order + 1)
+            angle = k * psi - j * M_o + 2 * s * (w_o - lam)
             cos_part.append(w_sign * rho * X_j * sp.cos(angle))
             sin_part.append(w_sign * rho * X_j * sp.sin(angle))
     definitions = (

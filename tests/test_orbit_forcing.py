@@ -15,7 +15,6 @@ from lieavg.runtime.experiment import osculating_elements
 from lieavg.symbolic.orbit_forcing import (
     E_MAX,
     HANSEN_NODES,
-    hansen,
     hansen_numeric,
     hansen_polynomials,
     kepler_elements,
@@ -54,8 +53,6 @@ def test_quadrature_in_E_is_the_hansen_coefficient(j: int, e: float) -> None:
     tol = quadrature_error_bound(j, e) + (HANSEN_NODES + 2) * EPS * integrand_max(e)
     tol += ref_err + 100 * EPS / (1 - e) ** 3
     assert abs(got - ref) <= tol, (j, e, got, ref, tol)
-    # the symbolic quadrature is the same sum
-    assert abs(float(hansen(j, sp.Float(e))) - got) <= 10 * HANSEN_NODES * EPS
 
 
 def test_the_quadrature_bound_holds_and_falls_geometrically() -> None:
@@ -67,7 +64,7 @@ def test_the_quadrature_bound_holds_and_falls_geometrically() -> None:
     with pytest.raises(ValueError):
         quadrature_error_bound(j, 1.2)
     with pytest.raises(ValueError):
-        hansen(j, sp.Float(0.2), nodes=7)
+        hansen_numeric(j, 0.2, nodes=7)
 
 
 @pytest.mark.parametrize("j", [-9, 11])  # one table: tuples of one j each would be two
