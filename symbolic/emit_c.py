@@ -220,11 +220,14 @@ def defined_jacobian(
             if d != 0:
                 out.append((sym := sp.Symbol(f"d{s.name}_d{q.name}", real=True), d))
                 total[s, q] = sym
-    entries = [
-        sp.diff(f, q) + sum((sp.diff(f, s) * total[s, q] for s in defined if (s, q) in total),
-                            sp.S.Zero)
-        for f in model.rhs for q in model.states
-    ]  # fmt: skip
+    entries = []
+    for f in model.rhs:
+        # each partial in an intermediate once, for every state
+        used = sp.sympify(f).free_symbols
+        partial = {s: sp.diff(f, s) for s in defined if s in used}
+        for q in model.states:
+            entries.append(sp.diff(f, q) + sum((partial[s] * total[s, q] for s in partial
+                                                if (s, q) in total), sp.S.Zero))  # fmt: skip
     return entries, tuple(out)
 
 

@@ -1,46 +1,47 @@
 """The averaged sail at a k:m commensurability of its attitude with its orbit: the order-N,
-eps-order-K averaged model with the resonant term kept (docs/averaging.md, "The sail at a
+eps-order-K averaged model with the resonant terms kept (docs/averaging.md, "The sail at a
 commensurability").
 
 The attitude's fast Hamiltonian in region G is H = Phi^2/2 - cos(2 phi)/2 - Re[delta
-e^{-2 i theta} e^{2 i phi}]/2. Along the orbit, delta e^{2 i theta} = D0 e^{2 i (varpi - lam)}
-sum_j X_j(e) e^{i j M} (`orbit_forcing`), and in the mean variables e^{2 i phi} =
-sum_l E_l(J) e^{i l psi}. The harmonic (l, j) = (k, m) turns at k omega - m n: near
-k omega = m n it is a small divisor for the adiabatic normal form, which removes each harmonic
-by the truncated series 1/(k omega) sum_{i <= K} r^i, r = m n / (k omega), of
-1/(k omega - m n). What that leaves in the transformed Hamiltonian is the harmonic times
-r^{K+1} (the next term of the series; at the resonance r ~ 1, so nearly all of it):
+e^{-2 i theta} e^{2 i phi}]/2. Today's model removes its time dependence, the orbit's, by the
+adiabatic series to eps order K: each harmonic e^{i (k psi - j M)} by the truncated series of
+1/(k omega - j n) in r = j n / (k omega). Near k omega = m n that is a small divisor, and what
+the series leaves is nearly the whole harmonic for every K. The resonant model keeps it:
 
-    R = -(D0/2) E_k(J) [rho_1 X_m cos(k psi - m M - 2 W)
-                        + (-1)^k rho_2 X_-m cos(k psi - m M + 2 W)],
+    H_kept = 2 Re sum_j C_j e^{i (k psi - j M)},   j = m - 4 .. m + 4,
+    J' = -dH_kept/dpsi,   psi' = omega(J) + dH_kept/dJ   (fast time; the model runs in
+    tau = eps t),
 
-W = varpi - lam, rho_i = r_i^{K+1}. The resonant model keeps R, to first order in delta:
+with C_j the harmonics of the series' remainder at eps order K, exact in delta
+(`resonant_forcing`), omega the order-N frequency of today's model and the orbit driven by
+A_eff(J), A_perp(J) at the moving J. Every other harmonic stays removed as today; away from
+the resonance, dropping H_kept (the non-resonant model) is today's model exactly.
 
-    J' = -dR/dpsi,   psi' = omega(J) + dR/dJ   (fast time; the model runs in tau = eps t),
-
-with omega the order-N frequency of today's model, and the orbit driven by A_eff(J), A_perp(J)
-at the moving J. Every other harmonic stays removed as today. What it neglects: the second
-order in delta of the resonant harmonic (relative size delta ~ 3e-2 at the sail's orbits), and
-E_k at delta = 0 (the same relative size). Away from the resonance, dropping R (the
-non-resonant model) is today's model exactly.
+Why exact in delta: at the sail's orbits the forcing's harmonic m ~ 11 comes mostly from the
+pendulum's nonlinear response to delta, not from delta's own harmonic. At e = 0.25 the
+Hansen coefficient of delta^2 at j = 11 is 107 times that of delta, which D0 ~ 0.026 does not
+make up (docs/averaging.md). The kept term's size then swings with W = varpi - lam over the
+year, between 0.04 and 2.5 times its first-order value.
 
 The states are the orbit, the Sun's longitude, J and the mean angle psi. psi turns at omega,
-not slowly; the resonant angle phi_res = k psi - m M - 2 W is the `resonant_angle` observable.
-Integrating psi instead of phi_res keeps the orbit's anomaly out of the derivatives: the
-phase of the forcing is that of the integrated orbit itself, J2 and the SRP included, which
-the resonance is sensitive to (11 n differs from its Kepler value by about the detuning at
+not slowly; the resonant angle k psi - m M - 2 W is the `resonant_angle` observable.
+Integrating psi instead of it keeps the orbit's anomaly out of the derivatives: the phase of
+the forcing is that of the integrated orbit itself, J2 and the SRP included, which the
+resonance is sensitive to (11 n differs from its Kepler value by about the detuning at
 j = 342, alpha = 45 deg).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import sympy as sp
 
 from .model import OdeModel
-from .orbit_forcing import hansen_polynomials, kepler_elements
-from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, nsun, phi, vx, vy, x, y
+from .orbit_forcing import kepler_elements
+from .resonant_forcing import Pendulum, kept_hamiltonian, remainder_harmonics
+from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, phi, vx, vy, x, y
 
 psi = sp.Symbol("psi", real=True)
 RESONANT_STATES = (*AVERAGED_STATES, J, psi)
@@ -76,9 +77,26 @@ def attitude_harmonic(k: int, order: int) -> sp.Expr:
 
 
 # the orbit harmonics kept beside m: the mean angle's rate carries delta cos 2 theta, whose
-# harmonics 1..4 of M (X_0..X_4 of the forcing) modulate its phase, so the harmonics m - 4 ..
-# m + 4 of the forcing reach the resonance through those sidebands
+# harmonics 1..4 of M modulate its phase, so the harmonics m - 4 .. m + 4 of the forcing reach
+# the resonance through those sidebands
 SIDEBANDS = 4
+
+
+def window(m: int) -> tuple[int, ...]:
+    """The orbit harmonics j of the kept terms e^{i (k psi - j M)} of a k:m resonance."""
+    return tuple(j for j in range(m - SIDEBANDS, m + SIDEBANDS + 1) if j >= 1)
+
+
+def unit_pendulum(k: int, order: int, lib: str | None = None) -> Pendulum:
+    """c_k, omega_hat and their J-derivatives of the unit pendulum at order N: SymPy
+    callables (lib None) or lambdified in ``lib``."""
+    from .averaged import frequency
+
+    c, w = attitude_harmonic(k, order), frequency(order)
+    exprs = (c, sp.diff(c, J), w, sp.diff(w, J))
+    if lib is None:
+        return Pendulum(*(sp.Lambda(J, ex) for ex in exprs))
+    return Pendulum(*(sp.lambdify(J, ex, lib) for ex in exprs))
 
 
 def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> OdeModel:
@@ -92,45 +110,37 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
     a_o, e_o, M_o, w_o = sp.symbols("a_orb e_orb M_orb varpi_orb", real=True)
     # the arguments of the anomaly's and the pericentre's atan2, as values of their own
     esE, ecE, ex, ey = sp.symbols("esE_orb ecE_orb ex_orb ey_orb", real=True)
+    c2W, s2W = sp.symbols("c2W_orb s2W_orb", real=True)
     E_args, w_args = el["E"].args, el["varpi"].args
-    E_k, dE_k, omega = sp.symbols("E_res dE_res omega_res", real=True)
-    R_c, R_s = sp.symbols("R_cos R_sin", real=True)
-    E_expr = attitude_harmonic(k, order)
-    window = [j for j in range(m - SIDEBANDS, m + SIDEBANDS + 1) if j >= 1]
-    X = {j: sp.Symbol(f"X_{j}".replace("-", "m"), real=True) for w in window for j in (w, -w)}
-    polynomials = hansen_polynomials(tuple(X), e_o)
-    hansen_defs = [(X[j], polynomials[j]) for j in X]
-    n = eps * a_o ** sp.Rational(-3, 2)  # the Kepler mean motion, fast time
-    sign = -1 if k % 2 else 1
-    D0 = eps**2 * c2 / a_o**3
-    cos_part, sin_part = [], []
-    for j in window:
-        # X_j with -2 W in its angle, X_-j with +2 W (s: the sign of W; lam turns at eps nsun)
-        for w_sign, X_j, s in ((1, X[j], -1), (sign, X[-j], 1)):
-            # the adiabatic series' remainder of the harmonic: r^(K+1), r = its rate / (k omega)
-            rho = ((j * n + 2 * s * eps * nsun) / (k * omega)) ** (eps_order + 1)
-            angle = k * psi - j * M_o + 2 * s * (w_o - lam)
-            cos_part.append(w_sign * rho * X_j * sp.cos(angle))
-            sin_part.append(w_sign * rho * X_j * sp.sin(angle))
+    omega = sp.Symbol("omega_res", real=True)
+    kept: list[tuple[sp.Symbol, sp.Expr]] = []
+
+    def define(name: str, value: sp.Expr) -> sp.Symbol:
+        kept.append((sym := sp.Symbol(f"rf_{name}", real=True), value))
+        return sym
+
+    # cos 2W, sin 2W of W = varpi - lam, from the eccentricity vector (ex, ey) = e (cos varpi,
+    # sin varpi)
+    c2w, s2w = (ex**2 - ey**2) / e_o**2, 2 * ex * ey / e_o**2
+    harmonics = remainder_harmonics(J, e_o, a_o, c2W, s2W, eps, c2, k, eps_order, window(m),
+                                    unit_pendulum(k, order), sp, define)  # fmt: skip
+    H, dH_dpsi, dH_dJ = kept_hamiltonian(harmonics, k, psi, M_o, sp)
     definitions = (
         *base.definitions,
         (a_o, el["a"]), (esE, E_args[0]), (ecE, E_args[1]), (e_o, sp.sqrt(esE**2 + ecE**2)),
         (M_o, sp.atan2(esE, ecE) - esE), (ex, w_args[1]), (ey, w_args[0]),
         (w_o, sp.atan2(ey, ex)),
-        *hansen_defs,
-        (E_k, E_expr), (dE_k, sp.diff(E_expr, J)),
+        (c2W, c2w * sp.cos(2 * lam) + s2w * sp.sin(2 * lam)),
+        (s2W, s2w * sp.cos(2 * lam) - c2w * sp.sin(2 * lam)),
+        *kept,
         (omega, base.observables["frequency"]),
-        (R_c, sp.Add(*cos_part)), (R_s, sp.Add(*sin_part)),
     )  # fmt: skip
-    # R = -(D0/2) E_k R_cos, dR/dpsi = (D0/2) E_k k R_sin
-    dR_dpsi = D0 / 2 * E_k * k * R_s
-    dR_dJ = -D0 / 2 * dE_k * R_c
-    rhs = (*base.rhs, -dR_dpsi / eps, (omega + dR_dJ) / eps)
+    rhs = (*base.rhs, -dH_dpsi / eps, (omega + dH_dJ) / eps)
     s1 = k * psi - m * M_o - 2 * (w_o - lam)
     observables = dict(base.observables) | {
         "J": J,
         "resonant_angle": sp.atan2(sp.sin(s1), sp.cos(s1)),
-        "resonant_term": -D0 / 2 * E_k * R_c,
+        "resonant_term": H,
     }
     # today's model with J and psi as states and the kept terms: its events, orbit states and
     # every other declaration carry over
@@ -167,6 +177,23 @@ def _frequency_function(order: int, eps_order: int):
 ORBIT_SAMPLES = 64
 
 
+# values of W = varpi - lam over which the kept term's size is maximised: W turns once a year
+# (the Sun's longitude), and the term's size with it
+W_SAMPLES = 16
+
+
+def kept_term_size(J0, e, a, eps_v, c2_v, k, m, order, eps_order) -> float:
+    """max over W of 2 |C_m|, the amplitude of the kept term e^{i (k psi - m M)}."""
+    pendulum = unit_pendulum(k, order, "math")
+    sizes = []
+    for i in range(W_SAMPLES):
+        W = math.pi * i / W_SAMPLES
+        h = remainder_harmonics(J0, e, a, math.cos(2 * W), math.sin(2 * W), eps_v, c2_v, k,
+                                eps_order, (m,), pendulum, math)  # fmt: skip
+        sizes.append(2 * math.hypot(h.Cr[0], h.Ci[0]))
+    return max(sizes)
+
+
 def resonance_candidates(x_full, p_g, order: int, eps_order: int) -> list[dict]:
     """For the attitude harmonics k = 1, 2 at the full state ``x_full`` (parameters p_g in
     FULL_G_PARAMS order): the orbit harmonic m nearest to k <omega> = m dM/dt + 2 dW/dt, its
@@ -178,10 +205,8 @@ def resonance_candidates(x_full, p_g, order: int, eps_order: int) -> list[dict]:
     than the detuning of a resonant run). dM/dt and dvarpi/dt are the secular rates under J2
     (planar: n (1 + c3 sqrt(1 - e^2)/p^2) and n c3/p^2, the potential c3/(3 r^3) being
     J2 R^2 = 2 c3/3); dW/dt = dvarpi/dt - nsun. Rates in the fast time."""
-    import math
-
     from .averaged_model import full_to_averaged
-    from .orbit_forcing import E_MAX, hansen_numeric
+    from .orbit_forcing import E_MAX
     from .series_numeric import slow_rates
 
     _, _, eps_v, c2_v, c3_v, _, nsun_v = (float(v) for v in p_g[:7])
@@ -232,10 +257,9 @@ def resonance_candidates(x_full, p_g, order: int, eps_order: int) -> list[dict]:
     W_dot = eps_v * (n * c3_v / p**2 - nsun_v)
     out = []
     for k in (1, 2):
-        E_k = float(attitude_harmonic(k, order).subs(J, J0))
         m = max(1, round((k * omega - 2 * W_dot) / M_dot))
         detuning = k * omega - m * M_dot - 2 * W_dot
-        size = eps_v**2 * c2_v / a**3 / 2 * abs(E_k) * abs(hansen_numeric(m, e))
+        size = kept_term_size(J0, e, a, eps_v, c2_v, k, m, order, eps_order)
         out.append({"resonance": (k, m), "detuning": detuning, "term": size,
                     "half_width": 2 * k * math.sqrt(size * abs(domega)),
                     "mean_motion": M_dot, "omega": omega, "J": J0, "e": e})  # fmt: skip

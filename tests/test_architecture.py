@@ -88,8 +88,8 @@ STAGES = [
     # exact data and its storage: symbols, parameters, Poisson series, caches, sources
     {"symbols", "parameters", "series", "trig", "files", "sources", "hashing", "cache_codec",
      "derived_cache", "names", "progress"},
-    {"derivation", "scaling", "orbit_forcing"},  # physics: torque, force, constants, the
-    # orbit's Kepler elements and Hansen coefficients
+    {"derivation", "scaling", "orbit_forcing", "resonant_forcing"},  # physics: torque, force,
+    # constants, the orbit's Kepler elements, Hansen coefficients and its resonant forcing
     {"model"},  # the model objects: what runs
     {"series_convert", "lie", "adiabatic", "series_numeric", "inversion", "forced"},  # engine
     {"codegen_common", "emit_c", "emit_integrator", "taylor_decompose", "emit_taylor",
