@@ -138,30 +138,13 @@ class _Atoms:
         # the named intermediates of `prepare_defined`: a sine, cosine or atan2 of them is a
         # value of its own (`function_of_defined`), not an angle of the states
         self.defined: set[sp.Symbol] = set()
-        self.n_functions = 0  # the values of `function_of_defined` so far
-        # the output polynomials' generators, the states then the atoms, by position
-        self._positions: dict[sp.Symbol, int] = {s: i for i, s in enumerate(self.states)}
 
     def function_of_defined(self, expr: sp.Expr) -> sp.Symbol:
         """sin, cos or atan2 of an argument in named intermediates, as one value."""
         args = [_atomize(a, self) for a in expr.args]
         value = expr.func(*args)
-        if ("fn", value) not in self.memo:
-            self.n_functions += 1
-        return self._new(("fn", value), f"f{self.n_functions - 1}", value)
-
-    def positions(self) -> dict[sp.Symbol, int]:
-        """{generator: position} of the output polynomials' generators: the states, then the
-        atoms as defined."""
-        n = len(self.states)
-        for i in range(len(self._positions) - n, len(self.defs)):
-            self._positions.setdefault(self.defs[i][0], n + i)
-        return self._positions
-
-    def generators_in(self, free: set) -> list[sp.Symbol]:
-        """The generators among ``free``, in their order."""
-        pos = self.positions()
-        return sorted((s for s in free if s in pos), key=pos.__getitem__)
+        idx = sum(1 for key in self.memo if key[0] == "fn")
+        return self._new(("fn", value), f"f{idx}", value)
 
     def angle_vars(self) -> tuple[sp.Symbol, ...]:
         return self.states + tuple(self.angles)
@@ -332,7 +315,8 @@ def prepare(
     rewritten = [_atomize(e, atoms) for e in exprs]
     # atoms defined during this call (their definitions are in states and earlier atoms only)
     new_defs = atoms.defs[n_atoms_before:]
-    gen_set = atoms.positions()
+    gens = [s for s in states] + [s for s, _ in atoms.defs]
+    gen_set = set(gens)
 
     def coeff_symbol(c: sp.Expr) -> sp.Expr:
         if c.is_Number:
@@ -353,7 +337,7 @@ def prepare(
     for e in rewritten:
         e = sp.expand(e)
         free = e.free_symbols
-        used = atoms.generators_in(free)
+        used = [g for g in gens if g in free]
         if not used:
             outputs.append(coeff_symbol(sp.simplify(e)) if e != 0 else sp.S.Zero)
             continue

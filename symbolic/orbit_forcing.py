@@ -16,11 +16,12 @@ geometrically: its error is at most 2 B e^{-n xi} / (1 - e^{-n xi}) for a strip 
 which the integrand is bounded by B (`quadrature_error_bound`; the only singularity is
 1 - e cos E = 0 at cosh(Im E) = 1/e). ``HANSEN_NODES`` nodes give the coefficients to rounding
 for the sail's orbits (tests/test_orbit_forcing.py checks the bound and the values against an
-independent quadrature in M with Kepler's equation solved by Newton).
+independent quadrature in M with Kepler's equation solved by Newton). They are the first order
+in delta of the resonant forcing (`resonant_forcing`), and its tests' reference there.
 
 The elements come from the averaged model's state (x, y, vx, vy) in slow time, where the
-Kepler problem has mu = 1. All of it is algebraic in the state except two atan2 (E and varpi)
-and the trigonometry of the nodes, so the emitters take it as any other rhs.
+Kepler problem has mu = 1. All of it is algebraic in the state except two atan2 (E and varpi),
+so the emitters take it as any other rhs.
 """
 
 from __future__ import annotations
@@ -28,9 +29,6 @@ from __future__ import annotations
 import math
 
 import sympy as sp
-
-from .derived_cache import disk_cached
-from .names import RESONANT_E_MAX
 
 # trapezoid nodes over one period of E (even: the nodes pair as E, -E)
 HANSEN_NODES = 48
@@ -55,9 +53,8 @@ def kepler_elements(x: sp.Expr, y: sp.Expr, vx: sp.Expr, vy: sp.Expr) -> dict[st
 
 def _trapezoid_in_E(js: tuple[int, ...], e, nodes: int, lib) -> dict[int, complex]:
     """{j: 1/n sum_i (a/r)^2 e^{2 i f} e^{-i j (E_i - e sin E_i)}} over the n nodes E_i of one
-    period, for real or complex e, in ``lib``'s arithmetic (cmath, or mpmath's precision): the
-    trapezoid rule of X_j (module docstring). The harmonics share each node's
-    e^{-i (E - e sin E)}."""
+    period, in ``lib``'s arithmetic: the trapezoid rule of X_j (module docstring). The
+    harmonics share each node's e^{-i (E - e sin E)}."""
     if nodes < 4 or nodes % 2:
         raise ValueError(f"the Hansen quadrature needs an even number >= 4 of nodes, not {nodes}")
     s = lib.sqrt(1 - e * e)
@@ -69,53 +66,6 @@ def _trapezoid_in_E(js: tuple[int, ...], e, nodes: int, lib) -> dict[int, comple
         for j in js:
             totals[j] += z * w**j
     return {j: t / nodes for j, t in totals.items()}
-
-
-# the power series in e: X_j = e^|j-2| sum_s g_s e^(2 s), s <= HANSEN_DEGREE, for e <= E_MAX
-HANSEN_DEGREE = 32
-E_MAX = RESONANT_E_MAX
-# the circle |u| = CAUCHY_RADIUS in u = e^2 on which the coefficients are taken, inside the
-# series' convergence radius 0.6627^2 = 0.439 (the Laplace limit, where Kepler's equation's
-# series in e stop converging)
-CAUCHY_RADIUS = 0.36
-
-
-@disk_cached
-def hansen_series(js: tuple[int, ...], degree: int = HANSEN_DEGREE) -> dict[str, list[str]]:
-    """{j: [g_0 .. g_degree]} of X_j(e) = e^|j-2| sum_s g_s e^(2 s) (decimal strings, 20
-    digits), for each j of ``js``.
-
-    g(u) = X_j(sqrt u) / u^(|j-2|/2) is analytic in |u| < 0.439; its coefficients are Cauchy
-    integrals over |u| = 0.36, by the trapezoid rule on 96 points, of X_j at complex e by the
-    quadrature in E (`_trapezoid_in_E`, 64 nodes), in 40-digit arithmetic. Both rules
-    converge geometrically; the truncated series is within 1e-13 relative of X_j for
-    e <= E_MAX (tests/test_orbit_forcing.py)."""
-    import mpmath as mp
-
-    with mp.workdps(40):
-        points = 96
-        coeffs = {j: [mp.mpc(0)] * (degree + 1) for j in js}
-        for q in range(points):
-            u = CAUCHY_RADIUS * mp.exp(2j * mp.pi * q / points)
-            e = mp.sqrt(u)
-            totals = _trapezoid_in_E(js, e, 64, mp)
-            for j in js:
-                g = totals[j] / e ** abs(j - 2)
-                for k in range(degree + 1):
-                    coeffs[j][k] += g / u**k / points
-        return {str(j): [mp.nstr(mp.re(c), 20) for c in coeffs[j]] for j in js}
-
-
-def hansen_polynomials(
-    js: tuple[int, ...], e: sp.Expr, degree: int = HANSEN_DEGREE
-) -> dict[int, sp.Expr]:
-    """{j: X_j(e)} as the polynomials of `hansen_series`, valid for e <= E_MAX."""
-    table = hansen_series(tuple(js), degree)
-    out = {}
-    for j in js:
-        g = [sp.Float(c, 20) for c in table[str(j)]]
-        out[j] = e ** abs(j - 2) * sp.Add(*[c * e ** (2 * k) for k, c in enumerate(g)])
-    return out
 
 
 def hansen_numeric(j: int, e: float, nodes: int = HANSEN_NODES) -> float:

@@ -26,6 +26,12 @@ form -(D0/4) E_k r^{K+1} [X_j e^{-2 i W} + (-1)^k X_-j e^{2 i W}] (tests): at th
 orbits the orders in delta that it drops are larger than it at the harmonic of a resonance
 (docs/averaging.md).
 
+What it neglects: d/dt beyond the Kepler motion at the state's elements (J2 and the SRP move
+them at ~1e-3 of n, the Sun's longitude at ~5e-5 of j n, a relative error of that size times
+K + 1), and the terms of second order in the rates that two harmonics of the forcing make
+together (the linear response above is exact only to first order in the kept terms'
+amplitude).
+
 `remainder_harmonics` is written once for floats (the runtime's choice of a resonance and the
 tests) and for SymPy (the model): ``define`` names each intermediate (a definition of the
 model) or returns its value.

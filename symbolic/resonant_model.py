@@ -99,9 +99,12 @@ def unit_pendulum(k: int, order: int, lib: str | None = None) -> Pendulum:
     return Pendulum(*(sp.lambdify(J, ex, lib) for ex in exprs))
 
 
-def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> OdeModel:
+def resonant_model(
+    order: int, eps_order: int, resonance: tuple[int, int], nodes: int | None = None
+) -> OdeModel:
     """The order-N, eps-order-K averaged gg model with the k:m resonant terms kept (module
-    docstring)."""
+    docstring). ``nodes``: the forcing's quadrature nodes, `forcing_nodes` unless given (a
+    model with other nodes is named with a suffix _q<nodes>)."""
     from .averaged_model import averaged_model, model_name
 
     k, m = check_resonance(resonance)
@@ -123,7 +126,7 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
     # sin varpi)
     c2w, s2w = (ex**2 - ey**2) / e_o**2, 2 * ex * ey / e_o**2
     harmonics = remainder_harmonics(J, e_o, a_o, c2W, s2W, eps, c2, k, eps_order, window(m),
-                                    unit_pendulum(k, order), sp, define)  # fmt: skip
+                                    unit_pendulum(k, order), sp, define, nodes)  # fmt: skip
     H, dH_dpsi, dH_dJ = kept_hamiltonian(harmonics, k, psi, M_o, sp)
     definitions = (
         *base.definitions,
@@ -146,7 +149,7 @@ def resonant_model(order: int, eps_order: int, resonance: tuple[int, int]) -> Od
     # every other declaration carry over
     return dataclasses.replace(
         base,
-        name=model_name(order, True, eps_order) + f"_res{k}_{m}",
+        name=model_name(order, True, eps_order) + f"_res{k}_{m}" + (f"_q{nodes}" if nodes else ""),
         description=base.description.replace(", slow time", "")
         + f", with the {k}:{m} resonant terms of the orbit's forcing kept, slow time",
         states=RESONANT_STATES,
@@ -206,7 +209,7 @@ def resonance_candidates(x_full, p_g, order: int, eps_order: int) -> list[dict]:
     (planar: n (1 + c3 sqrt(1 - e^2)/p^2) and n c3/p^2, the potential c3/(3 r^3) being
     J2 R^2 = 2 c3/3); dW/dt = dvarpi/dt - nsun. Rates in the fast time."""
     from .averaged_model import full_to_averaged
-    from .orbit_forcing import E_MAX
+    from .names import RESONANT_E_MAX
     from .series_numeric import slow_rates
 
     _, _, eps_v, c2_v, c3_v, _, nsun_v = (float(v) for v in p_g[:7])
@@ -220,9 +223,9 @@ def resonance_candidates(x_full, p_g, order: int, eps_order: int) -> list[dict]:
     rv = xx * vvx + yy * vvy
     ecE, esE = 1 - r / a, rv / math.sqrt(a)
     e = math.hypot(ecE, esE)
-    if e > E_MAX:
-        raise ValueError(f"eccentricity {e:.3g} above {E_MAX}, where the resonant model's "
-                         "Hansen series holds")  # fmt: skip
+    if e > RESONANT_E_MAX:
+        raise ValueError(f"eccentricity {e:.3g} above {RESONANT_E_MAX}, where the resonant "
+                         "forcing's quadrature is tested")  # fmt: skip
     v2 = vvx**2 + vvy**2
     ex, ey = (v2 - 1 / r) * xx - rv * vvx, (v2 - 1 / r) * yy - rv * vvy
     varpi = math.atan2(ey, ex)

@@ -1,6 +1,6 @@
 """The orbit's forcing of the attitude (`symbolic.orbit_forcing`): Hansen coefficients by the
-quadrature in E and by the power series in e, against an independent quadrature in the mean
-anomaly with Kepler's equation solved by Newton; the Kepler elements of a state."""
+quadrature in E against an independent quadrature in the mean anomaly with Kepler's equation
+solved by Newton; the Kepler elements of a state."""
 
 from __future__ import annotations
 
@@ -13,10 +13,8 @@ from scipy.integrate import quad
 
 from lieavg.runtime.experiment import osculating_elements
 from lieavg.symbolic.orbit_forcing import (
-    E_MAX,
     HANSEN_NODES,
     hansen_numeric,
-    hansen_polynomials,
     kepler_elements,
     quadrature_error_bound,
 )
@@ -65,17 +63,6 @@ def test_the_quadrature_bound_holds_and_falls_geometrically() -> None:
         quadrature_error_bound(j, 1.2)
     with pytest.raises(ValueError):
         hansen_numeric(j, 0.2, nodes=7)
-
-
-@pytest.mark.parametrize("j", [-9, 11])  # one table: tuples of one j each would be two
-def test_power_series_in_e_matches_the_quadrature(j: int) -> None:
-    """Within 1e-13 relative for e <= E_MAX, where the quadrature (at 96 nodes, its truncation
-    far below rounding) is exact to its rounding, ~1e-15 absolute."""
-    e_sym = sp.Symbol("e", positive=True)
-    f = sp.lambdify(e_sym, hansen_polynomials((j,), e_sym)[j], "math")
-    for e in np.linspace(0.02, E_MAX, 12):
-        ref = hansen_numeric(j, float(e), 96)
-        assert abs(f(float(e)) - ref) <= 1e-13 * abs(ref) + 100 * EPS * integrand_max(e), (j, e)
 
 
 def test_kepler_elements_of_a_state() -> None:

@@ -97,12 +97,14 @@ def test_resonances_are_refused_where_they_do_not_apply() -> None:
 @pytest.mark.slow
 def test_resonant_model_c_casadi_and_sympy_agree() -> None:
     """The three-way check of tests/test_emit_c.py on a resonant model, at bound orbits with
-    e <= 0.4 (where its Hansen series hold) and J in (0, 0.5)."""
+    e <= 0.4 and J in (0, 0.5), and delta below 0.4 (the frozen pendulum of strength |1 + d|
+    stays away from s = 0). The forcing's quadrature on 16 nodes makes the same program as on
+    48 in a third of the emitter's time."""
     from test_emit_c import N_SAMPLES, check_agreement
 
     from lieavg.symbolic.resonant_model import resonant_model
 
-    model = resonant_model(2, 0, (1, 11))
+    model = resonant_model(2, 1, (1, 11), nodes=16)
     rng = np.random.default_rng(zlib.crc32(b"resonant"))
     n = N_SAMPLES
     a = rng.uniform(0.4, 2.0, n)
@@ -121,11 +123,8 @@ def test_resonant_model_c_casadi_and_sympy_agree() -> None:
               "psi": rng.uniform(-np.pi, np.pi, n)}  # fmt: skip
     xs = np.column_stack([states[k] for k in model.state_names])
     params = {"alpha": rng.uniform(0.2, 1.5, n), "eta": rng.uniform(0.0, 1.0, n),
-              "eps": rng.uniform(0.01, 0.1, n), "c2": rng.uniform(0.0, 3.0, n),
+              "eps": rng.uniform(0.01, 0.04, n), "c2": rng.uniform(0.0, 3.0, n),
               "c3": rng.uniform(0.0, 1e-3, n), "c4": rng.uniform(0.0, 0.1, n),
               "nsun": rng.uniform(0.0, 0.1, n)}  # fmt: skip
     ps = np.column_stack([params[k] for k in model.param_names])
-    # x', y', lam' are well scaled everywhere; vx', vy' (as in the gg models of test_emit_c)
-    # and J', psi' (the Hansen polynomials' alternating coefficients, up to ~3e3) nowhere:
-    # the share is 3/7
-    check_agreement(model, "resonant", samples=(xs, ps), well_fraction=0.4)
+    check_agreement(model, "resonant", samples=(xs, ps))
