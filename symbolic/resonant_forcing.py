@@ -13,7 +13,9 @@ adds to the Hamiltonian, to first order in the rate, the e^{i k psi} coefficient
     Q_0 = (1 / (4 i k omega)) c_k [d' e^{-i beta} + (-1)^k conj(d') e^{i beta}],   d' = dd/dt,
 
 and each further step of the adiabatic series (eps order K) leaves Q_{l+1} = -d/dt [Q_l /
-(i k omega)] of the one before: the base model at eps order K leaves Q_K. Along the frozen
+(i k omega)] of the one before: the base model at eps order K leaves Q_K. Its harmonics take
+the last d/dt by parts, <Q_K e^{i j M}> = (j n / k) <Q_{K-1} / omega e^{i j M}>, so eps order
+K needs K - 1 derivatives on the nodes. Along the frozen
 Kepler ellipse d/dt = n d/dM = n (a/r) d/dE, so the whole of it is a function of the
 eccentric anomaly E at the state's elements. Its harmonics e^{-i j M} near the resonance,
 
@@ -141,8 +143,8 @@ def remainder_harmonics(
         dom.append(dw)
         ra.append(r)
         M.append(define(f"Mn{i}", 2 * math.pi * i / nodes - e * sE))
-    Dm = differentiation_matrix(nodes) if eps_order else []
-    for level in range(1, eps_order + 1):
+    Dm = differentiation_matrix(nodes) if eps_order > 1 else []
+    for level in range(1, eps_order):
         # q_{l+1} = -(n a/r) d/dE [q_l / (k omega)]
         P = [define(f"P{level}_{i}", q[i] / (k * om[i])) for i in range(nodes)]
         dP = [define(f"dP{level}_{i}", dq[i] / (k * om[i]) - q[i] * dom[i] / (k * om[i] ** 2))
@@ -150,15 +152,22 @@ def remainder_harmonics(
         q = [define(f"q{level}_{i}", -n / ra[i] * _row(Dm[i], P)) for i in range(nodes)]
         dq = [define(f"dq{level}_{i}", -n / ra[i] * _row(Dm[i], dP)) for i in range(nodes)]
         p -= 1
-    wq = [define(f"wq{i}", q[i] * ra[i] / nodes) for i in range(nodes)]
-    wdq = [define(f"wdq{i}", dq[i] * ra[i] / nodes) for i in range(nodes)]
+    # the last step by parts: <-d/dt [Q / (i k omega)] e^{i j M}> = (j n / k) <Q / omega e^{i j M}>
+    if eps_order:
+        wq = [define(f"wq{i}", q[i] * ra[i] / (nodes * k * om[i])) for i in range(nodes)]
+        wdq = [define(f"wdq{i}", (dq[i] / om[i] - q[i] * dom[i] / om[i] ** 2) * ra[i]
+                      / (nodes * k)) for i in range(nodes)]  # fmt: skip
+    else:
+        wq = [define(f"wq{i}", q[i] * ra[i] / nodes) for i in range(nodes)]
+        wdq = [define(f"wdq{i}", dq[i] * ra[i] / nodes) for i in range(nodes)]
     out: dict[str, list] = {"Cr": [], "Ci": [], "dCr": [], "dCi": []}
     for j in js:
+        rate = j * n if eps_order else 1
         cosj = [lib.cos(j * M[i]) for i in range(nodes)]
         sinj = [lib.sin(j * M[i]) for i in range(nodes)]
         for name, wts in (("", wq), ("d", wdq)):
-            A = sum(wts[i] * cosj[i] for i in range(nodes))
-            B = sum(wts[i] * sinj[i] for i in range(nodes))
+            A = rate * sum(wts[i] * cosj[i] for i in range(nodes))
+            B = rate * sum(wts[i] * sinj[i] for i in range(nodes))
             re, im = _times_i_power(p, A, B)
             out[name + "Cr"].append(define(f"{name}Cr{j}", re))
             out[name + "Ci"].append(define(f"{name}Ci{j}", im))
