@@ -219,7 +219,7 @@ def resonance(value, name: str = "--resonance", *, gg: bool = True, fix: str = "
 
 def resonant_orbit(case, form) -> None:
     """A resonant form needs the case's initial orbit bound and with 0 < e <= RESONANT_E_MAX
-    (where its forcing's Hansen series hold, and its anomaly is defined)."""
+    (where its forcing's quadrature in E is tested, and its anomaly is defined)."""
     if form == "off":
         return
     from lieavg.runtime.experiment import osculating_elements
@@ -228,5 +228,5 @@ def resonant_orbit(case, form) -> None:
     a, e, _ = osculating_elements(np.array([case.orbit_state()]))[0]
     if not (a > 0 and 0 < e <= RESONANT_E_MAX):
         raise UsageError(f"the resonant form needs a bound orbit with 0 < e <= {RESONANT_E_MAX} "
-                         f"(its forcing's Hansen series); the case's orbit has a = {a:.6g}, "
-                         f"e = {e:.6g}")  # fmt: skip
+                         f"(where its forcing's quadrature is tested); the case's orbit has "
+                         f"a = {a:.6g}, e = {e:.6g}")  # fmt: skip

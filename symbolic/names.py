@@ -14,7 +14,7 @@ FULL_STATE_NAMES = (*ATTITUDE_STATES, "x", "y", "vx", "vy", "lam")
 AVERAGED_STATE_NAMES = FULL_STATE_NAMES[2:]
 # a resonant averaged model's further states: the mean action and the mean angle
 RESONANT_EXTRA_STATES = ("J", "psi")
-# the eccentricity up to which its Hansen series hold (`orbit_forcing`)
+# the eccentricity up to which its forcing's quadrature nodes are tested (`resonant_forcing`)
 RESONANT_E_MAX = 0.4
 
 

@@ -10,6 +10,7 @@ import zlib
 
 import numpy as np
 import pytest
+import sympy as sp
 from scipy.integrate import solve_ivp
 
 from lieavg.runtime import api
@@ -84,7 +85,7 @@ def test_resonances_are_refused_where_they_do_not_apply() -> None:
         api.make_task(paper(), "averaged", j=342, gg=True, resonance="1-11")
     import dataclasses
 
-    for e in (0.0, 0.5):  # no anomaly; beyond the Hansen series
+    for e in (0.0, 0.5):  # no anomaly; beyond the tested quadrature
         orbit = dataclasses.replace(paper().orbit, e=e, a_km=9000.0 if e < 0.4 else 20000.0)
         case = dataclasses.replace(paper(), orbit=orbit)
         with pytest.raises(UsageError, match="0 < e <= 0.4"):
@@ -96,15 +97,24 @@ def test_resonances_are_refused_where_they_do_not_apply() -> None:
 
 @pytest.mark.slow
 def test_resonant_model_c_casadi_and_sympy_agree() -> None:
-    """The three-way check of tests/test_emit_c.py on a resonant model, at bound orbits with
-    e <= 0.4 and J in (0, 0.5), and delta below 0.4 (the frozen pendulum of strength |1 + d|
-    stays away from s = 0). The forcing's quadrature on 16 nodes makes the same program as on
-    48 in a third of the emitter's time."""
-    from test_emit_c import N_SAMPLES, check_agreement
+    """A resonant model's C against CasADi and against its definitions evaluated in order by
+    SymPy (each one lambdified), at bound orbits with e <= 0.4, J in (0, 0.5) and delta below
+    0.4 (the frozen pendulum of strength |1 + d| stays away from s = 0); its C Jacobian
+    (forward through the definitions) against CasADi's algorithmic one. The forcing's
+    quadrature on 4 nodes makes the program of 48 (each node the same steps), at eps order 2
+    (one spectral step, the last by parts). The closed-form reference of tests/test_emit_c.py is out
+    of reach here: differentiating the expanded chain of the nodes does not finish in 20 min.
 
+    Tolerance: each output is a few thousand rounded double operations (~1e-13 of the terms'
+    scale), and its terms exceed the output's own scale over the samples by the cancellation of
+    the harmonics' sums, below ~1e3; 1e-8 of each output's scale over the samples covers both
+    with a factor 10."""
+    from test_emit_c import N_SAMPLES, build_lib, c_eval, casadi_eval
+
+    from lieavg.symbolic.emit_casadi import casadi_functions
     from lieavg.symbolic.resonant_model import resonant_model
 
-    model = resonant_model(2, 1, (1, 11), nodes=16)
+    model = resonant_model(2, 2, (1, 11), nodes=4)
     rng = np.random.default_rng(zlib.crc32(b"resonant"))
     n = N_SAMPLES
     a = rng.uniform(0.4, 2.0, n)
@@ -127,4 +137,33 @@ def test_resonant_model_c_casadi_and_sympy_agree() -> None:
               "c3": rng.uniform(0.0, 1e-3, n), "c4": rng.uniform(0.0, 0.1, n),
               "nsun": rng.uniform(0.0, 0.1, n)}  # fmt: skip
     ps = np.column_stack([params[k] for k in model.param_names])
-    check_agreement(model, "resonant", samples=(xs, ps))
+    n_s = len(model.states)
+    lib = build_lib(model)
+    fns = casadi_functions(model)
+    c_rhs = c_eval(lib, f"lieavg_{model.name}_rhs", xs, ps, n_s)
+    ca_rhs = casadi_eval(fns[f"{model.name}_rhs"], xs, ps)
+    c_jac = c_eval(lib, f"lieavg_{model.name}_jac", xs, ps, n_s * n_s)
+    ca_jac = casadi_eval(fns[f"{model.name}_jac"], xs, ps)
+    ca_jac = ca_jac.reshape(len(xs), n_s, n_s).transpose(0, 2, 1).reshape(len(xs), n_s * n_s)
+    values = dict(zip(model.states, xs.T, strict=True)) | dict(zip(model.params, ps.T,
+                                                                    strict=True))  # fmt: skip
+    for sym, expr in model.definitions:
+        args = sorted(sp.sympify(expr).free_symbols, key=str)
+        values[sym] = np.broadcast_to(sp.lambdify(args, expr, "numpy")(
+            *[values[a] for a in args]), len(xs))  # fmt: skip
+    ref = np.column_stack([np.broadcast_to(sp.lambdify(sorted(e.free_symbols, key=str), e,
+                           "numpy")(*[values[a] for a in sorted(e.free_symbols, key=str)]),
+                           len(xs)) for e in map(sp.sympify, model.rhs)])  # fmt: skip
+    scale = np.max(np.abs(ref), axis=0)
+    assert np.all(scale > 0) and np.all(np.isfinite(ref))
+    for got, what in ((c_rhs, "C"), (ca_rhs, "CasADi")):
+        assert np.all(np.abs(got - ref) <= 1e-8 * scale), (
+            what,
+            np.max(np.abs(got - ref) / scale, axis=0),
+        )
+    jscale = np.max(np.abs(ca_jac), axis=0) + 1e-300
+    assert np.count_nonzero(jscale > 1e-200) >= 20  # of 49: lam's row, psi's column are 0
+    assert np.all(np.abs(c_jac - ca_jac) <= 1e-8 * jscale), np.max(np.abs(c_jac - ca_jac) / jscale)
+    # not vacuous: the kept terms move J and psi at every sample
+    i_J = model.state_names.index("J")
+    assert np.all(np.abs(ref[:, i_J]) > 0)
