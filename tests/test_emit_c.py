@@ -154,10 +154,9 @@ def test_three_way_agreement_averaged_n8_gg() -> None:
     check_agreement(averaged_model(8, gg=True), "averaged_n8_gg")
 
 
-def check_agreement(model, key: str, samples=None, well_fraction: float = 0.5) -> None:
+def check_agreement(model, key: str, samples=None) -> None:
     """C, CasADi and SymPy agree within the rounding bound. Not vacuous: the reference is
-    non-trivial and more than ``well_fraction`` of its entries are not below their rounding
-    scale (sums whose terms cancel, as a resonant model's J', lower the fraction)."""
+    non-trivial and more than half of its entries are not below their rounding scale."""
     n = len(model.states)
     lib = build_lib(model)
     fns = casadi_functions(model)
@@ -182,7 +181,7 @@ def check_agreement(model, key: str, samples=None, well_fraction: float = 0.5) -
     # Not vacuous: the reference is non-trivial and the scale is not inflated.
     assert np.count_nonzero(ref) > N_SAMPLES
     well = scale <= 2 * np.abs(ref)
-    assert well.mean() > well_fraction, well.mean(axis=0)
+    assert well.mean() > 0.5, well.mean(axis=0)
     rel = max(np.max(np.abs(got - ref)[well] / np.abs(ref)[well]) for got in (c_rhs, ca_rhs))
     agree(
         rel,
