@@ -51,29 +51,21 @@ def kepler_elements(x: sp.Expr, y: sp.Expr, vx: sp.Expr, vy: sp.Expr) -> dict[st
             "M": E - e_sin_E, "varpi": sp.atan2(ey, ex)}  # fmt: skip
 
 
-def _trapezoid_in_E(js: tuple[int, ...], e, nodes: int, lib) -> dict[int, complex]:
-    """{j: 1/n sum_i (a/r)^2 e^{2 i f} e^{-i j (E_i - e sin E_i)}} over the n nodes E_i of one
-    period, in ``lib``'s arithmetic: the trapezoid rule of X_j (module docstring). The
-    harmonics share each node's e^{-i (E - e sin E)}."""
-    if nodes < 4 or nodes % 2:
-        raise ValueError(f"the Hansen quadrature needs an even number >= 4 of nodes, not {nodes}")
-    s = lib.sqrt(1 - e * e)
-    totals = {j: 0j for j in js}
-    for i in range(nodes):
-        E = 2 * lib.pi * i / nodes
-        z = (lib.cos(E) - e + 1j * s * lib.sin(E)) ** 2 / (1 - e * lib.cos(E)) ** 4
-        w = lib.exp(-1j * (E - e * lib.sin(E)))
-        for j in js:
-            totals[j] += z * w**j
-    return {j: t / nodes for j, t in totals.items()}
-
-
 def hansen_numeric(j: int, e: float, nodes: int = HANSEN_NODES) -> float:
-    """X^{-3,2}_j(e) by the trapezoid rule on ``nodes`` nodes in E, in floats (the runtime's
-    choice of a resonance, and the tests' reference for the series)."""
+    """X^{-3,2}_j(e) = 1/n sum_i (a/r)^2 e^{2 i f} e^{-i j (E_i - e sin E_i)} over the n nodes
+    E_i of one period: the trapezoid rule of the module docstring (the first order in delta of
+    the resonant forcing, and its tests' reference)."""
     import cmath
 
-    return _trapezoid_in_E((j,), e, nodes, cmath)[j].real
+    if nodes < 4 or nodes % 2:
+        raise ValueError(f"the Hansen quadrature needs an even number >= 4 of nodes, not {nodes}")
+    s = cmath.sqrt(1 - e * e)
+    total = 0j
+    for i in range(nodes):
+        E = 2 * cmath.pi * i / nodes
+        z = (cmath.cos(E) - e + 1j * s * cmath.sin(E)) ** 2 / (1 - e * cmath.cos(E)) ** 4
+        total += z * cmath.exp(-1j * (E - e * cmath.sin(E))) ** j
+    return (total / nodes).real
 
 
 def quadrature_error_bound(j: int, e: float, nodes: int = HANSEN_NODES) -> float:
