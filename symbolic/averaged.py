@@ -204,6 +204,19 @@ def observable_in_mean_variables(
     return comb.to_sympy(sp.sqrt(2) * J, psi, GG_PARAM_SYMPY)
 
 
+def observable_harmonic(
+    expr: sp.Expr, k: int, order: int, gg: bool = False, eps_order: int = 0
+) -> tuple[sp.Expr, sp.Expr]:
+    """(A, B) of the harmonic k > 0 of f(phi, Phi) in the mean variables, A cos k psi + B sin
+    k psi, to order N (and eps order K): functions of J and the slow quantities."""
+    if not isinstance(k, int) or k < 1:
+        raise ValueError(f"a harmonic of the mean angle is an integer k >= 1, not {k!r}")
+    comb = observable_series(expr, order, gg, eps_order=eps_order).map(lambda s: s.harmonic(k))
+    f = comb.to_sympy(sp.sqrt(2) * J, psi, GG_PARAM_SYMPY)
+    # only cos k psi and sin k psi are left: their coefficients are f at k psi = 0, pi/2
+    return f.subs(psi, 0), f.subs(psi, sp.pi / (2 * k))
+
+
 def averaged_observable(
     expr: sp.Expr, order: int, gg: bool = False, delta_weight: object = 1, eps_order: int = 0
 ) -> sp.Expr:

@@ -17,6 +17,16 @@ with C_j the harmonics of the series' remainder at eps order K, exact in delta
 A_eff(J), A_perp(J) at the moving J. Every other harmonic stays removed as today; away from
 the resonance, dropping H_kept (the non-resonant model) is today's model exactly.
 
+The orbit keeps the same harmonic of its force. Today's model drives the orbit by the
+psi-average of the SRP factors a_u, a_perp; their harmonic e^{i k psi}, which it drops, turns
+at k omega and the orbit's harmonic m at m n, so at the resonance the two make a slowly
+turning force. It is the factors' harmonic k in the mean variables of the order-N, eps-order-K
+normal form (`averaged.observable_harmonic`), a_k = A cos k psi + B sin k psi with A, B local
+in J and the slow quantities: a_perp's is of order one (the attitude's swing), and at run
+j = 342 it moves e by up to 5e-7 over a year (docs/averaging.md). It is kept whole, every
+orbital harmonic of it; what is not resonant in it is the orbit's short-period answer to the
+attitude's swing, which the full system has too (~5e-8 in e).
+
 Why exact in delta: at the sail's orbits the forcing's harmonic m ~ 11 comes mostly from the
 pendulum's nonlinear response to delta, not from delta's own harmonic. At e = 0.25 the
 Hansen coefficient of delta^2 at j = 11 is 107 times that of delta, which D0 ~ 0.026 does not
@@ -38,10 +48,10 @@ import math
 
 import sympy as sp
 
-from .model import OdeModel
+from .model import OdeModel, slow_definitions, srp_factors_g
 from .orbit_forcing import kepler_elements
 from .resonant_forcing import Pendulum, kept_hamiltonian, remainder_harmonics
-from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, eps, lam, phi, vx, vy, x, y
+from .symbols import AVERAGED_STATES, FULL_G_PARAMS, J, c2, c4, eps, lam, phi, vx, vy, x, y
 
 psi = sp.Symbol("psi", real=True)
 RESONANT_STATES = (*AVERAGED_STATES, J, psi)
@@ -128,8 +138,12 @@ def resonant_model(
     harmonics = remainder_harmonics(J, e_o, a_o, c2W, s2W, eps, c2, k, eps_order, window(m),
                                     unit_pendulum(k, order), sp, define, nodes)  # fmt: skip
     H, dH_dpsi, dH_dJ = kept_hamiltonian(harmonics, k, psi, M_o, sp)
+    (a_uc, a_us, a_pc, a_ps), force = force_harmonic(k, order, eps_order)
+    a_u = a_uc * sp.cos(k * psi) + a_us * sp.sin(k * psi)
+    a_p = a_pc * sp.cos(k * psi) + a_ps * sp.sin(k * psi)
     definitions = (
-        *base.definitions,
+        *(base.definitions if eps_order else slow_definitions(0)),
+        *force,
         (a_o, el["a"]), (esE, E_args[0]), (ecE, E_args[1]), (e_o, sp.sqrt(esE**2 + ecE**2)),
         (M_o, sp.atan2(esE, ecE) - esE), (ex, w_args[1]), (ey, w_args[0]),
         (w_o, sp.atan2(ey, ex)),
@@ -138,7 +152,10 @@ def resonant_model(
         *kept,
         (omega, base.observables["frequency"]),
     )  # fmt: skip
-    rhs = (*base.rhs, -dH_dpsi / eps, (omega + dH_dJ) / eps)
+    vx_dot, vy_dot = base.rhs[2:4]
+    rhs = (*base.rhs[:2], vx_dot + c4 * (a_u * sp.cos(lam) - a_p * sp.sin(lam)),
+           vy_dot + c4 * (a_u * sp.sin(lam) + a_p * sp.cos(lam)), base.rhs[4],
+           -dH_dpsi / eps, (omega + dH_dJ) / eps)  # fmt: skip
     s1 = k * psi - m * M_o - 2 * (w_o - lam)
     observables = dict(base.observables) | {
         "J": J,
@@ -162,6 +179,20 @@ def resonant_model(
             "orbit's gravity-gradient forcing drive them (the resonant normal form)."
         ),
     )
+
+
+def force_harmonic(k: int, order: int, eps_order: int):
+    """The harmonic k of the SRP factors a_u, a_perp in the mean variables (module docstring):
+    the symbols (a_u cos, a_u sin, a_perp cos, a_perp sin) of its coefficients, and their
+    definitions in J and the slow quantities of `model.slow_definitions`."""
+    from .averaged import observable_harmonic
+    from .averaged_model import by_slow_monomial, in_slow_symbols
+
+    slow = tuple(s for s, _ in slow_definitions(eps_order))
+    names = sp.symbols("au_res_c au_res_s ap_res_c ap_res_s", real=True)
+    values = [by_slow_monomial(in_slow_symbols(c), slow) for f in srp_factors_g()
+              for c in observable_harmonic(f, k, order, True, eps_order)]  # fmt: skip
+    return names, tuple(zip(names, values, strict=True))
 
 
 def _frequency_function(order: int, eps_order: int):

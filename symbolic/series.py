@@ -528,6 +528,10 @@ class PoissonSeries:
         """The terms with a != b."""
         return self.map_terms(lambda e, r, i: (r, i) if e[0] != e[1] else None)
 
+    def harmonic(self, k: int) -> PoissonSeries:
+        """The terms in e^{+-i k psi}: |a - b| == k."""
+        return self.map_terms(lambda e, r, i: (r, i) if abs(e[0] - e[1]) == k else None)
+
     def d_psi(self) -> PoissonSeries:
         """d/dpsi: z^a zb^b -> i (a - b) z^a zb^b."""
         out = {}

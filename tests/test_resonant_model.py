@@ -162,7 +162,7 @@ def test_resonant_model_c_casadi_and_sympy_agree() -> None:
             np.max(np.abs(got - ref) / scale, axis=0),
         )
     jscale = np.max(np.abs(ca_jac), axis=0) + 1e-300
-    assert np.count_nonzero(jscale > 1e-200) >= 20  # of 49: lam's row, psi's column are 0
+    assert np.count_nonzero(jscale > 1e-200) >= 20  # of 49: lam's row is 0
     assert np.all(np.abs(c_jac - ca_jac) <= 1e-8 * jscale), np.max(np.abs(c_jac - ca_jac) / jscale)
     # not vacuous: the kept terms move J and psi at every sample
     i_J = model.state_names.index("J")
