@@ -1,7 +1,8 @@
 """The averaged sail at a commensurability (`symbolic.resonant_model`): the attitude's
 harmonic against the exact pendulum, the choice of the resonance from an initial state, the
-refusals, the C of a resonant model against SymPy and CasADi, and (slow) the resonant run
-j = 342 at alpha = 45 deg against the full system."""
+refusals, and (slow) the C of a resonant model against SymPy and CasADi. The resonant run
+j = 342 at alpha = 45 deg against the full system is a measurement (docs/results.md): its
+48-node model takes minutes to build."""
 
 from __future__ import annotations
 
