@@ -200,7 +200,6 @@ def _frequency_function(order: int, eps_order: int):
     quantities (`model.slow_definitions`' order: delta, c2t, s2t, the slow rates)."""
     from .averaged import frequency
     from .averaged_model import in_slow_symbols
-    from .model import slow_definitions
 
     w = in_slow_symbols(frequency(order, gg=True, eps_order=eps_order))
     slow = [s for s, _ in slow_definitions(eps_order)]
