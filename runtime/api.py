@@ -218,6 +218,10 @@ def simulate(
     ts = None if t_eval is None else validate.output_times(t_eval, years * YEAR_S, "t_eval")
     with reporting(progress):
         summary, arrays = with_mean_action_drift(task, *run_task(task, t_eval=ts))
+    if resonance == "auto":
+        from lieavg.runtime.studies import refuse_a_resonance_reached
+
+        refuse_a_resonance_reached(task, summary, arrays["records"])
     result = Result(summary, arrays, tables=_sail_tables(task))
     result.task = task
     return result

@@ -15,6 +15,7 @@ import numpy as np
 
 from lieavg.runtime.case import Case, paper
 from lieavg.runtime.ensemble import Task, Timings, run_ensemble
+from lieavg.runtime.errors import UsageError
 from lieavg.runtime.experiment import N_PAPER_ICS, phi0_of_index
 from lieavg.runtime.rundir import RunDir
 from lieavg.symbolic.names import resonance_label
@@ -171,6 +172,9 @@ def compare_orders(
                             eps_order=k, resonance=forms[j]) for j in js]  # fmt: skip
         label = f"averaged order {order}" + (f", eps order {k}" if k else "")
         avg = study.run(tasks, label)
+        if resonance == "auto" and gg_terms:
+            for t in tasks:
+                refuse_a_resonance_reached(t, avg[t.key].summary, avg[t.key].records)
         errs, errs_window, diffs = [], [], []
         for j, t in zip(js, tasks, strict=True):
             s = full[j].summary
@@ -239,16 +243,59 @@ def _normal_form(
     return initial_resonance(study.case_at(alpha_deg), phi0, order, eps_order)
 
 
-def initial_resonance(case: Case, phi0: float, order: int, eps_order: int):
-    """`resonant_model.choose_resonance` at the case's full initial state with attitude phi0."""
+def _full_g_parameters(case: Case) -> list[float]:
     from lieavg.runtime import experiment as xp
-    from lieavg.symbolic.resonant_model import choose_resonance
     from lieavg.symbolic.scaling import constants
 
     pars = xp.model_parameters(case.sail, constants(case.sail))
+    return [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
+
+
+def initial_resonance(case: Case, phi0: float, order: int, eps_order: int):
+    """`resonance_zones.choose_resonance` at the case's full initial state with attitude phi0."""
+    from lieavg.runtime import experiment as xp
+    from lieavg.symbolic.resonance_zones import choose_resonance
+
     x_full = xp.full_initial_state(case.sail, phi0, case=case)
-    p_g = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
-    return choose_resonance(x_full, p_g, order, eps_order)
+    return choose_resonance(x_full, _full_g_parameters(case), order, eps_order)
+
+
+# crossings of Sigma at which an `auto` run's path is looked at, besides its end: the mean
+# frequency drifts smoothly, and a commensurability crossed between two looks is caught too
+PATH_LOOKS = 12
+
+
+def refuse_a_resonance_reached(task: Task, summary: dict, records: np.ndarray) -> None:
+    """An averaged gg run whose form `auto` chose from its initial state, and whose slow states
+    carried it to another commensurability (into its zone, or across it: checked on up to
+    PATH_LOOKS of its crossings of Sigma and at its end, `resonance_zones.resonance_reached`),
+    is refused: the form it ran in stopped describing it there. The run is not rerun in the
+    other form on its own: a run through two zones has no single form, and which one to keep
+    is the user's choice."""
+    from lieavg.symbolic.parameters import YEAR_S
+    from lieavg.symbolic.resonance_zones import resonance_reached
+
+    names = summary["record_columns"][1:]
+    rec = np.asarray(records)
+    picks = sorted({int(i) for i in np.linspace(0, len(rec) - 1, PATH_LOOKS).round()})
+    picks = picks if len(rec) else []
+    times = [float(rec[i, 0]) for i in picks] + [float(summary["t_end"])]
+    states = [dict(zip(names, rec[i, 1:], strict=False)) for i in picks]
+    states.append(summary["final_state"])
+    orbits = [[float(st[n]) for n in ("x", "y", "vx", "vy", "lam")] for st in states]
+    actions = [float(st.get("J", summary["J"])) for st in states]
+    found = resonance_reached(times, orbits, actions, _full_g_parameters(task.case),
+                              task.order or 1, task.eps_order, task.resonance)  # fmt: skip
+    if found is None:
+        return
+    t, (k, m) = found
+    years = t * summary["time_unit_s"] / YEAR_S
+    raise UsageError(
+        f"the run (phi0 = {task.phi0:.6g} rad) started in the {resonance_label(task.resonance)} "
+        f"form that --resonance auto chose from its initial state, but its orbit reached the "
+        f"{k}:{m} commensurability by {years:.4g} years, where that form no longer holds: run it "
+        f"with --resonance {k}:{m} (resonance='{k}:{m}'), or over a shorter span"
+    )
 
 
 def _nonresonant(js: list[int], resonant: dict, diffs: list[dict]) -> dict:

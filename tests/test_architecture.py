@@ -98,8 +98,9 @@ STAGES = [
     {"forced_system"},  # its forced form (a periodic forcing, the resonance module) and
     {"system"},  # the System itself: its declaration, models, normalization and emitted code
     {"sail_system", "averaged"},  # the sail's attitude as a System, and its series results
-    {"averaged_model", "baseline_model", "resonant_model", "registry"},  # the sail's averaged
-    # models (at a commensurability too) and their names
+    {"averaged_model", "baseline_model", "resonant_model", "resonance_zones", "registry"},
+    # the sail's averaged models (at a commensurability too, and which one a run needs) and
+    # their names
 ]  # fmt: skip
 
 

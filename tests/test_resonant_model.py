@@ -19,7 +19,8 @@ from lieavg.runtime.case import paper
 from lieavg.runtime.errors import UsageError
 from lieavg.runtime.experiment import full_initial_state, model_parameters, phi0_of_index
 from lieavg.symbolic.registry import model_key
-from lieavg.symbolic.resonant_model import attitude_harmonic, check_resonance, choose_resonance
+from lieavg.symbolic.resonance_zones import choose_resonance
+from lieavg.symbolic.resonant_model import attitude_harmonic, check_resonance
 from lieavg.symbolic.scaling import constants
 from lieavg.symbolic.symbols import J
 

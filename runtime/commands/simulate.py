@@ -126,6 +126,10 @@ def run(args: argparse.Namespace) -> int:
         validate.out_folder(args.out, marker="manifest.json", force=args.force)
         RunDir.check(args.out, identity, force=args.force)
     summary, arrays = with_mean_action_drift(task, *simulate(task, t_eval=t_eval))
+    if args.resonance == "auto" and task.averaged_gg:  # before anything is written
+        from lieavg.runtime.studies import refuse_a_resonance_reached
+
+        refuse_a_resonance_reached(task, summary, arrays["records"])
     if args.out is not None:
         rd = RunDir(args.out, identity, force=args.force)
         rd.save(task.key, arrays, summary)
