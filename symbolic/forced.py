@@ -112,6 +112,20 @@ class ForcedSeries:
         """d/dM: the harmonic m gets i m."""
         return self._new({m: s.scale((0, m)) for m, s in self.comps.items() if m})
 
+    def times_harmonic(self, j: int, sine: bool = False) -> ForcedSeries:
+        """Times cos(j M), or sin(j M): e^(i m M) goes to (e^(i (m + j) M) + e^(i (m - j) M)) / 2,
+        or to (e^(i (m + j) M) - e^(i (m - j) M)) / (2 i); no harmonic above F."""
+        if j == 0:
+            return self._new({}) if sine else self
+        half = Fraction(1, 2)
+        up, down = ((0, -half), (0, half)) if sine else (half, half)
+        out: dict = {}
+        for m, s in self.comps.items():
+            for shifted, c in ((m + j, up), (m - j, down)):
+                t = s.scale(c)
+                out[shifted] = out[shifted] + t if shifted in out else t
+        return self._new(out)
+
     def truncate(self, max_grade: object) -> ForcedSeries:
         return self._new({m: s.truncate(max_grade) for m, s in self.comps.items()})
 
@@ -296,9 +310,11 @@ def normalize_forced(
     )
 
 
-def fourier_in(expr: sp.Expr, M: sp.Symbol) -> dict[int, tuple[sp.Expr, sp.Expr]]:
+def fourier_in(expr: sp.Expr, M: sp.Symbol, what: str = "the Hamiltonian"
+               ) -> dict[int, tuple[sp.Expr, sp.Expr]]:  # fmt: skip
     """{j: (A_j, B_j)} with expr = sum_j A_j cos(j M) + B_j sin(j M) (B_0 = 0), for an expr
-    in which M enters only through cos and sin of integer multiples of it (plus a phase)."""
+    in which M enters only through cos and sin of integer multiples of it (plus a phase);
+    ``what`` names the expression in the errors."""
     W = sp.Dummy("W")
 
     def harmonic(f: sp.Expr) -> sp.Expr:
@@ -307,7 +323,7 @@ def fourier_in(expr: sp.Expr, M: sp.Symbol) -> dict[int, tuple[sp.Expr, sp.Expr]
         rest = sp.expand(arg - j * M)
         if not j.is_Integer or rest.has(M):
             raise ValueError(
-                f"the Hamiltonian must be 2 pi-periodic in the forcing angle {M.name} "
+                f"{what} must be 2 pi-periodic in the forcing angle {M.name} "
                 f"(cos and sin of integer multiples of it); found {f}"
             )
         c = (W**j + W ** (-j)) / 2
@@ -322,7 +338,7 @@ def fourier_in(expr: sp.Expr, M: sp.Symbol) -> dict[int, tuple[sp.Expr, sp.Expr]
     e = sp.expand(e)
     if e.has(M):
         raise ValueError(
-            f"the Hamiltonian depends on the forcing angle {M.name} other than through cos and "
+            f"{what} depends on the forcing angle {M.name} other than through cos and "
             "sin of integer multiples of it"
         )
     coeffs: dict[int, sp.Expr] = {}

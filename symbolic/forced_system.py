@@ -33,6 +33,7 @@ from .forced import (
     ForcedNormalization,
     ForcedSeries,
     check_resonance,
+    fourier_in,
     normalize_forced,
 )
 from .model import OdeModel
@@ -254,20 +255,33 @@ class ForcedAveraged(_MeanPoint):
         return self._memo["K"]
 
     def averaged_expr(self, expr: object) -> sp.Expr:
-        """<f>(J) or <f>(J, phi): the average of f(q, p, slow states, parameters) over the
+        """<f>(J) or <f>(J, phi): the average of f(q, p, M, slow states, parameters) over the
         fast motion at mean action J, over psi and M (non-resonant) or over them at fixed
-        phi (resonant: the part of f in the mean variables that is in the module)."""
+        phi (resonant: the part of f in the mean variables that is in the module).
+
+        f's harmonics A_j cos(j M) + B_j sin(j M) are taken one by one: the mean of A_j (a
+        function of q, p) times cos(j M). At a k:l resonance its harmonic e^(i k psi) times
+        e^(-i l M) turns slowly, so a rate driven by the fast motion and the forcing together
+        keeps a secular part at fixed phi that the psi-average of each factor misses. The mean
+        of A_j is kept to Fourier order F before the shift, as the normal form is."""
         from .system_core import _exact
 
         f = _exact(expr)
         s = self.system
-        s._check_symbols("the expression", f, {s.q, s.p, *s.slow, *s.parameters})
+        M = s.forcing_angle
+        s._check_symbols("the expression", f, {s.q, s.p, M, *s.slow, *s.parameters})
         key = ("avg", f)
         if key not in self._memo:
             nf, total = self.normalization, sp.S.Zero
-            for rest, series in self.core._series(self.core._taylor(f, 2 * self.order)):
-                mean = nf.to_mean(nf.lift(series), self.order)
-                total += self.core._subs(rest) * self._in_J_angle(mean.split(self.resonance)[0])
+            for j, pair in fourier_in(f, M, "the expression").items():
+                for coeff, sine in zip(pair, (False, True), strict=True):
+                    if coeff == 0:
+                        continue
+                    for rest, series in self.core._series(self.core._taylor(coeff, 2 * self.order)):
+                        mean = nf.to_mean(nf.lift(series), self.order).times_harmonic(j, sine)
+                        total += self.core._subs(rest) * self._in_J_angle(
+                            mean.split(self.resonance)[0]
+                        )
             self._memo[key] = sp.expand(total)
         return self._memo[key]
 

@@ -309,9 +309,20 @@ class System:
                 f"the Hamiltonian at perturbation 0 depends on the forcing angle {M.name}: its "
                 "terms in the angle must carry the perturbation (perturbation={eps: weight})"
             )
-        if any(sp.sympify(e).has(M) for e in self.slow_rhs):
-            raise SystemDefinitionError("slow_rhs must not depend on the forcing angle")
         from .forced import fourier_in
+
+        for z, e in zip(self.slow, self.slow_rhs, strict=True):
+            if not e.has(M):
+                continue
+            if z in self.hamiltonian.free_symbols:
+                raise SystemDefinitionError(
+                    f"slow_rhs of {z.name} depends on the forcing angle {M.name} and {z.name} "
+                    "enters H: a slow state in H must move on its own, free of the forcing"
+                )
+            try:  # a driven slow state: its rate is averaged harmonic by harmonic in M
+                fourier_in(e, M, f"slow_rhs of {z.name}")
+            except ValueError as exc:
+                raise SystemDefinitionError(str(exc)) from None
 
         try:  # refuses an H that is not periodic in M; kept for the forced normalization
             self.forcing_harmonics = fourier_in(self.hamiltonian, M)

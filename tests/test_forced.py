@@ -26,6 +26,7 @@ from lieavg.symbolic.system import J, SystemDefinitionError
 
 q, p, M = sp.symbols("q p M", real=True)
 eps, Om = sp.symbols("eps Omega", positive=True)
+Z = sp.Symbol("Z", real=True)  # a slow state of the refused declarations
 ORDER = 4
 T_END = 2 * np.pi * 1000  # 1000 linear periods
 TIMES = np.linspace(0, T_END, 2001)
@@ -163,6 +164,16 @@ def test_resonant_normal_form_depends_on_phi_only():
         ({"forcing": ("M", Om)}, "SymPy symbol"),
         ({"forcing": (M, Om + eps)}, "depends on the perturbation"),
         ({"hamiltonian": p**2 / 2 + (1 - sp.cos(q))}, "does not depend on the forcing angle"),
+        ({"slow": (Z,), "slow_rhs": (eps * p * M,)}, "slow_rhs of Z depends on the forcing"),
+        ({"slow": (Z,), "slow_rhs": (eps * sp.cos(M / 3),)}, "slow_rhs of Z must be 2 pi-per"),
+        (
+            {
+                "hamiltonian": p**2 / 2 + (1 - sp.cos(q)) + eps * Z * q * sp.cos(M),
+                "slow": (Z,),
+                "slow_rhs": (eps * sp.cos(M),),
+            },
+            "Z enters H",
+        ),
     ],
 )
 def test_bad_forcing_is_refused(kwargs, message):
@@ -229,6 +240,69 @@ def test_a_driven_slow_state_is_averaged_at_fixed_phi():
     assert dz <= bound
     assert np.ptp(full.states[:, 2]) > 100 * bound  # z moves far more than the bound
     assert np.abs(full.states[:, 2] - runs[None].states[:, 0]).max() > bound
+
+
+def _damped(rate: np.ndarray, mu_value: float) -> np.ndarray:
+    """z on TIMES of z' = rate(t) - mu z, z(0) = 0, rate linear over each step (exact then)."""
+    dt = TIMES[1] - TIMES[0]
+    a = np.exp(-mu_value * dt)
+    z = np.zeros_like(TIMES)
+    for i in range(1, len(TIMES)):
+        r0, r1 = rate[i - 1], rate[i]
+        z[i] = (z[i - 1] * a + r0 * (1 - a) / mu_value
+                + (r1 - r0) * (dt - (1 - a) / mu_value) / (mu_value * dt))  # fmt: skip
+    return z
+
+
+def test_a_slow_state_driven_by_the_fast_motion_and_the_forcing_keeps_its_resonant_part():
+    """z' = mu (p cos M - z). At the 1:1 resonance p's harmonic e^(i psi) times e^(-i M)
+    turns slowly: <p cos M> at fixed phi is mu sqrt(2J)/2 cos phi + ..., while over psi and M
+    (the non-resonant form) it is 0. Checked: (1) z driven by that average along the full
+    run's own mean state (`to_mean`) follows the full z within the first-order bound
+    2 mu max|G| / Omega (G the antiderivative in M, at fixed phi and the run's largest J, of the
+    oscillating part of p cos M), plus the error of integrating it with the rate linear over
+    each output step (at most dt^2/8 max|r''| / mu); (2) the averaged C model's z is that
+    average integrated along its own (J, phi), within that scheme's bound; (3) z moves, and
+    the non-resonant form (z = 0) misses it, by far more than the bound."""
+    z = sp.Symbol("z", real=True)
+    mu = sp.Symbol("mu", positive=True)
+    mu_value = 1e-3
+    S = lieavg.System(
+        fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M), slow=(z,),
+        slow_rhs=(mu * p * sp.cos(M) - mu * z,), parameters={eps: 1e-3, Om: 0.95, mu: mu_value},
+        forcing=(M, Om), perturbation={eps: 1}, name="driven_by_m",
+    )  # fmt: skip
+    start = {"q": 0.0, "p": 1.05, "M": 0.0, "z": 0.0}
+    full = S.simulate("full", initial=start, t_end=T_END, t_eval=TIMES, tol=1e-11)
+    res = S.simulate("averaged", order=ORDER, resonance=(1, 1), initial=start, t_end=T_END,
+                     t_eval=TIMES, tol=1e-11)  # fmt: skip
+    av = S.averaged(ORDER, resonance=(1, 1))
+    rate_expr = av.averaged_expr(mu * p * sp.cos(M)).subs({mu: mu_value, eps: 1e-3})
+    assert sp.expand(rate_expr.subs(J, 0)) == 0 and rate_expr.has(sp.cos(PHI))
+    assert S.averaged(ORDER).averaged_expr(p * sp.cos(M)) == 0  # the non-resonant form's
+    rate = sp.lambdify([J, PHI], rate_expr)
+    J_max = float(res.states[:, 1].max())
+    Ms = 2 * np.pi * np.arange(512) / 512
+    G_max = 0.0
+    for phi in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+        p_osc = av.to_osculating(np.full_like(Ms, J_max), np.full_like(Ms, phi), Ms)[1]
+        g = p_osc * np.cos(Ms) - np.mean(p_osc * np.cos(Ms))
+        G = np.cumsum(g) * (2 * np.pi / 512)
+        G_max = max(G_max, float(np.abs(G - G.mean()).max()))
+    bound = 2 * mu_value * G_max / 0.95
+    dt = TIMES[1] - TIMES[0]
+
+    def scheme_bound(r):
+        return dt**2 / 8 * np.abs(np.diff(r, 2)).max() / dt**2 / mu_value
+
+    J_fm, phi_fm = av.to_mean(*full.states[:, [0, 1]].T, full.states[:, 3])[:2]
+    r_full = rate(J_fm, phi_fm)
+    z_full = full.states[:, 2]
+    assert np.abs(_damped(r_full, mu_value) - z_full).max() <= bound + scheme_bound(r_full)
+    r_avg = rate(res.states[:, 1], res.states[:, 2])
+    assert np.abs(_damped(r_avg, mu_value) - res.states[:, 0]).max() <= scheme_bound(r_avg)
+    total = bound + scheme_bound(r_full)
+    assert np.ptp(z_full) > 20 * total and np.abs(z_full).max() > 10 * total
 
 
 # an OdeModel's FMU path is tests/test_system_fmu.py's; this one (a cmake build) runs in the
