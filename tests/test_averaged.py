@@ -3,6 +3,7 @@ checked against direct numerical averaging over periodic orbits of the frozen sy
 
 from __future__ import annotations
 
+import functools
 import math
 
 import mpmath as mp
@@ -197,16 +198,22 @@ def test_bad_inputs():
 
 # --- gravity gradient against numerical averaging of the frozen 1-DOF system ------------------
 
-_AU, _AP = model.srp_factors_g()
-_fu = sp.lambdify(phi, _AU.subs({alpha: A45, eta: ETA}), "math")
-_fp = sp.lambdify(phi, _AP.subs({alpha: A45, eta: ETA}), "math")
+
+@functools.cache
+def _factor_functions():
+    """a_u(phi), a_perp(phi) at alpha = 45 deg as floats: built when first asked, not at
+    collection (each test worker collects every module)."""
+    return tuple(sp.lambdify(phi, f.subs({alpha: A45, eta: ETA}), "math")
+                 for f in model.srp_factors_g())  # fmt: skip
 
 
 def _frozen_averages(Phi0: float, d: float, th: float, rtol: float = 1e-13) -> np.ndarray:
     """omega, A_eff = -<a_u>, A_perp = <a_perp> over one period of phi'' = -dK/dphi."""
 
+    fu, fp = _factor_functions()
+
     def rhs(t, y):
-        return [y[1], -math.sin(2 * y[0]) - d * math.sin(2 * y[0] - 2 * th), _fu(y[0]), _fp(y[0])]
+        return [y[1], -math.sin(2 * y[0]) - d * math.sin(2 * y[0] - 2 * th), fu(y[0]), fp(y[0])]
 
     def up(t, y):
         return y[0]

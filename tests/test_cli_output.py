@@ -76,6 +76,15 @@ def test_ctrl_c_during_a_compile_exits_130_with_one_line(tmp_path):
                     "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
                     "os.kill(os.getpid(), signal.SIGINT)\n")  # fmt: skip
     fake.chmod(0o755)
+    # a cache without libraries, so that the compile runs; the derivations and sources are
+    # this run's (shared, not derived again: the interrupt is what is tested)
+    from lieavg.symbolic.derived_cache import cache_root
+
+    own = tmp_path / "cache" / "lieavg"
+    own.mkdir(parents=True)
+    for part in ("derived", "derived-locks", "sources"):
+        (cache_root() / part).mkdir(parents=True, exist_ok=True)
+        (own / part).symlink_to(cache_root() / part, target_is_directory=True)
     env = dict(os.environ, CC=str(fake), XDG_CACHE_HOME=str(tmp_path / "cache"))
     proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", "simulate", "--model",
                            "full", "--j", "0", "--years", "0.001"], env=env,

@@ -105,8 +105,11 @@ def _simulate(folder: Path, fmi_type: str, points: int = 500, **kw):
                         **kw)  # fmt: skip
 
 
-@pytest.mark.parametrize("name", ["full_g", "full_piecewise", "averaged_n8"])
-@pytest.mark.parametrize("fmi", [3, 2])
+# the FMI 2 piecewise FMU is built for this check alone (one more FMU build): in the slow
+# suite, its FMI 3 sibling and the FMI 2 builds of the other two models in the default one
+@pytest.mark.parametrize(("fmi", "name"), [
+    (3, "full_g"), (3, "full_piecewise"), (3, "averaged_n8"), (2, "full_g"), (2, "averaged_n8"),
+    pytest.param(2, "full_piecewise", marks=pytest.mark.slow)])  # fmt: skip
 def test_the_fmu_passes_fmpys_validation(built, name, fmi):
     path, _ = built(name, fmi)
     assert validate_fmu(str(path)) == []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import random
 from fractions import Fraction
 
@@ -13,8 +14,20 @@ from lieavg.symbolic.series import SeriesRing
 from lieavg.symbolic.series_convert import to_rational_series
 from lieavg.symbolic.symbols import delta, theta
 
-K_G = model.fast_hamiltonian_g()
-K0 = K_G.subs(delta, 0)
+
+@functools.cache
+def k_g() -> sp.Expr:
+    """The fast Hamiltonian with the gravity gradient: derived when first asked, not at
+    collection (each test worker collects every module)."""
+    return model.fast_hamiltonian_g()
+
+
+def k0() -> sp.Expr:
+    """The pendulum: k_g at delta = 0."""
+    return k_g().subs(delta, 0)
+
+
+HAMILTONIANS = {"pendulum": k0, "gravity-gradient": k_g}
 Js = sp.Symbol("J", positive=True)
 I_s, psi_s = sp.symbols("I psi", positive=True)
 
@@ -32,10 +45,10 @@ def eq32_delta(j: int) -> sp.Expr:
 
 
 def test_order1_reproduces_eq32_where_right_and_differs_from_third_power():
-    b = lie.coefficients_in_J(lie.normalize(K0, 1).normal_form)
+    b = lie.coefficients_in_J(lie.normalize(k0(), 1).normal_form)
     assert b[0] == sp.Rational(-1, 2)  # the constant Eq. 32 drops
     assert b[1] == eq32_pendulum(1) and b[2] == eq32_pendulum(2)  # sqrt2 J - J^2/4
-    high = lie.coefficients_in_J(lie.normalize(K0, 6).normal_form)
+    high = lie.coefficients_in_J(lie.normalize(k0(), 6).normal_form)
     assert high[2] == eq32_pendulum(2)
     for j in range(3, 8):
         assert sp.simplify(high[j] - eq32_pendulum(j)) != 0, j  # Eq. 32 is wrong from J^3 on
@@ -46,7 +59,7 @@ def test_order1_reproduces_eq32_where_right_and_differs_from_third_power():
 
 def test_gravity_gradient_normal_form_first_order_vs_eq32():
     # K_eps has -(delta/2) cos(2theta - 2phi) (ERRATA 4): Eq. 32's delta series times -1/2
-    nf = lie.normalize(K_G, 3, delta_weight=1)
+    nf = lie.normalize(k_g(), 3, delta_weight=1)
     b = lie.coefficients_in_J(nf.normal_form, [delta, sp.cos(2 * theta), sp.sin(2 * theta)])
     for j in (0, 1):
         lin = sp.expand(b[j]).coeff(delta, 1)
@@ -57,9 +70,9 @@ def test_gravity_gradient_normal_form_first_order_vs_eq32():
 
 
 def test_normal_form_is_angle_free_and_generators_solve_homological_equation():
-    nf = lie.normalize(K0, 8)
+    nf = lie.normalize(k0(), 8)
     I = nf.ring.action()
-    H = to_rational_series(K0, nf.ring, 9)
+    H = to_rational_series(k0(), nf.ring, 9)
     for n, chi in nf.generators:
         assert chi.average().is_zero()
         assert chi.min_grade() == n + 1 == chi.max_grade()
@@ -76,8 +89,8 @@ def test_normal_form_is_angle_free_and_generators_solve_homological_equation():
 def test_normalized_hamiltonian_is_constant_along_the_pendulum():
     # the osculating expression of the mean action is a first integral: {I_mean, K0} = 0
     N = 10
-    nf = lie.normalize(K0, N)
-    H = to_rational_series(K0, nf.ring, N + 1)
+    nf = lie.normalize(k0(), N)
+    H = to_rational_series(k0(), nf.ring, N + 1)
     I_mean = nf.to_osculating(nf.ring.action(), N + 1)
     assert I_mean.bracket(H, N + 1).is_zero()
     assert not I_mean.bracket(H, N + 2).is_zero()  # beyond the order it is not exact
@@ -113,8 +126,9 @@ def test_generator_choices_differ_only_by_an_angle_shift():
     assert za.to_mean(obs, 4) != ma.to_mean(obs, 4)
 
 
-@pytest.mark.parametrize("K", [K0, K_G], ids=["pendulum", "gravity-gradient"])
-def test_generator_choices_coincide_for_the_reversible_K_eps(K):
+@pytest.mark.parametrize("name", ["pendulum", "gravity-gradient"])
+def test_generator_choices_coincide_for_the_reversible_K_eps(name):
+    K = HAMILTONIANS[name]()
     # K_eps is even in Phi (time reversal psi -> pi - psi): the angle offset of the
     # zero-average chain already has zero average, so the two choices of Remark 2 agree.
     za = lie.normalize(K, 5)
@@ -124,7 +138,7 @@ def test_generator_choices_coincide_for_the_reversible_K_eps(K):
 
 
 def test_frequency_of_the_normal_form():
-    nf = lie.normalize(K0, 3)
+    nf = lie.normalize(k0(), 3)
     # dK~/dI with K~ = I - I^2/8 - ...: 1 - I/4 = 1 - (sqrt2/4) J; omega = sqrt2 dK~/dI
     w = lie.coefficients_in_J(nf.frequency_series())
     assert w[0] == 1 and w[1] == -sp.sqrt(2) / 4
@@ -135,22 +149,24 @@ def test_frequency_of_the_normal_form():
 
 def test_bad_requests():
     with pytest.raises(ValueError, match="order"):
-        lie.normalize(K0, -1)
+        lie.normalize(k0(), -1)
     with pytest.raises(ValueError, match="generator"):
-        lie.normalize(K0, 2, generator="other")
+        lie.normalize(k0(), 2, generator="other")
     with pytest.raises(ValueError, match="weight"):
-        lie.normalize(K_G, 2, delta_weight=Fraction(1, 2))
+        lie.normalize(k_g(), 2, delta_weight=Fraction(1, 2))
     # a Hamiltonian whose grade-1 part is not I (frequency 2)
     R = SeriesRing()
     with pytest.raises(ValueError, match="grade <= 1"):
         lie.normalize(R.action().scale(2), 3)
     # order 0 is the identity transformation
-    nf = lie.normalize(K0, 0)
+    nf = lie.normalize(k0(), 0)
     assert nf.generators == [] and nf.normal_form == R.action() + R.constant(Fraction(-1, 2))
 
 
-@pytest.mark.parametrize("K, w", [(K0, 1), (K_G, 1), (K_G, Fraction(3, 4))])
-def test_single_generator_reproduces_the_chain(K, w):
+@pytest.mark.parametrize(("name", "w"), [("pendulum", 1), ("gravity-gradient", 1),
+                                         ("gravity-gradient", Fraction(3, 4))])  # fmt: skip
+def test_single_generator_reproduces_the_chain(name, w):
+    K = HAMILTONIANS[name]()
     nf = lie.normalize(K, 6, delta_weight=w)
     W = nf.generator()
     H = nf.hamiltonian

@@ -8,6 +8,7 @@ that run j = 342 sits at (docs/results.md)."""
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -29,58 +30,68 @@ from lieavg.symbolic.resonance_zones import (
 from lieavg.symbolic.scaling import constants
 
 ORDER = 8
-CASE = paper()
-PARS = model_parameters(CASE.sail, constants(CASE.sail))
-P_G = [PARS[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
-PHI0 = phi0_of_index(274, CASE.sail.alpha)
-ORBIT, P_AVG, _ = full_to_averaged(full_initial_state(CASE.sail, PHI0, case=CASE), P_G, ORDER,
-                                   gg=True, eps_order=0)  # fmt: skip
-J274 = P_AVG[-1]
+
+
+@functools.cache
+def _start() -> tuple[list[float], list[float], float]:
+    """(parameters in FULL_G_PARAMS order, run j = 274's mean orbit, its mean action): when
+    first asked, not at collection (each test worker collects every module)."""
+    case = paper()
+    pars = model_parameters(case.sail, constants(case.sail))
+    p_g = [pars[n] for n in ("alpha", "eta", "eps", "c2", "c3", "c4", "nsun")]
+    phi0 = phi0_of_index(274, case.sail.alpha)
+    orbit, p_avg, _ = full_to_averaged(full_initial_state(case.sail, phi0, case=case), p_g,
+                                       ORDER, gg=True, eps_order=0)  # fmt: skip
+    return p_g, list(orbit), float(p_avg[-1])
 
 
 def shrunk(s: float) -> list[float]:
     """The mean orbit with a scaled by s at the same e and phase (r s, v / sqrt(s))."""
-    x, y, vx, vy, lam = ORBIT
+    x, y, vx, vy, lam = _start()[1]
     return [x * s, y * s, vx / math.sqrt(s), vy / math.sqrt(s), lam]
 
 
 def test_the_starting_orbit_lies_outside_every_zone_and_the_shrunk_one_across_11() -> None:
-    r0, r1 = (mean_rates(shrunk(s), J274, P_G, ORDER, 0) for s in (1.0, 0.97))
+    p_g, _, j274 = _start()
+    r0, r1 = (mean_rates(shrunk(s), j274, p_g, ORDER, 0) for s in (1.0, 0.97))
     assert 11.2 < cycles_ratio(r0, 1) < 11.4 and 10.6 < cycles_ratio(r1, 1) < 10.9
     for rates in (r0, r1):
         for k in (1, 2):
-            z = zone(rates, J274, k, round(cycles_ratio(rates, k)), P_G, ORDER, 0)
+            z = zone(rates, j274, k, round(cycles_ratio(rates, k)), p_g, ORDER, 0)
             assert abs(z["detuning"]) > 2 * z["half_width"]
 
 
 def test_a_path_into_the_zone_is_found_where_it_enters() -> None:
+    p_g, _, j274 = _start()
     scales = np.linspace(1.0, 0.98, 13)
     times = list(range(len(scales)))
     orbits = [shrunk(s) for s in scales]
-    found = resonance_reached(times, orbits, [J274] * len(times), P_G, ORDER, 0, None)
+    found = resonance_reached(times, orbits, [j274] * len(times), p_g, ORDER, 0, None)
     assert found is not None and found[1] == (1, 11)
     t = found[0]
     assert 0 < t < times[-1]  # the path goes on past the entry: it is found where it enters
     inside = []
     for s in scales[: int(t) + 1]:
-        rates = mean_rates(shrunk(s), J274, P_G, ORDER, 0)
-        z = zone(rates, J274, 1, 11, P_G, ORDER, 0)
+        rates = mean_rates(shrunk(s), j274, p_g, ORDER, 0)
+        z = zone(rates, j274, 1, 11, p_g, ORDER, 0)
         inside.append(abs(z["detuning"]) < z["half_width"] or cycles_ratio(rates, 1) < 11)
     assert inside[-1] and not any(inside[:-1])
     # the 1:11 form holds on the same path: it keeps the term (and its 2:22 harmonic)
-    assert resonance_reached(times, orbits, [J274] * len(times), P_G, ORDER, 0, (1, 11)) is None
+    assert resonance_reached(times, orbits, [j274] * len(times), p_g, ORDER, 0, (1, 11)) is None
 
 
 def test_a_commensurability_crossed_between_two_looks_is_found() -> None:
+    p_g, _, j274 = _start()
     orbits = [shrunk(1.0), shrunk(0.97)]  # neither in a zone (the test above)
-    assert resonance_reached([0.0, 5.0], orbits, [J274] * 2, P_G, ORDER, 0, None) == (5.0, (1, 11))
+    assert resonance_reached([0.0, 5.0], orbits, [j274] * 2, p_g, ORDER, 0, None) == (5.0, (1, 11))
     for orbit in orbits:
-        assert resonance_reached([0.0], [orbit], [J274], P_G, ORDER, 0, None) is None
+        assert resonance_reached([0.0], [orbit], [j274], p_g, ORDER, 0, None) is None
 
 
 def test_a_path_that_stays_off_resonance_is_not_flagged() -> None:
+    p_g, _, j274 = _start()
     orbits = [shrunk(s) for s in np.linspace(1.0, 0.995, 6)]  # 11.28 -> 11.20 cycles
-    assert resonance_reached(range(6), orbits, [J274] * 6, P_G, ORDER, 0, None) is None
+    assert resonance_reached(range(6), orbits, [j274] * 6, p_g, ORDER, 0, None) is None
 
 
 def test_same_commensurability() -> None:
@@ -91,10 +102,13 @@ def test_same_commensurability() -> None:
 def _auto_run(scales) -> tuple[Task, dict, np.ndarray]:
     """A non-resonant averaged gg run's summary and records, as `simulate` writes them, along
     the shrinking orbit (times in the model's unit)."""
-    task = Task(model="averaged", phi0=PHI0, case=CASE, order=ORDER, averaged_gg=True)
+    p_g, _, j274 = _start()
+    case = paper()
+    task = Task(model="averaged", phi0=phi0_of_index(274, case.sail.alpha), case=case,
+                order=ORDER, averaged_gg=True)  # fmt: skip
     columns = ["t", "x", "y", "vx", "vy", "lam"]
     records = np.array([[float(i), *shrunk(s)] for i, s in enumerate(scales)])
-    summary = {"record_columns": columns, "t_end": float(len(scales)), "J": J274,
+    summary = {"record_columns": columns, "t_end": float(len(scales)), "J": j274,
                "final_state": dict(zip(columns[1:], shrunk(scales[-1]), strict=True)),
                "time_unit_s": 3.15576e7}  # fmt: skip
     return task, summary, records
