@@ -31,6 +31,22 @@ def _named(item, args: tuple[str, ...]) -> bool:
 
 
 @pytest.fixture
+def cache_without_libraries(tmp_path):
+    """An XDG_CACHE_HOME with no compiled library that shares this run's derivations and
+    generated sources: a test of what happens without a library (no compiler, a compile
+    interrupted) need not derive the model again."""
+    from lieavg.symbolic.derived_cache import cache_root
+
+    home = tmp_path / "xdg"
+    own = home / "lieavg"
+    own.mkdir(parents=True)
+    for part in ("derived", "derived-locks", "sources"):
+        (cache_root() / part).mkdir(parents=True, exist_ok=True)
+        (own / part).symlink_to(cache_root() / part, target_is_directory=True)
+    return home
+
+
+@pytest.fixture
 def cli(capfd, monkeypatch):
     """Run `lieavg ARGV` from folder cwd: (exit code, stdout, stderr). With new_process, as the
     user runs it (`python -m`); otherwise through `main` in this process, its output read at

@@ -55,7 +55,7 @@ def test_version():
     assert out.strip() == f"lieavg {__version__}"
 
 
-def test_ctrl_c_during_a_compile_exits_130_with_one_line(tmp_path):
+def test_ctrl_c_during_a_compile_exits_130_with_one_line(tmp_path, cache_without_libraries):
     """Ctrl-C reaches the compiler too (the process group): a compiler stopped by SIGINT is
     the user's interrupt, reported as such (exit 130, one line), not a failed compile with a
     hint about LIEAVG_MARCH."""
@@ -76,16 +76,8 @@ def test_ctrl_c_during_a_compile_exits_130_with_one_line(tmp_path):
                     "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
                     "os.kill(os.getpid(), signal.SIGINT)\n")  # fmt: skip
     fake.chmod(0o755)
-    # a cache without libraries, so that the compile runs; the derivations and sources are
-    # this run's (shared, not derived again: the interrupt is what is tested)
-    from lieavg.symbolic.derived_cache import cache_root
-
-    own = tmp_path / "cache" / "lieavg"
-    own.mkdir(parents=True)
-    for part in ("derived", "derived-locks", "sources"):
-        (cache_root() / part).mkdir(parents=True, exist_ok=True)
-        (own / part).symlink_to(cache_root() / part, target_is_directory=True)
-    env = dict(os.environ, CC=str(fake), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    # no library, so that the compile runs (the derivations are this run's: not derived again)
+    env = dict(os.environ, CC=str(fake), XDG_CACHE_HOME=str(cache_without_libraries))
     proc = subprocess.run([sys.executable, "-m", "lieavg.runtime.cli", "simulate", "--model",
                            "full", "--j", "0", "--years", "0.001"], env=env,
                           capture_output=True, text=True, timeout=600)  # fmt: skip

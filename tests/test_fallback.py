@@ -24,7 +24,8 @@ def _rel(a, b):
     return abs(a / b - 1)
 
 
-def test_full_model_falls_back_to_casadi_and_agrees(monkeypatch, capsys, tmp_path):
+def test_full_model_falls_back_to_casadi_and_agrees(monkeypatch, capsys,
+                                                    cache_without_libraries):  # fmt: skip
     p = SailParameters.from_degrees(45)
     c = constants(p)
     pars = xp.model_parameters(p, c)
@@ -32,7 +33,7 @@ def test_full_model_falls_back_to_casadi_and_agrees(monkeypatch, capsys, tmp_pat
     span = 0.001 * xp.year_fast(c)
     compiled = integrate.integrator("full_g").run(y0, pars, span)
     monkeypatch.setattr(ccompile, "find_compiler", _no_compiler)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # an empty cache
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache_without_libraries))  # no compiled library
     fallback = integrate.integrator.__wrapped__("full_g")
     assert isinstance(fallback, FallbackIntegrator)
     assert "no C compiler" in capsys.readouterr().err
@@ -63,11 +64,11 @@ def test_full_model_falls_back_to_casadi_and_agrees(monkeypatch, capsys, tmp_pat
         agree(_rel(q(tr), q(compiled)), 10 * b, bound=b, why=why, label=f"{name} CasADi vs C")
 
 
-def test_fallback_guard_stop(monkeypatch, tmp_path):
+def test_fallback_guard_stop(monkeypatch, cache_without_libraries):
     p = SailParameters.from_degrees(45)
     c = constants(p)
     monkeypatch.setattr(ccompile, "find_compiler", _no_compiler)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache_without_libraries))
     fb = integrate.integrator.__wrapped__("full_g")
     tr = fb.run(xp.full_initial_state(p, 0.0, Phi0=1.2), xp.model_parameters(p, c), 100.0)
     assert tr.stop_reason == "guard"
