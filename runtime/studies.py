@@ -234,7 +234,7 @@ def _normal_form(
     resonance: str | tuple[int, int],
 ) -> tuple[int, int] | None:
     """The resonance a run's averaged gg model keeps: none ("off"), the one named, or the
-    one `resonant_model.choose_resonance` picks from its initial state ("auto")."""
+    one `resonance_zones.choose_resonance` picks from its initial state ("auto")."""
     if resonance == "off":
         return None
     if resonance != "auto":
