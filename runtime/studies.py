@@ -174,7 +174,7 @@ def compare_orders(
         avg = study.run(tasks, label)
         if resonance == "auto" and gg_terms:
             for t in tasks:
-                refuse_a_resonance_reached(t, avg[t.key].summary, avg[t.key].records)
+                refuse_a_resonance_reached(t, avg[t.key].summary, avg[t.key].records, study=True)
         errs, errs_window, diffs = [], [], []
         for j, t in zip(js, tasks, strict=True):
             s = full[j].summary
@@ -265,7 +265,8 @@ def initial_resonance(case: Case, phi0: float, order: int, eps_order: int):
 PATH_LOOKS = 12
 
 
-def refuse_a_resonance_reached(task: Task, summary: dict, records: np.ndarray) -> None:
+def refuse_a_resonance_reached(task: Task, summary: dict, records: np.ndarray,
+                               study: bool = False) -> None:  # fmt: skip
     """An averaged gg run whose form `auto` chose from its initial state, and whose slow states
     carried it to another commensurability (into its zone, or across it: checked on up to
     PATH_LOOKS of its crossings of Sigma and at its end, `resonance_zones.resonance_reached`),
@@ -290,11 +291,15 @@ def refuse_a_resonance_reached(task: Task, summary: dict, records: np.ndarray) -
         return
     t, (k, m) = found
     years = t * summary["time_unit_s"] / YEAR_S
+    if study:
+        fix = (f"run the study with --resonance {k}:{m} (every run then keeps that term, which "
+               "holds off its zone too), or over a shorter span")  # fmt: skip
+    else:
+        fix = f"run it with --resonance {k}:{m} (resonance='{k}:{m}'), or over a shorter span"
     raise UsageError(
         f"the run (phi0 = {task.phi0:.6g} rad) started in the {resonance_label(task.resonance)} "
         f"form that --resonance auto chose from its initial state, but its orbit reached the "
-        f"{k}:{m} commensurability by {years:.4g} years, where that form no longer holds: run it "
-        f"with --resonance {k}:{m} (resonance='{k}:{m}'), or over a shorter span"
+        f"{k}:{m} commensurability by {years:.4g} years, where that form no longer holds: {fix}"
     )
 
 

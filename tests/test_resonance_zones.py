@@ -162,6 +162,6 @@ def test_compare_auto_checks_every_run_before_it_writes(monkeypatch, tmp_path, c
     assert main(["compare", "--orders", "1", "--ics", "2", "--years", "0.003", "--gg",
                  "--resonance", "auto", "--integrator", "dop853", "--out", str(out),
                  "--quiet"]) == 2  # fmt: skip
-    assert "--resonance 1:11" in capsys.readouterr().err
+    assert "run the study with --resonance 1:11" in capsys.readouterr().err
     assert looked == [None]  # the first run's path, in the form auto chose for it
     assert not (out / "compare.json").exists()
