@@ -285,8 +285,14 @@ def refuse_a_resonance_reached(task: Task, summary: dict, records: np.ndarray,
     states.append(summary["final_state"])
     orbits = [[float(st[n]) for n in ("x", "y", "vx", "vy", "lam")] for st in states]
     actions = [float(st.get("J", summary["J"])) for st in states]
-    found = resonance_reached(times, orbits, actions, _full_g_parameters(task.case),
-                              task.order or 1, task.eps_order, task.resonance)  # fmt: skip
+    try:
+        found = resonance_reached(times, orbits, actions, _full_g_parameters(task.case),
+                                  task.order or 1, task.eps_order, task.resonance)  # fmt: skip
+    except ValueError as exc:  # the orbit left where the zones are computed (e, a bound orbit)
+        raise UsageError(
+            f"the run (phi0 = {task.phi0:.6g} rad) could not be checked for the resonances its "
+            f"path meets: {exc}; choose the form yourself (--resonance K:M or off)"
+        ) from None
     if found is None:
         return
     t, (k, m) = found

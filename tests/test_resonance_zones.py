@@ -120,6 +120,11 @@ def test_an_auto_run_that_reaches_a_resonance_is_refused_with_the_form_to_use() 
         refuse_a_resonance_reached(task, summary, records)
     task, summary, records = _auto_run(np.linspace(1.0, 0.995, 40))
     refuse_a_resonance_reached(task, summary, records)  # stays outside: no refusal
+    # a path whose orbit is no longer bound cannot be checked: refused, saying so
+    task, summary, records = _auto_run(np.linspace(1.0, 0.995, 40))
+    records[-1, 4] *= 10  # vy at the last look: an escape speed
+    with pytest.raises(UsageError, match="could not be checked .* not bound"):
+        refuse_a_resonance_reached(task, summary, records)
 
 
 AUTO = ["simulate", "--model", "averaged", "--order", "2", "--gg", "--resonance", "auto",
