@@ -277,6 +277,29 @@ def _atomize(expr: sp.Expr, atoms: _Atoms) -> sp.Expr:
     return expr
 
 
+def _terms_by_monomial(e: sp.Expr, gens: Sequence[sp.Symbol]) -> list[tuple[tuple, sp.Expr]]:
+    """(exponents of gens, coefficient) of the expanded e, by monomial: what sp.Poly(e,
+    *gens).terms() gives, without building a polynomial domain for the coefficients (the
+    emission's largest cost). An e with floats goes through sp.Poly, whose domain of reals
+    rounds their sums in its own way."""
+    if e.has(sp.Float):
+        return sorted(sp.Poly(e, *gens).terms(), key=lambda mc: mc[0])
+    index = {g: i for i, g in enumerate(gens)}
+    groups: dict[tuple, list[sp.Expr]] = {}
+    for term in sp.Add.make_args(e):
+        exps = [0] * len(gens)
+        rest = []
+        for f in sp.Mul.make_args(term):
+            b, x = f.as_base_exp()
+            if b in index and x.is_Integer and x > 0:
+                exps[index[b]] += int(x)
+            else:
+                rest.append(f)
+        groups.setdefault(tuple(exps), []).append(sp.Mul(*rest))
+    terms = ((m, sp.Add(*cs)) for m, cs in groups.items())
+    return sorted(((m, c) for m, c in terms if c != 0), key=lambda mc: mc[0])
+
+
 def _numbered(prefix: str, start: int = 0) -> Iterable[sp.Symbol]:
     i = start
     while True:
@@ -341,11 +364,11 @@ def prepare(
         if not used:
             outputs.append(coeff_symbol(sp.simplify(e)) if e != 0 else sp.S.Zero)
             continue
-        poly = sp.Poly(e, *used)
-        if any(s in gen_set for c in poly.coeffs() for s in c.free_symbols):  # pragma: no cover
+        by_monomial = _terms_by_monomial(e, used)
+        if any(s in gen_set for _, c in by_monomial for s in c.free_symbols):  # pragma: no cover
             raise ValueError("coefficient depends on the states")
         terms = []  # one Add at the end: adding term by term re-sorts the sum each time
-        for monom, coef in sorted(poly.terms(), key=lambda mc: mc[0]):
+        for monom, coef in by_monomial:
             m = sp.Mul(*[g**k for g, k in zip(used, monom, strict=True) if k])
             terms.append(coeff_symbol(sp.factor_terms(coef)) * m)
         outputs.append(sp.Add(*terms))
