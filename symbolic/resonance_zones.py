@@ -196,9 +196,9 @@ def resonance_reached(
                     return float(t), crossed
             previous[k] = ratio
             km = (k, max(1, round(ratio)))
-            if km not in sizes:
-                sizes[km] = zone(rates, float(J0), *km, p_g, order, eps_order)["term"]
-            zones.append(zone(rates, float(J0), *km, p_g, order, eps_order, sizes[km]))
+            z = zone(rates, float(J0), *km, p_g, order, eps_order, sizes.get(km))
+            sizes[km] = z["term"]
+            zones.append(z)
         needed = _deepest_inside(
             z for z in zones if not same_commensurability(z["resonance"], kept)
         )

@@ -266,10 +266,11 @@ def test_a_slow_state_driven_by_the_fast_motion_and_the_forcing_keeps_its_resona
     the non-resonant form (z = 0) misses it, by far more than the bound."""
     z = sp.Symbol("z", real=True)
     mu = sp.Symbol("mu", positive=True)
-    mu_value = 1e-3
+    mu_value, omega_forcing = 1e-3, 0.95
     S = lieavg.System(
         fast=(q, p), hamiltonian=p**2 / 2 + (1 - sp.cos(q)) + eps * q * sp.cos(M), slow=(z,),
-        slow_rhs=(mu * p * sp.cos(M) - mu * z,), parameters={eps: 1e-3, Om: 0.95, mu: mu_value},
+        slow_rhs=(mu * p * sp.cos(M) - mu * z,),
+        parameters={eps: 1e-3, Om: omega_forcing, mu: mu_value},
         forcing=(M, Om), perturbation={eps: 1}, name="driven_by_m",
     )  # fmt: skip
     start = {"q": 0.0, "p": 1.05, "M": 0.0, "z": 0.0}
@@ -289,7 +290,7 @@ def test_a_slow_state_driven_by_the_fast_motion_and_the_forcing_keeps_its_resona
         g = p_osc * np.cos(Ms) - np.mean(p_osc * np.cos(Ms))
         G = np.cumsum(g) * (2 * np.pi / 512)
         G_max = max(G_max, float(np.abs(G - G.mean()).max()))
-    bound = 2 * mu_value * G_max / 0.95
+    bound = 2 * mu_value * G_max / omega_forcing  # dM/dt
     dt = TIMES[1] - TIMES[0]
 
     def scheme_bound(r):
